@@ -1,0 +1,28 @@
+cmake_minimum_required(VERSION 3.25)
+project(tclf VERSION 0.1.0 LANGUAGES CXX)
+
+# Layout and data flow: core <- firmware -> hal. tools/ and tests/ sit on top of all three.
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(TCLF_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(TCLF_BUILD_TOOLS "Build tools/ (simulators, reproduction, benchmarks)" ON)
+option(TCLF_BUILD_FUZZERS "Build libFuzzer harnesses (needs clang)" OFF)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(TclfTargets)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+add_subdirectory(core)
+add_subdirectory(hal)
+add_subdirectory(firmware)
+if(TCLF_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
+if(TCLF_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

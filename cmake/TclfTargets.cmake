@@ -1,0 +1,53 @@
+# The two helpers every target goes through (the PX4 px4_add_common_flags / px4_add_unit_gtest idea):
+#   tclf_add_common_flags(target)   warnings as errors, and -fno-exceptions -fno-rtti for firmware code
+#   tclf_add_gtest(file.cpp LINKLIBS ... [LABELS ...])  one test binary named after its file
+
+set(TCLF_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+                  -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
+                  -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough -Werror)
+
+# Flags for every non-test target: core/, hal/, firmware/ and the tools that link them.
+function(tclf_add_common_flags target)
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    return()
+  endif()
+  target_compile_options(${target} PRIVATE ${TCLF_WARNINGS} -fno-exceptions -fno-rtti)
+endfunction()
+
+# Flags for test and benchmark code: same warnings, exceptions allowed (GoogleTest uses them).
+function(tclf_add_test_flags target)
+  target_compile_options(${target} PRIVATE ${TCLF_WARNINGS} -Wno-null-dereference)
+endfunction()
+
+find_package(GTest QUIET)
+include(GoogleTest)
+
+# tclf_add_gtest(<source.cpp> LINKLIBS <libs...> [LABELS <labels...>] [TIMEOUT <s>])
+# The test binary is named after its file: tests/core/test_ball.cpp -> test_ball.
+function(tclf_add_gtest source)
+  cmake_parse_arguments(arg "" "TIMEOUT" "LINKLIBS;LABELS" ${ARGN})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${arg_LINKLIBS} GTest::gtest GTest::gtest_main)
+  tclf_add_test_flags(${name})
+  if(NOT arg_TIMEOUT)
+    set(arg_TIMEOUT 300)
+  endif()
+  set(props TIMEOUT ${arg_TIMEOUT})
+  if(arg_LABELS)
+    list(APPEND props LABELS "${arg_LABELS}")
+  endif()
+  # One CTest test per binary keeps the run cheap under qemu and inside user-mode Linux.
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES ${props})
+endfunction()
+
+# add_subdirectory for each listed child that has a CMakeLists.txt (lets modules arrive one by one).
+macro(tclf_add_subdirectories)
+  foreach(child ${ARGN})
+    if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt")
+      add_subdirectory(${child})
+    endif()
+  endforeach()
+endmacro()

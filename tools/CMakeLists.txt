@@ -1,0 +1,1 @@
+tclf_add_subdirectories(reproduce_paper robot_sim bench estimate_region)

@@ -1,0 +1,23 @@
+# shellcheck shell=bash
+# tclf_ensure_packages PKG...: as root, install the Debian packages that are missing.
+# dpkg -s first; apt-get update only when something is missing. Not root: say what is missing.
+tclf_ensure_packages() {
+  local missing=() pkg
+  for pkg in "$@"; do
+    dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  if [ "$(id -u)" -eq 0 ]; then
+    echo "tclf: installing missing Debian packages: ${missing[*]}"
+    DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  else
+    echo "tclf: missing Debian packages: ${missing[*]}" >&2
+    echo "tclf: run as root to install them, or: sudo apt-get install ${missing[*]}" >&2
+    return 1
+  fi
+}
+
+# Packages for building and running the native tests.
+TCLF_BUILD_PACKAGES=(cmake g++ make libeigen3-dev libtomlplusplus-dev libboost-dev libgtest-dev
+                     libgmock-dev googletest libbenchmark-dev python3 python3-numpy python3-matplotlib)

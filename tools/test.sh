@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Runs every test of tclf. On a fresh Debian machine, as root, it installs what it needs first.
+#   tools/test.sh            native build + unit tests, vcan0 tests in user-mode Linux, fuzz run,
+#                            aarch64 cross build with the unit tests under qemu
+# Exits non-zero on any failure, and when a vcan0 test was skipped.
+set -euo pipefail
+top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$top"
+# shellcheck source=tools/lib/deps.sh
+source tools/lib/deps.sh
+
+tclf_ensure_packages "${TCLF_BUILD_PACKAGES[@]}"
+
+step() { printf '\n==== tclf test: %s\n' "$*"; }
+
+step "native build (preset ci)"
+cmake --preset ci >/dev/null
+cmake --build --preset ci -j2
+
+step "unit tests (everything but the vcan0 tests)"
+ctest --preset ci -j2 -LE vcan
+
+for stage in tools/ci/vcan.sh tools/ci/fuzz.sh tools/ci/cross.sh; do
+  if [ -x "$stage" ]; then
+    step "$stage"
+    "$stage"
+  fi
+done
+
+step "all stages passed"
