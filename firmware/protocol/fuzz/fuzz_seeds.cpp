@@ -1,0 +1,93 @@
+// Writes the fuzzer's seed corpus into the directory given as argv[1]: for every message a run
+// of valid frames 10 ms apart whose alive counter wraps 14 -> 0, one run with lost frames, and
+// one file mixing all messages. Generated from the codec, so the corpus never drifts.
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "fuzz_input.hpp"
+#include "tclf/protocol/protocol.hpp"
+
+namespace {
+
+using namespace tclf::protocol;
+namespace hal = tclf::hal;
+
+hal::CanFrame frame_of(MessageKind kind, int i, std::uint8_t counter) {
+  const double x = 0.37 * i - 2.0;
+  switch (kind) {
+    case MessageKind::wheel_odometry:
+      return encode(WheelOdometry{0xFFFF00U + 82U * static_cast<std::uint32_t>(i),
+                                  static_cast<std::uint32_t>(41 * i)},
+                    counter);
+    case MessageKind::drive_status:
+      return encode(DriveStatus{DriveState::enabled, static_cast<std::uint16_t>(i % 3 == 0 ? 0 : 4),
+                                i % 2 == 0},
+                    counter);
+    case MessageKind::drive_command:
+      return encode(DriveCommand{x, -x, i % 5 != 0}, counter);
+    case MessageKind::supervisor_command:
+      return encode(SupervisorCommand{SupervisorAction{static_cast<std::uint8_t>(1 + i % 5)},
+                                      static_cast<std::uint8_t>(i)},
+                    counter);
+    case MessageKind::controller_status:
+      return encode(ControllerStatus{ControllerState{static_cast<std::uint8_t>(i % 4)},
+                                     static_cast<std::uint16_t>(1U << (i % 13)),
+                                     static_cast<std::uint32_t>(i), 1, 2, 120, 30},
+                    counter);
+    case MessageKind::telemetry_error:
+      return encode(TelemetryError{x, x / 2, x / 10}, counter);
+    case MessageKind::telemetry_lyapunov:
+      return encode(TelemetryLyapunov{x / 4, 19.5 - x, -x}, counter);
+    case MessageKind::sim_ground_truth:
+      return encode(SimGroundTruth{3.0, x, x}, counter);
+  }
+  return {};
+}
+
+bool write(const std::string& path, const std::vector<std::uint8_t>& bytes) {
+  std::FILE* file = std::fopen(path.c_str(), "wb");
+  if (file == nullptr) {
+    std::fprintf(stderr, "tclf_fuzz_seeds: cannot write %s\n", path.c_str());
+    return false;
+  }
+  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), file) == bytes.size();
+  return std::fclose(file) == 0 && ok;
+}
+
+void append(std::vector<std::uint8_t>& out, const hal::CanFrame& frame, std::uint8_t dt_ms) {
+  const auto record = fuzz::record_from_frame(frame, dt_ms);
+  out.insert(out.end(), record.begin(), record.end());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: tclf_fuzz_seeds <corpus-dir>\n");
+    return 2;
+  }
+  const std::string dir = argv[1];
+  bool ok = true;
+  std::vector<std::uint8_t> mixed;
+  for (const MessageInfo& info : kMessages) {
+    std::vector<std::uint8_t> run;
+    std::vector<std::uint8_t> lossy;
+    AliveCounter counter;
+    for (int i = 0; i < 20; ++i) {
+      const hal::CanFrame frame = frame_of(info.kind, i, counter.next());
+      append(run, frame, 10);
+      if (i % 4 != 3) {
+        append(lossy, frame, i % 4 == 0 ? 20 : 10);
+      }
+      if (i < 3) {
+        append(mixed, frame, 3);
+      }
+    }
+    ok = write(dir + "/seed_" + info.name, run) && ok;
+    ok = write(dir + "/seed_" + info.name + "_lossy", lossy) && ok;
+  }
+  ok = write(dir + "/seed_mixed", mixed) && ok;
+  return ok ? 0 : 1;
+}

@@ -1,0 +1,566 @@
+#pragma once
+// The tclf CAN message set: classic CAN, 11-bit IDs, DLC 8, little-endian (Intel) signals.
+// kMessages below is the single source of truth: the codec packs and checks bits from it, and
+// firmware/protocol/tclf.dbc and the Markdown protocol table are generated from it
+// (tclf-protocol-doc --dbc / --markdown; a test fails when the committed DBC drifts).
+//
+// Every frame carries AUTOSAR E2E Profile 1/11-style protection:
+//   byte 0            CRC-8 SAE J1850 over Data ID (low byte, then high byte) + bytes 1..7
+//   byte 1 bits 0..3  alive counter 0..14, +1 per transmission, 14 wraps to 0; 15 is invalid
+//   the rest          signals; every bit that no signal covers is reserved and must be 0
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+namespace tclf::protocol {
+
+enum class MessageKind : std::uint8_t {
+  wheel_odometry,
+  drive_status,
+  drive_command,
+  supervisor_command,
+  controller_status,
+  telemetry_error,
+  telemetry_lyapunov,
+  sim_ground_truth,
+};
+inline constexpr std::size_t kMessageKindCount = 8;
+
+constexpr const char* to_string(MessageKind kind) {
+  switch (kind) {
+    case MessageKind::wheel_odometry:
+      return "WheelOdometry";
+    case MessageKind::drive_status:
+      return "DriveStatus";
+    case MessageKind::drive_command:
+      return "DriveCommand";
+    case MessageKind::supervisor_command:
+      return "SupervisorCommand";
+    case MessageKind::controller_status:
+      return "ControllerStatus";
+    case MessageKind::telemetry_error:
+      return "TelemetryError";
+    case MessageKind::telemetry_lyapunov:
+      return "TelemetryLyapunov";
+    case MessageKind::sim_ground_truth:
+      return "SimGroundTruth";
+  }
+  return "unknown";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Enumerations and bit sets carried on the bus. Their numeric values are the raw bus values.
+
+enum class DriveState : std::uint8_t { ready = 0, enabled = 1, fault = 2 };
+inline constexpr std::uint8_t kDriveStateMax = 2;
+
+// DriveStatus.fault_bits. Undefined bits never appear on the bus: encode() maps them to `other`.
+namespace drive_fault {
+inline constexpr std::uint16_t overcurrent = 1U << 0U;
+inline constexpr std::uint16_t overtemperature = 1U << 1U;
+inline constexpr std::uint16_t encoder = 1U << 2U;
+inline constexpr std::uint16_t watchdog_stopped = 1U << 3U;  // no valid DriveCommand in time
+inline constexpr std::uint16_t estop_input = 1U << 4U;       // hardware e-stop input open
+inline constexpr std::uint16_t undervoltage = 1U << 5U;
+inline constexpr std::uint16_t overvoltage = 1U << 6U;
+inline constexpr std::uint16_t command_rejected = 1U << 7U;  // a command over the drive's limit
+inline constexpr std::uint16_t other = 1U << 15U;            // see the drive's own log
+inline constexpr std::uint16_t kDefinedMask = 0x80FFU;
+}  // namespace drive_fault
+
+// Who sends what (the bench / supervisor may also be a person with cansend).
+enum class SupervisorAction : std::uint8_t {
+  enable = 1,             // IDLE -> TRACKING of the selected trajectory
+  disable = 2,            // controlled stop, then IDLE
+  estop = 3,              // immediate stop, latches FAULT
+  fault_reset = 4,        // FAULT -> IDLE once the cause is gone
+  select_trajectory = 5,  // choose trajectory_index (only accepted in IDLE)
+};
+inline constexpr std::uint8_t kSupervisorActionMin = 1;
+inline constexpr std::uint8_t kSupervisorActionMax = 5;
+
+enum class ControllerState : std::uint8_t { idle = 0, tracking = 1, stopping = 2, fault = 3 };
+inline constexpr std::uint8_t kControllerStateMax = 3;
+
+// ControllerStatus.fault_bits (latched faults of the controller). Undefined bits map to `other`.
+namespace controller_fault {
+inline constexpr std::uint16_t odometry_timeout = 1U << 0U;
+inline constexpr std::uint16_t odometry_e2e = 1U << 1U;  // too many bad WheelOdometry frames
+inline constexpr std::uint16_t drive_status_timeout = 1U << 2U;
+inline constexpr std::uint16_t drive_status_e2e = 1U << 3U;
+inline constexpr std::uint16_t drive_fault = 1U << 4U;       // the drive reports DriveState::fault
+inline constexpr std::uint16_t estop = 1U << 5U;             // SupervisorAction::estop received
+inline constexpr std::uint16_t nonfinite = 1U << 6U;         // NaN/Inf in state or command
+inline constexpr std::uint16_t constraint_check = 1U << 7U;  // a command failed the input check
+inline constexpr std::uint16_t loop_overrun = 1U << 8U;
+inline constexpr std::uint16_t can_bus = 1U << 9U;  // bus-off / interface down
+inline constexpr std::uint16_t config = 1U << 10U;
+inline constexpr std::uint16_t trajectory = 1U << 11U;      // no/invalid trajectory selected
+inline constexpr std::uint16_t tracking_error = 1U << 12U;  // error beyond the configured bound
+inline constexpr std::uint16_t other = 1U << 15U;
+inline constexpr std::uint16_t kDefinedMask = 0x9FFFU;
+}  // namespace controller_fault
+
+// ---------------------------------------------------------------------------------------------
+// Message values as the application sees them (physical units, no bus details).
+
+// Drive -> controller, 100 Hz. Encoder positions as 24-bit wrapped counters (0 .. 2^24-1), taken
+// at the same instant. Use wrapped_tick_delta() between two frames.
+struct WheelOdometry {
+  std::uint32_t left_ticks = 0;  // only the low 24 bits are sent
+  std::uint32_t right_ticks = 0;
+};
+
+inline constexpr std::uint32_t kTickCounterBits = 24;
+inline constexpr std::uint32_t kTickCounterModulus = 1U << kTickCounterBits;
+inline constexpr std::uint32_t kTickCounterMask = kTickCounterModulus - 1U;
+
+// Signed difference now - before of two 24-bit wrapped counters (mod 2^24, sign-extended).
+// Valid while the true motion between the two samples is below 2^23 ticks in magnitude: at
+// 4096 ticks/rev that is 2048 wheel revolutions, i.e. ~1000 s at 6 km/h on a 0.1325 m wheel
+// (about 82 ticks per 10 ms frame), so any lost-frame gap the E2E timeout lets through is safe.
+constexpr std::int32_t wrapped_tick_delta(std::uint32_t now, std::uint32_t before) {
+  const std::uint32_t diff = (now - before) & kTickCounterMask;
+  return diff >= (kTickCounterModulus >> 1U)
+             ? static_cast<std::int32_t>(diff) - static_cast<std::int32_t>(kTickCounterModulus)
+             : static_cast<std::int32_t>(diff);
+}
+
+// Drive -> controller, 50 Hz.
+struct DriveStatus {
+  DriveState state = DriveState::ready;
+  std::uint16_t fault_bits = 0;  // drive_fault::*
+  bool moving = false;           // the drive currently commands a nonzero wheel speed
+};
+
+// Controller -> drive, every loop period. Per-wheel angular speed setpoints [rad/s], because the
+// drive's motor controllers act per wheel, the hardware's own limit is a per-wheel speed limit,
+// and a receiver can check a command against that limit without knowing the track width.
+// On the bus: int16 at 0.001 rad/s, +-32.767 rad/s, round to nearest, saturating. Quantisation
+// can move (v, omega) slightly: the sender must check the *decoded* value (quantized()) against
+// the input constraint before sending. A NaN/Inf-free command is the sender's job; if NaN or Inf
+// reaches encode() anyway, the frame carries 0 rad/s on both wheels with enable cleared (neutral).
+struct DriveCommand {
+  double left_wheel_radps = 0.0;
+  double right_wheel_radps = 0.0;
+  bool enable = false;  // false = neutral: the drive brings both wheels to rest
+};
+
+// Bench / supervisor -> controller, on event.
+struct SupervisorCommand {
+  SupervisorAction action = SupervisorAction::disable;
+  std::uint8_t trajectory_index = 0;  // meaningful with select_trajectory; the receiver checks it
+};
+
+// Controller heartbeat, 10 Hz. Counters saturate at their field width (never wrap).
+struct ControllerStatus {
+  ControllerState state = ControllerState::idle;
+  std::uint16_t fault_bits = 0;             // controller_fault::*
+  std::uint32_t e2e_error_count = 0;        // on the bus: 0..255
+  std::uint32_t overrun_count = 0;          // on the bus: 0..15
+  std::uint32_t dropped_log_count = 0;      // on the bus: 0..15
+  std::uint32_t max_wakeup_latency_us = 0;  // on the bus: 10 us steps, 0..2550 us
+  std::uint32_t max_compute_us = 0;         // on the bus: 2 us steps, 0..510 us
+};
+
+// Bench telemetry. Values saturate at the ends of the range; NaN is sent as "not available"
+// and decodes as NaN.
+struct TelemetryError {  // tracking error e = x - x_d in the paper's coordinates
+  double e1_m = 0.0;     // +-32.767 m, 1 mm
+  double e2_m = 0.0;     // +-32.767 m, 1 mm
+  double e3_rad = 0.0;   // +-3.2767 rad, 0.1 mrad
+};
+struct TelemetryLyapunov {
+  double mu = 0.0;  // scaling function (62), +-3.2767, 1e-4 (values above 1 show up unclamped)
+  double V = 0.0;   // TCLF value (87), 0..655.34, 0.01
+  double G = 0.0;   // constraint value G~ (85) of the command sent (<= 0 is inside), +-32.767, 1e-3
+};
+
+// Simulation only: the true pose of the simulated robot.
+struct SimGroundTruth {
+  double x_m = 0.0;        // +-32.767 m, 1 mm
+  double y_m = 0.0;        // +-32.767 m, 1 mm
+  double theta_rad = 0.0;  // normalised to [-pi, pi] before sending, 0.1 mrad
+};
+
+// ---------------------------------------------------------------------------------------------
+// The table. Bit positions are DBC "Intel" start bits (LSB of the signal, bit 0 = LSB of byte 0).
+
+struct ValueName {
+  std::int32_t raw;
+  const char* name;
+};
+
+struct SignalInfo {
+  const char* name;
+  std::uint8_t start_bit;
+  std::uint8_t length;
+  bool is_signed;
+  double scale;
+  double offset;
+  double minimum;  // physical range that a valid frame may carry
+  double maximum;
+  const char* unit;
+  std::span<const ValueName> values;  // DBC value table (enums, "not available" sentinels)
+  const char* comment;
+};
+
+struct MessageInfo {
+  MessageKind kind;
+  std::uint32_t can_id;   // 11-bit
+  std::uint16_t data_id;  // E2E Data ID, unique per message
+  const char* name;
+  std::uint32_t period_ms;  // 0 = sent on event
+  const char* sender;
+  const char* receivers;  // comma separated DBC node names
+  std::span<const SignalInfo> signals;
+  const char* comment;
+};
+
+inline constexpr std::uint8_t kFrameDlc = 8;
+inline constexpr std::uint8_t kAliveCounterInvalid = 15;
+
+namespace detail {
+inline constexpr std::array<ValueName, 3> kDriveStateValues = {
+    {{0, "ready"}, {1, "enabled"}, {2, "fault"}}};
+inline constexpr std::array<ValueName, 5> kSupervisorActionValues = {
+    {{1, "enable"}, {2, "disable"}, {3, "estop"}, {4, "fault_reset"}, {5, "select_trajectory"}}};
+inline constexpr std::array<ValueName, 4> kControllerStateValues = {
+    {{0, "idle"}, {1, "tracking"}, {2, "stopping"}, {3, "fault"}}};
+inline constexpr std::array<ValueName, 2> kEnableValues = {{{0, "neutral"}, {1, "enable"}}};
+inline constexpr std::array<ValueName, 1> kNotAvailableS16 = {{{-32768, "not_available"}}};
+inline constexpr std::array<ValueName, 1> kNotAvailableU16 = {{{65535, "not_available"}}};
+inline constexpr std::array<ValueName, 1> kSaturatedU8 = {{{255, "saturated"}}};
+inline constexpr std::array<ValueName, 1> kSaturatedU4 = {{{15, "saturated"}}};
+
+inline constexpr SignalInfo kCrcSignal = {
+    "crc",
+    0,
+    8,
+    false,
+    1.0,
+    0.0,
+    0.0,
+    255.0,
+    "",
+    {},
+    "CRC-8 SAE J1850 over Data ID (low byte, high byte) and bytes 1..7"};
+inline constexpr SignalInfo kAliveCounterSignal = {
+    "alive_counter",
+    8,
+    4,
+    false,
+    1.0,
+    0.0,
+    0.0,
+    14.0,
+    "",
+    {},
+    "Alive counter 0..14, +1 per frame, 14 wraps to 0, 15 invalid"};
+
+inline constexpr std::array<SignalInfo, 4> kWheelOdometrySignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"left_ticks",
+     16,
+     24,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     16777215.0,
+     "ticks",
+     {},
+     "Left encoder position, wraps mod 2^24"},
+    {"right_ticks",
+     40,
+     24,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     16777215.0,
+     "ticks",
+     {},
+     "Right encoder position, wraps mod 2^24"},
+}};
+
+inline constexpr std::array<SignalInfo, 13> kDriveStatusSignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"drive_state", 12, 4, false, 1.0, 0.0, 0.0, 2.0, "", kDriveStateValues, "Drive state"},
+    {"fault_overcurrent", 16, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Motor overcurrent"},
+    {"fault_overtemperature", 17, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Overtemperature"},
+    {"fault_encoder", 18, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Encoder fault"},
+    {"fault_watchdog_stopped",
+     19,
+     1,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     1.0,
+     "",
+     {},
+     "Stopped: no valid DriveCommand within the drive's watchdog time"},
+    {"fault_estop_input", 20, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Hardware e-stop open"},
+    {"fault_undervoltage", 21, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Battery undervoltage"},
+    {"fault_overvoltage", 22, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Bus overvoltage"},
+    {"fault_command_rejected",
+     23,
+     1,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     1.0,
+     "",
+     {},
+     "A DriveCommand over the drive's per-wheel limit was rejected"},
+    {"fault_other", 31, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Other fault, see the drive log"},
+    {"moving",
+     32,
+     1,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     1.0,
+     "",
+     {},
+     "The drive currently commands a nonzero wheel speed"},
+}};
+
+inline constexpr std::array<SignalInfo, 5> kDriveCommandSignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"enable", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", kEnableValues,
+     "0 = neutral (bring wheels to rest), 1 = follow the setpoints"},
+    {"left_wheel_speed",
+     16,
+     16,
+     true,
+     0.001,
+     0.0,
+     -32.767,
+     32.767,
+     "rad/s",
+     {},
+     "Left wheel angular speed setpoint"},
+    {"right_wheel_speed",
+     32,
+     16,
+     true,
+     0.001,
+     0.0,
+     -32.767,
+     32.767,
+     "rad/s",
+     {},
+     "Right wheel angular speed setpoint"},
+}};
+
+inline constexpr std::array<SignalInfo, 4> kSupervisorCommandSignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"action", 12, 4, false, 1.0, 0.0, 1.0, 5.0, "", kSupervisorActionValues, "Supervisor request"},
+    {"trajectory_index",
+     16,
+     8,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     255.0,
+     "",
+     {},
+     "Trajectory to select (with select_trajectory)"},
+}};
+
+inline constexpr std::array<SignalInfo, 22> kControllerStatusSignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"controller_state", 12, 4, false, 1.0, 0.0, 0.0, 3.0, "", kControllerStateValues,
+     "Controller state"},
+    {"fault_odometry_timeout", 16, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "WheelOdometry timeout"},
+    {"fault_odometry_e2e", 17, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "WheelOdometry E2E faulted"},
+    {"fault_drive_status_timeout", 18, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "DriveStatus timeout"},
+    {"fault_drive_status_e2e", 19, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "DriveStatus E2E faulted"},
+    {"fault_drive_fault", 20, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "The drive reports a fault"},
+    {"fault_estop", 21, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "E-stop requested by supervisor"},
+    {"fault_nonfinite", 22, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "NaN/Inf in state or command"},
+    {"fault_constraint_check",
+     23,
+     1,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     1.0,
+     "",
+     {},
+     "A computed command failed the input constraint check"},
+    {"fault_loop_overrun", 24, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Control loop overrun"},
+    {"fault_can_bus", 25, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "CAN bus-off or interface down"},
+    {"fault_config", 26, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Invalid configuration"},
+    {"fault_trajectory", 27, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "No valid trajectory"},
+    {"fault_tracking_error",
+     28,
+     1,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     1.0,
+     "",
+     {},
+     "Tracking error beyond the configured bound"},
+    {"fault_other", 31, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Other fault, see the log"},
+    {"e2e_error_count", 32, 8, false, 1.0, 0.0, 0.0, 255.0, "", kSaturatedU8,
+     "Received frames rejected by decode/E2E, saturating"},
+    {"overrun_count", 40, 4, false, 1.0, 0.0, 0.0, 15.0, "", kSaturatedU4,
+     "Loop overruns, saturating"},
+    {"dropped_log_count", 44, 4, false, 1.0, 0.0, 0.0, 15.0, "", kSaturatedU4,
+     "Dropped log records, saturating"},
+    {"max_wakeup_latency",
+     48,
+     8,
+     false,
+     10.0,
+     0.0,
+     0.0,
+     2550.0,
+     "us",
+     {},
+     "Max loop wake-up latency, saturating at 2550 us"},
+    {"max_compute",
+     56,
+     8,
+     false,
+     2.0,
+     0.0,
+     0.0,
+     510.0,
+     "us",
+     {},
+     "Max loop compute time, saturating at 510 us"},
+}};
+
+inline constexpr std::array<SignalInfo, 5> kTelemetryErrorSignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"e1", 16, 16, true, 0.001, 0.0, -32.767, 32.767, "m", kNotAvailableS16,
+     "Tracking error e1 = x1 - x1d"},
+    {"e2", 32, 16, true, 0.001, 0.0, -32.767, 32.767, "m", kNotAvailableS16,
+     "Tracking error e2 = x2 - x2d"},
+    {"e3", 48, 16, true, 0.0001, 0.0, -3.2767, 3.2767, "rad", kNotAvailableS16,
+     "Tracking error e3 = x3 - x3d"},
+}};
+
+inline constexpr std::array<SignalInfo, 5> kTelemetryLyapunovSignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"mu", 16, 16, true, 0.0001, 0.0, -3.2767, 3.2767, "", kNotAvailableS16,
+     "Scaling function mu (62)"},
+    {"V", 32, 16, false, 0.01, 0.0, 0.0, 655.34, "", kNotAvailableU16, "TCLF value V (87)"},
+    {"G", 48, 16, true, 0.001, 0.0, -32.767, 32.767, "", kNotAvailableS16,
+     "Constraint value G (85) of the command sent, <= 0 inside"},
+}};
+
+inline constexpr std::array<SignalInfo, 5> kSimGroundTruthSignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"x", 16, 16, true, 0.001, 0.0, -32.767, 32.767, "m", kNotAvailableS16, "True x position"},
+    {"y", 32, 16, true, 0.001, 0.0, -32.767, 32.767, "m", kNotAvailableS16, "True y position"},
+    {"theta", 48, 16, true, 0.0001, 0.0, -3.1416, 3.1416, "rad", kNotAvailableS16,
+     "True heading, normalised to [-pi, pi]"},
+}};
+
+}  // namespace detail
+
+// Ordered by MessageKind (kMessages[static_cast<size_t>(kind)].kind == kind).
+inline constexpr std::array<MessageInfo, kMessageKindCount> kMessages = {{
+    {MessageKind::wheel_odometry, 0x110, 0xA110, "WheelOdometry", 10, "DRIVE", "CONTROLLER",
+     detail::kWheelOdometrySignals, "Wheel encoder positions, both taken at the same instant"},
+    {MessageKind::drive_status, 0x120, 0xA120, "DriveStatus", 20, "DRIVE", "CONTROLLER",
+     detail::kDriveStatusSignals, "Drive state and faults"},
+    {MessageKind::drive_command, 0x100, 0xA100, "DriveCommand", 10, "CONTROLLER", "DRIVE",
+     detail::kDriveCommandSignals, "Per-wheel angular speed setpoints"},
+    {MessageKind::supervisor_command, 0x080, 0xA080, "SupervisorCommand", 0, "SUPERVISOR",
+     "CONTROLLER", detail::kSupervisorCommandSignals, "Bench / supervisor requests"},
+    {MessageKind::controller_status, 0x200, 0xA200, "ControllerStatus", 100, "CONTROLLER",
+     "SUPERVISOR", detail::kControllerStatusSignals, "Controller heartbeat"},
+    {MessageKind::telemetry_error, 0x300, 0xA300, "TelemetryError", 10, "CONTROLLER", "SUPERVISOR",
+     detail::kTelemetryErrorSignals, "Tracking error e"},
+    {MessageKind::telemetry_lyapunov, 0x301, 0xA301, "TelemetryLyapunov", 10, "CONTROLLER",
+     "SUPERVISOR", detail::kTelemetryLyapunovSignals, "mu, V and constraint value"},
+    {MessageKind::sim_ground_truth, 0x400, 0xA400, "SimGroundTruth", 10, "DRIVE", "SUPERVISOR",
+     detail::kSimGroundTruthSignals, "Simulation only: true pose of the simulated robot"},
+}};
+
+constexpr const MessageInfo& message_info(MessageKind kind) {
+  return kMessages[static_cast<std::size_t>(kind)];
+}
+
+// The entry for a CAN ID, or nullptr when the ID is not ours.
+constexpr const MessageInfo* find_message(std::uint32_t can_id) {
+  for (const MessageInfo& info : kMessages) {
+    if (info.can_id == can_id) {
+      return &info;
+    }
+  }
+  return nullptr;
+}
+
+// Bits of the 64-bit payload (little-endian) that some signal covers; the rest must be zero.
+constexpr std::uint64_t covered_bits(const MessageInfo& info) {
+  std::uint64_t mask = 0;
+  for (const SignalInfo& signal : info.signals) {
+    const std::uint64_t ones =
+        signal.length >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << signal.length) - 1U;
+    mask |= ones << signal.start_bit;
+  }
+  return mask;
+}
+
+namespace detail {
+constexpr bool table_is_consistent() {
+  for (std::size_t i = 0; i < kMessages.size(); ++i) {
+    const MessageInfo& a = kMessages[i];
+    if (static_cast<std::size_t>(a.kind) != i || a.can_id > 0x7FFU) {
+      return false;
+    }
+    for (std::size_t j = i + 1; j < kMessages.size(); ++j) {
+      if (a.can_id == kMessages[j].can_id || a.data_id == kMessages[j].data_id) {
+        return false;
+      }
+    }
+    std::uint64_t seen = 0;
+    for (const SignalInfo& s : a.signals) {
+      if (s.length == 0 || s.start_bit + s.length > 64) {
+        return false;
+      }
+      const std::uint64_t bits =
+          (s.length >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << s.length) - 1U) << s.start_bit;
+      if ((seen & bits) != 0) {
+        return false;  // overlapping signals
+      }
+      seen |= bits;
+    }
+    if (a.signals.size() < 2 || a.signals[0].start_bit != 0 || a.signals[0].length != 8 ||
+        a.signals[1].start_bit != 8 || a.signals[1].length != 4) {
+      return false;  // CRC in byte 0, counter in the low nibble of byte 1
+    }
+  }
+  return true;
+}
+static_assert(table_is_consistent(),
+              "kMessages: IDs/Data IDs unique, signals in 64 bits, no overlap");
+static_assert((covered_bits(kMessages[1]) >> 16U & 0xFFFFU) == drive_fault::kDefinedMask,
+              "DriveStatus fault signals must match drive_fault::*");
+static_assert((covered_bits(kMessages[4]) >> 16U & 0xFFFFU) == controller_fault::kDefinedMask,
+              "ControllerStatus fault signals must match controller_fault::*");
+}  // namespace detail
+
+}  // namespace tclf::protocol

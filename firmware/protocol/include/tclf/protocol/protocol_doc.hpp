@@ -1,0 +1,14 @@
+#pragma once
+// Generators of the DBC and the Markdown protocol table from kMessages (host tools and tests
+// only: these use std::string and are not linked into the firmware).
+#include <string>
+
+namespace tclf::protocol {
+
+// The full text of firmware/protocol/tclf.dbc.
+std::string generate_dbc();
+
+// The README's protocol table: one table of messages, then one table of signals per message.
+std::string generate_markdown();
+
+}  // namespace tclf::protocol

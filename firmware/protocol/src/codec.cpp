@@ -1,0 +1,605 @@
+#include "tclf/protocol/codec.hpp"
+
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <numbers>
+
+#include "tclf/protocol/crc.hpp"
+
+namespace tclf::protocol {
+
+const char* to_string(DecodeError error) {
+  switch (error) {
+    case DecodeError::unknown_id:
+      return "unknown CAN ID (not a tclf message, or not this one)";
+    case DecodeError::wrong_dlc:
+      return "DLC is not 8";
+    case DecodeError::extended_or_rtr:
+      return "extended (29-bit) ID or remote frame: tclf uses 11-bit data frames";
+    case DecodeError::wrong_crc:
+      return "E2E CRC mismatch (corrupted frame, wrong Data ID, or sender on another protocol "
+             "version)";
+    case DecodeError::invalid_counter:
+      return "alive counter 15 (valid: 0..14)";
+    case DecodeError::out_of_range:
+      return "a signal value is outside its documented range";
+    case DecodeError::reserved_bits_set:
+      return "a reserved bit is set";
+  }
+  return "unknown decode error";
+}
+
+namespace {
+
+using Payload = std::array<std::uint8_t, 8>;
+
+// Signal indices in the per-message tables of messages.hpp (0 = CRC, 1 = alive counter).
+constexpr std::size_t kFirstSignal = 2;
+// Fault-bit signals sit at bits 16..31; bit k of a fault_bits value is payload bit 16 + k.
+constexpr std::size_t kFaultBitsStart = 16;
+
+constexpr std::uint64_t ones(std::uint8_t length) {
+  return length >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << length) - 1U;
+}
+
+std::uint64_t load_le(const Payload& data) {
+  std::uint64_t bits = 0;
+  for (std::size_t i = 0; i < data.size(); ++i) {
+    bits |= std::uint64_t{data[i]} << (8U * i);
+  }
+  return bits;
+}
+
+Payload store_le(std::uint64_t bits) {
+  Payload data{};
+  for (std::size_t i = 0; i < data.size(); ++i) {
+    data[i] = static_cast<std::uint8_t>(bits >> (8U * i));
+  }
+  return data;
+}
+
+std::int64_t raw_min(const SignalInfo& s) { return std::llround((s.minimum - s.offset) / s.scale); }
+std::int64_t raw_max(const SignalInfo& s) { return std::llround((s.maximum - s.offset) / s.scale); }
+
+// The value-table entry outside [minimum, maximum] that stands for "not available", if any.
+bool not_available_raw(const SignalInfo& s, std::int64_t& raw) {
+  for (const ValueName& value : s.values) {
+    if (value.raw < raw_min(s) || value.raw > raw_max(s)) {
+      raw = value.raw;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::uint64_t to_field(const SignalInfo& s, std::int64_t raw) {
+  return static_cast<std::uint64_t>(raw) & ones(s.length);
+}
+
+std::int64_t from_field(const SignalInfo& s, std::uint64_t field) {
+  if (s.is_signed && s.length < 64 && (field >> (s.length - 1U)) != 0U) {
+    return static_cast<std::int64_t>(field | ~ones(s.length));  // sign-extend
+  }
+  return static_cast<std::int64_t>(field);
+}
+
+// Round to nearest, saturating at the signal's range; NaN -> "not available" or 0.
+std::int64_t quantize(const SignalInfo& s, double physical) {
+  if (std::isnan(physical)) {
+    std::int64_t raw = 0;
+    return not_available_raw(s, raw) ? raw : 0;
+  }
+  const double lo = static_cast<double>(raw_min(s));
+  const double hi = static_cast<double>(raw_max(s));
+  double scaled = (physical - s.offset) / s.scale;
+  scaled = scaled < lo ? lo : (scaled > hi ? hi : scaled);  // clamp before rounding: no overflow
+  return std::llround(scaled);
+}
+
+class Packer {
+ public:
+  explicit Packer(MessageKind kind) : info_(message_info(kind)) {}
+
+  void put_raw(std::size_t index, std::int64_t raw) {
+    const SignalInfo& s = info_.signals[index];
+    bits_ |= to_field(s, raw) << s.start_bit;
+  }
+  void put_unsigned_saturating(std::size_t index, std::uint64_t value) {
+    const auto hi = static_cast<std::uint64_t>(raw_max(info_.signals[index]));
+    put_raw(index, static_cast<std::int64_t>(value > hi ? hi : value));
+  }
+  void put_physical(std::size_t index, double physical) {
+    put_raw(index, quantize(info_.signals[index], physical));
+  }
+  void put_bool(std::size_t index, bool value) { put_raw(index, value ? 1 : 0); }
+  // Signals [first, last) are one-bit fault flags at bit kFaultBitsStart + (bit of `faults`).
+  void put_fault_bits(std::size_t first, std::size_t last, std::uint16_t faults) {
+    for (std::size_t k = first; k < last; ++k) {
+      const std::size_t bit = info_.signals[k].start_bit - kFaultBitsStart;
+      put_bool(k, ((faults >> bit) & 1U) != 0U);
+    }
+  }
+
+  hal::CanFrame finish(std::uint8_t alive_counter) {
+    std::uint8_t counter = alive_counter & 0x0FU;
+    if (counter == kAliveCounterInvalid) {
+      counter = 0;
+    }
+    bits_ |= std::uint64_t{counter} << 8U;
+    hal::CanFrame frame;
+    frame.id = info_.can_id;
+    frame.dlc = kFrameDlc;
+    frame.data = store_le(bits_);
+    frame.data[0] = e2e_crc(info_.data_id, frame.data);
+    return frame;
+  }
+
+ private:
+  const MessageInfo& info_;
+  std::uint64_t bits_ = 0;
+};
+
+// The checks every message shares: flags, ID, DLC, CRC, counter, reserved bits.
+struct Checked {
+  std::uint64_t bits;
+  std::uint8_t alive_counter;
+};
+
+std::expected<Checked, DecodeError> check_frame(const hal::CanFrame& frame,
+                                                const MessageInfo& info) {
+  if (frame.extended || frame.rtr) {
+    return std::unexpected(DecodeError::extended_or_rtr);
+  }
+  if (frame.id != info.can_id) {
+    return std::unexpected(DecodeError::unknown_id);
+  }
+  if (frame.dlc != kFrameDlc) {
+    return std::unexpected(DecodeError::wrong_dlc);
+  }
+  if (e2e_crc(info.data_id, frame.data) != frame.data[0]) {
+    return std::unexpected(DecodeError::wrong_crc);
+  }
+  const auto counter = static_cast<std::uint8_t>(frame.data[1] & 0x0FU);
+  if (counter == kAliveCounterInvalid) {
+    return std::unexpected(DecodeError::invalid_counter);
+  }
+  const std::uint64_t bits = load_le(frame.data);
+  if ((bits & ~covered_bits(info)) != 0U) {
+    return std::unexpected(DecodeError::reserved_bits_set);
+  }
+  return Checked{bits, counter};
+}
+
+class Unpacker {
+ public:
+  Unpacker(const MessageInfo& info, std::uint64_t bits) : info_(info), bits_(bits) {}
+
+  [[nodiscard]] std::int64_t raw(std::size_t index) const {
+    const SignalInfo& s = info_.signals[index];
+    return from_field(s, (bits_ >> s.start_bit) & ones(s.length));
+  }
+  [[nodiscard]] bool in_range(std::size_t index) const {
+    const std::int64_t r = raw(index);
+    return r >= raw_min(info_.signals[index]) && r <= raw_max(info_.signals[index]);
+  }
+  // Physical value; NaN for the "not available" raw value; false when out of range.
+  [[nodiscard]] bool physical(std::size_t index, double& out) const {
+    const SignalInfo& s = info_.signals[index];
+    const std::int64_t r = raw(index);
+    std::int64_t na = 0;
+    if (not_available_raw(s, na) && r == na) {
+      out = std::numeric_limits<double>::quiet_NaN();
+      return true;
+    }
+    if (!in_range(index)) {
+      return false;
+    }
+    out = static_cast<double>(r) * s.scale + s.offset;
+    return true;
+  }
+  [[nodiscard]] bool flag(std::size_t index) const { return raw(index) != 0; }
+
+ private:
+  const MessageInfo& info_;
+  std::uint64_t bits_;
+};
+
+// Raw bit set at bits 16..31 (the fault-bit signals), undefined bits folded into `other`.
+std::uint16_t fold_undefined(std::uint16_t bits, std::uint16_t defined, std::uint16_t other) {
+  return (bits & ~defined) != 0U ? static_cast<std::uint16_t>((bits & defined) | other) : bits;
+}
+
+// Into the signal's range [-3.1416, 3.1416]; values already inside stay as they are, so a decoded
+// heading re-encodes to the same bits.
+double normalize_angle(double angle_rad, double max_rad) {
+  if (!std::isfinite(angle_rad) || std::abs(angle_rad) <= max_rad) {
+    return angle_rad;
+  }
+  constexpr double two_pi = 2.0 * std::numbers::pi;
+  return angle_rad - two_pi * std::round(angle_rad / two_pi);
+}
+
+}  // namespace
+
+// --- WheelOdometry ----------------------------------------------------------------------------
+
+hal::CanFrame encode(const WheelOdometry& msg, std::uint8_t alive_counter) {
+  Packer p(MessageKind::wheel_odometry);
+  p.put_raw(kFirstSignal + 0, msg.left_ticks & kTickCounterMask);
+  p.put_raw(kFirstSignal + 1, msg.right_ticks & kTickCounterMask);
+  return p.finish(alive_counter);
+}
+
+std::expected<Decoded<WheelOdometry>, DecodeError> decode_wheel_odometry(const hal::CanFrame& f) {
+  const MessageInfo& info = message_info(MessageKind::wheel_odometry);
+  const auto checked = check_frame(f, info);
+  if (!checked) {
+    return std::unexpected(checked.error());
+  }
+  const Unpacker u(info, checked->bits);
+  WheelOdometry msg;
+  msg.left_ticks = static_cast<std::uint32_t>(u.raw(kFirstSignal + 0));
+  msg.right_ticks = static_cast<std::uint32_t>(u.raw(kFirstSignal + 1));
+  return Decoded<WheelOdometry>{msg, checked->alive_counter};
+}
+
+// --- DriveStatus ------------------------------------------------------------------------------
+
+namespace {
+constexpr std::size_t kDsState = kFirstSignal;
+constexpr std::size_t kDsMoving = 12;  // after the 9 fault-bit signals
+static_assert(detail::kDriveStatusSignals.size() == kDsMoving + 1);
+static_assert(detail::kDriveStatusSignals[kDsMoving].start_bit == 32);
+}  // namespace
+
+hal::CanFrame encode(const DriveStatus& msg, std::uint8_t alive_counter) {
+  Packer p(MessageKind::drive_status);
+  const auto state = static_cast<std::uint8_t>(msg.state);
+  // An invalid state is reported as a fault rather than sent as garbage.
+  p.put_raw(kDsState, state > kDriveStateMax ? static_cast<std::int64_t>(DriveState::fault)
+                                             : std::int64_t{state});
+  p.put_fault_bits(kDsState + 1, kDsMoving,
+                   fold_undefined(msg.fault_bits, drive_fault::kDefinedMask, drive_fault::other));
+  p.put_bool(kDsMoving, msg.moving);
+  return p.finish(alive_counter);
+}
+
+std::expected<Decoded<DriveStatus>, DecodeError> decode_drive_status(const hal::CanFrame& f) {
+  const MessageInfo& info = message_info(MessageKind::drive_status);
+  const auto checked = check_frame(f, info);
+  if (!checked) {
+    return std::unexpected(checked.error());
+  }
+  const Unpacker u(info, checked->bits);
+  if (!u.in_range(kDsState)) {
+    return std::unexpected(DecodeError::out_of_range);
+  }
+  DriveStatus msg;
+  msg.state = static_cast<DriveState>(u.raw(kDsState));
+  // Undefined fault bits were already rejected as reserved bits.
+  msg.fault_bits = static_cast<std::uint16_t>(checked->bits >> kFaultBitsStart);
+  msg.moving = u.flag(kDsMoving);
+  return Decoded<DriveStatus>{msg, checked->alive_counter};
+}
+
+// --- DriveCommand -----------------------------------------------------------------------------
+
+hal::CanFrame encode(const DriveCommand& msg, std::uint8_t alive_counter) {
+  Packer p(MessageKind::drive_command);
+  const bool finite = std::isfinite(msg.left_wheel_radps) && std::isfinite(msg.right_wheel_radps);
+  // NaN/Inf means the controller lost track of what to command: send neutral at zero speed.
+  p.put_bool(kFirstSignal + 0, msg.enable && finite);
+  p.put_physical(kFirstSignal + 1, finite ? msg.left_wheel_radps : 0.0);
+  p.put_physical(kFirstSignal + 2, finite ? msg.right_wheel_radps : 0.0);
+  return p.finish(alive_counter);
+}
+
+std::expected<Decoded<DriveCommand>, DecodeError> decode_drive_command(const hal::CanFrame& f) {
+  const MessageInfo& info = message_info(MessageKind::drive_command);
+  const auto checked = check_frame(f, info);
+  if (!checked) {
+    return std::unexpected(checked.error());
+  }
+  const Unpacker u(info, checked->bits);
+  DriveCommand msg;
+  msg.enable = u.flag(kFirstSignal + 0);
+  if (!u.physical(kFirstSignal + 1, msg.left_wheel_radps) ||
+      !u.physical(kFirstSignal + 2, msg.right_wheel_radps)) {
+    return std::unexpected(DecodeError::out_of_range);  // raw -32768
+  }
+  return Decoded<DriveCommand>{msg, checked->alive_counter};
+}
+
+DriveCommand quantized(const DriveCommand& cmd) {
+  const auto decoded = decode_drive_command(encode(cmd, 0));
+  return decoded ? decoded->msg : DriveCommand{};
+}
+
+double quantized_wheel_speed_radps(double speed_radps) {
+  if (!std::isfinite(speed_radps)) {
+    return 0.0;
+  }
+  const SignalInfo& s = message_info(MessageKind::drive_command).signals[kFirstSignal + 1];
+  return static_cast<double>(quantize(s, speed_radps)) * s.scale + s.offset;
+}
+
+// --- SupervisorCommand ------------------------------------------------------------------------
+
+hal::CanFrame encode(const SupervisorCommand& msg, std::uint8_t alive_counter) {
+  Packer p(MessageKind::supervisor_command);
+  const auto action = static_cast<std::uint8_t>(msg.action);
+  // An invalid action becomes an e-stop: the safe reading of "something is wrong".
+  p.put_raw(kFirstSignal + 0, action < kSupervisorActionMin || action > kSupervisorActionMax
+                                  ? static_cast<std::int64_t>(SupervisorAction::estop)
+                                  : std::int64_t{action});
+  p.put_raw(kFirstSignal + 1, msg.trajectory_index);
+  return p.finish(alive_counter);
+}
+
+std::expected<Decoded<SupervisorCommand>, DecodeError> decode_supervisor_command(
+    const hal::CanFrame& f) {
+  const MessageInfo& info = message_info(MessageKind::supervisor_command);
+  const auto checked = check_frame(f, info);
+  if (!checked) {
+    return std::unexpected(checked.error());
+  }
+  const Unpacker u(info, checked->bits);
+  if (!u.in_range(kFirstSignal + 0)) {
+    return std::unexpected(DecodeError::out_of_range);
+  }
+  SupervisorCommand msg;
+  msg.action = static_cast<SupervisorAction>(u.raw(kFirstSignal + 0));
+  msg.trajectory_index = static_cast<std::uint8_t>(u.raw(kFirstSignal + 1));
+  return Decoded<SupervisorCommand>{msg, checked->alive_counter};
+}
+
+// --- ControllerStatus -------------------------------------------------------------------------
+
+namespace {
+constexpr std::size_t kCsState = kFirstSignal;
+constexpr std::size_t kCsE2e = 17;  // indices after the 14 fault-bit signals
+constexpr std::size_t kCsOverrun = 18;
+constexpr std::size_t kCsDropped = 19;
+constexpr std::size_t kCsLatency = 20;
+constexpr std::size_t kCsCompute = 21;
+static_assert(detail::kControllerStatusSignals.size() == kCsCompute + 1);
+static_assert(detail::kControllerStatusSignals[kCsE2e].start_bit == 32);
+static_assert(detail::kControllerStatusSignals[kCsCompute].start_bit == 56);
+}  // namespace
+
+hal::CanFrame encode(const ControllerStatus& msg, std::uint8_t alive_counter) {
+  Packer p(MessageKind::controller_status);
+  const auto state = static_cast<std::uint8_t>(msg.state);
+  p.put_raw(kCsState, state > kControllerStateMax
+                          ? static_cast<std::int64_t>(ControllerState::fault)
+                          : std::int64_t{state});
+  p.put_fault_bits(
+      kCsState + 1, kCsE2e,
+      fold_undefined(msg.fault_bits, controller_fault::kDefinedMask, controller_fault::other));
+  p.put_unsigned_saturating(kCsE2e, msg.e2e_error_count);
+  p.put_unsigned_saturating(kCsOverrun, msg.overrun_count);
+  p.put_unsigned_saturating(kCsDropped, msg.dropped_log_count);
+  p.put_physical(kCsLatency, static_cast<double>(msg.max_wakeup_latency_us));
+  p.put_physical(kCsCompute, static_cast<double>(msg.max_compute_us));
+  return p.finish(alive_counter);
+}
+
+std::expected<Decoded<ControllerStatus>, DecodeError> decode_controller_status(
+    const hal::CanFrame& f) {
+  const MessageInfo& info = message_info(MessageKind::controller_status);
+  const auto checked = check_frame(f, info);
+  if (!checked) {
+    return std::unexpected(checked.error());
+  }
+  const Unpacker u(info, checked->bits);
+  if (!u.in_range(kCsState)) {
+    return std::unexpected(DecodeError::out_of_range);
+  }
+  ControllerStatus msg;
+  msg.state = static_cast<ControllerState>(u.raw(kCsState));
+  msg.fault_bits = static_cast<std::uint16_t>(checked->bits >> kFaultBitsStart);
+  msg.e2e_error_count = static_cast<std::uint32_t>(u.raw(kCsE2e));
+  msg.overrun_count = static_cast<std::uint32_t>(u.raw(kCsOverrun));
+  msg.dropped_log_count = static_cast<std::uint32_t>(u.raw(kCsDropped));
+  msg.max_wakeup_latency_us =
+      static_cast<std::uint32_t>(u.raw(kCsLatency) * std::llround(info.signals[kCsLatency].scale));
+  msg.max_compute_us =
+      static_cast<std::uint32_t>(u.raw(kCsCompute) * std::llround(info.signals[kCsCompute].scale));
+  return Decoded<ControllerStatus>{msg, checked->alive_counter};
+}
+
+// --- Three-value telemetry frames -------------------------------------------------------------
+
+namespace {
+template <class Msg>
+hal::CanFrame encode_three(MessageKind kind, double a, double b, double c,
+                           std::uint8_t alive_counter) {
+  Packer p(kind);
+  p.put_physical(kFirstSignal + 0, a);
+  p.put_physical(kFirstSignal + 1, b);
+  p.put_physical(kFirstSignal + 2, c);
+  return p.finish(alive_counter);
+}
+
+struct Three {
+  double a, b, c;
+  std::uint8_t alive_counter;
+};
+
+std::expected<Three, DecodeError> decode_three(MessageKind kind, const hal::CanFrame& f) {
+  const MessageInfo& info = message_info(kind);
+  const auto checked = check_frame(f, info);
+  if (!checked) {
+    return std::unexpected(checked.error());
+  }
+  const Unpacker u(info, checked->bits);
+  Three t{0.0, 0.0, 0.0, checked->alive_counter};
+  if (!u.physical(kFirstSignal + 0, t.a) || !u.physical(kFirstSignal + 1, t.b) ||
+      !u.physical(kFirstSignal + 2, t.c)) {
+    return std::unexpected(DecodeError::out_of_range);
+  }
+  return t;
+}
+}  // namespace
+
+hal::CanFrame encode(const TelemetryError& msg, std::uint8_t alive_counter) {
+  return encode_three<TelemetryError>(MessageKind::telemetry_error, msg.e1_m, msg.e2_m, msg.e3_rad,
+                                      alive_counter);
+}
+
+std::expected<Decoded<TelemetryError>, DecodeError> decode_telemetry_error(const hal::CanFrame& f) {
+  const auto t = decode_three(MessageKind::telemetry_error, f);
+  if (!t) {
+    return std::unexpected(t.error());
+  }
+  return Decoded<TelemetryError>{{t->a, t->b, t->c}, t->alive_counter};
+}
+
+hal::CanFrame encode(const TelemetryLyapunov& msg, std::uint8_t alive_counter) {
+  return encode_three<TelemetryLyapunov>(MessageKind::telemetry_lyapunov, msg.mu, msg.V, msg.G,
+                                         alive_counter);
+}
+
+std::expected<Decoded<TelemetryLyapunov>, DecodeError> decode_telemetry_lyapunov(
+    const hal::CanFrame& f) {
+  const auto t = decode_three(MessageKind::telemetry_lyapunov, f);
+  if (!t) {
+    return std::unexpected(t.error());
+  }
+  return Decoded<TelemetryLyapunov>{{t->a, t->b, t->c}, t->alive_counter};
+}
+
+hal::CanFrame encode(const SimGroundTruth& msg, std::uint8_t alive_counter) {
+  return encode_three<SimGroundTruth>(
+      MessageKind::sim_ground_truth, msg.x_m, msg.y_m,
+      normalize_angle(msg.theta_rad, detail::kSimGroundTruthSignals[kFirstSignal + 2].maximum),
+      alive_counter);
+}
+
+std::expected<Decoded<SimGroundTruth>, DecodeError> decode_sim_ground_truth(
+    const hal::CanFrame& f) {
+  const auto t = decode_three(MessageKind::sim_ground_truth, f);
+  if (!t) {
+    return std::unexpected(t.error());
+  }
+  return Decoded<SimGroundTruth>{{t->a, t->b, t->c}, t->alive_counter};
+}
+
+// --- decode_any, DecodeStats ------------------------------------------------------------------
+
+namespace {
+template <class Msg>
+std::expected<AnyMessage, AnyDecodeError> wrap(MessageKind kind,
+                                               const std::expected<Decoded<Msg>, DecodeError>& r) {
+  if (!r) {
+    return std::unexpected(AnyDecodeError{r.error(), true, kind});
+  }
+  return AnyMessage{kind, r->alive_counter, AnyMessageValue{r->msg}};
+}
+
+std::uint32_t saturating_increment(std::uint32_t value) {
+  return value == UINT32_MAX ? value : value + 1U;
+}
+}  // namespace
+
+std::expected<AnyMessage, AnyDecodeError> decode_any(const hal::CanFrame& frame) {
+  const MessageInfo* info = frame.extended ? nullptr : find_message(frame.id);
+  if (info == nullptr) {
+    const DecodeError error =
+        frame.extended || frame.rtr ? DecodeError::extended_or_rtr : DecodeError::unknown_id;
+    return std::unexpected(AnyDecodeError{error, false, MessageKind::wheel_odometry});
+  }
+  switch (info->kind) {
+    case MessageKind::wheel_odometry:
+      return wrap(info->kind, decode_wheel_odometry(frame));
+    case MessageKind::drive_status:
+      return wrap(info->kind, decode_drive_status(frame));
+    case MessageKind::drive_command:
+      return wrap(info->kind, decode_drive_command(frame));
+    case MessageKind::supervisor_command:
+      return wrap(info->kind, decode_supervisor_command(frame));
+    case MessageKind::controller_status:
+      return wrap(info->kind, decode_controller_status(frame));
+    case MessageKind::telemetry_error:
+      return wrap(info->kind, decode_telemetry_error(frame));
+    case MessageKind::telemetry_lyapunov:
+      return wrap(info->kind, decode_telemetry_lyapunov(frame));
+    case MessageKind::sim_ground_truth:
+      return wrap(info->kind, decode_sim_ground_truth(frame));
+  }
+  return std::unexpected(AnyDecodeError{DecodeError::unknown_id, false, info->kind});
+}
+
+hal::CanFrame encode_any(const AnyMessageValue& msg, std::uint8_t alive_counter) {
+  if (const auto* m = std::get_if<WheelOdometry>(&msg)) {
+    return encode(*m, alive_counter);
+  }
+  if (const auto* m = std::get_if<DriveStatus>(&msg)) {
+    return encode(*m, alive_counter);
+  }
+  if (const auto* m = std::get_if<DriveCommand>(&msg)) {
+    return encode(*m, alive_counter);
+  }
+  if (const auto* m = std::get_if<SupervisorCommand>(&msg)) {
+    return encode(*m, alive_counter);
+  }
+  if (const auto* m = std::get_if<ControllerStatus>(&msg)) {
+    return encode(*m, alive_counter);
+  }
+  if (const auto* m = std::get_if<TelemetryError>(&msg)) {
+    return encode(*m, alive_counter);
+  }
+  if (const auto* m = std::get_if<TelemetryLyapunov>(&msg)) {
+    return encode(*m, alive_counter);
+  }
+  return encode(std::get<SimGroundTruth>(msg), alive_counter);
+}
+
+std::expected<AnyMessage, AnyDecodeError> decode_any(const hal::CanFrame& frame,
+                                                     DecodeStats& stats) {
+  auto result = decode_any(frame);
+  stats.record(result);
+  return result;
+}
+
+void DecodeStats::record(const std::expected<AnyMessage, AnyDecodeError>& result) {
+  if (result) {
+    record_accepted(result->kind);
+  } else if (result.error().known_kind) {
+    record_rejected(result.error().kind, result.error().error);
+  } else {
+    record_rejected_unknown(result.error().error);
+  }
+}
+
+void DecodeStats::record_accepted(MessageKind kind) {
+  auto& count = accepted[static_cast<std::size_t>(kind)];
+  count = saturating_increment(count);
+}
+
+void DecodeStats::record_rejected(MessageKind kind, DecodeError error) {
+  auto& count = rejected[static_cast<std::size_t>(kind)][static_cast<std::size_t>(error)];
+  count = saturating_increment(count);
+}
+
+void DecodeStats::record_rejected_unknown(DecodeError error) {
+  auto& count = rejected[kMessageKindCount][static_cast<std::size_t>(error)];
+  count = saturating_increment(count);
+}
+
+std::uint32_t DecodeStats::rejected_total() const {
+  std::uint64_t total = 0;
+  for (const auto& row : rejected) {
+    for (const std::uint32_t count : row) {
+      total += count;
+    }
+  }
+  return total > UINT32_MAX ? UINT32_MAX : static_cast<std::uint32_t>(total);
+}
+
+std::uint32_t DecodeStats::rejected_count(MessageKind kind, DecodeError error) const {
+  return rejected[static_cast<std::size_t>(kind)][static_cast<std::size_t>(error)];
+}
+
+}  // namespace tclf::protocol

@@ -1,0 +1,137 @@
+#include "tclf/protocol/e2e.hpp"
+
+#include <cstdint>
+
+namespace tclf::protocol {
+
+namespace {
+void bump(std::uint32_t& count, std::uint32_t by = 1) {
+  count = count > UINT32_MAX - by ? UINT32_MAX : count + by;
+}
+void bump(std::uint8_t& count) {
+  if (count < UINT8_MAX) {
+    ++count;
+  }
+}
+}  // namespace
+
+E2EChecker::E2EChecker(E2EConfig config) : config_(config) {
+  if (config_.max_delta_counter < 1) {
+    config_.max_delta_counter = 1;
+  }
+  if (config_.max_delta_counter > 14) {
+    config_.max_delta_counter = 14;
+  }
+  if (config_.bad_to_fault < 1) {
+    config_.bad_to_fault = 1;
+  }
+  if (config_.good_to_clear < 1) {
+    config_.good_to_clear = 1;
+  }
+}
+
+void E2EChecker::reset() { *this = E2EChecker(config_); }
+
+void E2EChecker::on_good() {
+  consecutive_bad_ = 0;
+  bump(consecutive_good_);
+  if (consecutive_good_ >= config_.good_to_clear) {
+    faulted_ = false;
+  }
+}
+
+void E2EChecker::on_bad() {
+  consecutive_good_ = 0;
+  bump(consecutive_bad_);
+  if (consecutive_bad_ >= config_.bad_to_fault) {
+    faulted_ = true;
+  }
+}
+
+E2EStatus E2EChecker::check(std::uint8_t alive_counter, hal::TimeNs now_ns) {
+  if (alive_counter >= 15) {
+    // decode() never lets 15 through; a caller bug is still a bad frame, not a crash.
+    return report_bad_frame(now_ns);
+  }
+  // A frame older than the timeout is stale even if its counter fits.
+  if (synced_ && !timed_out_ && now_ns - last_usable_ns_ > config_.timeout_ns) {
+    timed_out_ = true;
+    bump(counters_.timeouts);
+    faulted_ = true;
+    consecutive_good_ = 0;
+  }
+
+  E2EStatus status = E2EStatus::ok;
+  if (synced_ && !timed_out_) {
+    const std::uint8_t delta = alive_counter_delta(alive_counter, last_counter_);
+    if (delta == 0) {
+      status = E2EStatus::repeated;
+    } else if (delta == 1) {
+      status = E2EStatus::ok;
+    } else if (delta <= config_.max_delta_counter) {
+      status = E2EStatus::ok_some_lost;
+      bump(counters_.lost_frames, delta - 1U);
+    } else {
+      status = E2EStatus::wrong_sequence;
+      bump(counters_.lost_frames, delta - 1U);
+    }
+  }
+  // First frame, or first after a timeout: nothing to compare with, accept and resynchronise.
+
+  switch (status) {
+    case E2EStatus::ok:
+      bump(counters_.ok);
+      break;
+    case E2EStatus::ok_some_lost:
+      bump(counters_.ok_some_lost);
+      break;
+    case E2EStatus::repeated:
+      bump(counters_.repeated);
+      break;
+    default:
+      bump(counters_.wrong_sequence);
+      break;
+  }
+
+  if (is_usable(status)) {
+    last_usable_ns_ = now_ns;
+    timed_out_ = false;
+    new_since_poll_ = true;
+    on_good();
+  } else {
+    on_bad();  // repeated data is not fresh: it does not refresh the timeout either
+  }
+  if (status != E2EStatus::repeated) {
+    last_counter_ = alive_counter;  // wrong_sequence resynchronises on the new counter
+    synced_ = true;
+  }
+  last_status_ = status;
+  return status;
+}
+
+E2EStatus E2EChecker::report_bad_frame(hal::TimeNs now_ns) {
+  static_cast<void>(now_ns);
+  bump(counters_.wrong_crc);
+  on_bad();
+  last_status_ = E2EStatus::wrong_crc;
+  return last_status_;
+}
+
+E2EStatus E2EChecker::poll_timeout(hal::TimeNs now_ns) {
+  if (timed_out_ || now_ns - last_usable_ns_ > config_.timeout_ns) {
+    if (!timed_out_) {
+      bump(counters_.timeouts);
+    }
+    timed_out_ = true;
+    faulted_ = true;
+    consecutive_good_ = 0;
+    new_since_poll_ = false;
+    last_status_ = E2EStatus::timeout;
+    return E2EStatus::timeout;
+  }
+  const bool fresh = new_since_poll_;
+  new_since_poll_ = false;
+  return fresh ? E2EStatus::ok : E2EStatus::no_new_data;
+}
+
+}  // namespace tclf::protocol

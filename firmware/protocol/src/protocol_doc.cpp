@@ -1,0 +1,124 @@
+#include "tclf/protocol/protocol_doc.hpp"
+
+#include <cstdio>
+#include <string>
+
+#include "tclf/protocol/messages.hpp"
+
+namespace tclf::protocol {
+
+namespace {
+
+// Shortest text that reads back as the same double ("%.10g" is enough for the table's values).
+std::string number(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.10g", value);
+  return buffer;
+}
+
+std::string integer(long long value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%lld", value);
+  return buffer;
+}
+
+std::string hex_id(std::uint32_t value, int digits) {
+  char buffer[16];
+  std::snprintf(buffer, sizeof buffer, "0x%0*X", digits, static_cast<unsigned>(value));
+  return buffer;
+}
+
+constexpr const char* kNodes[] = {"CONTROLLER", "DRIVE", "SUPERVISOR"};
+
+}  // namespace
+
+std::string generate_dbc() {
+  std::string out;
+  out += "VERSION \"tclf-protocol-1\"\n\n";
+  out += "NS_ :\n    NS_DESC_\n    CM_\n    BA_DEF_\n    BA_\n    VAL_\n    BA_DEF_DEF_\n\n";
+  out += "BS_:\n\n";
+  out += "BU_:";
+  for (const char* node : kNodes) {
+    out += std::string(" ") + node;
+  }
+  out += "\n\n";
+  for (const MessageInfo& m : kMessages) {
+    out += "BO_ " + integer(m.can_id) + " " + m.name + ": " + integer(kFrameDlc) + " " + m.sender +
+           "\n";
+    for (const SignalInfo& s : m.signals) {
+      out += std::string(" SG_ ") + s.name + " : " + integer(s.start_bit) + "|" +
+             integer(s.length) + "@1" + (s.is_signed ? "-" : "+") + " (" + number(s.scale) + "," +
+             number(s.offset) + ") [" + number(s.minimum) + "|" + number(s.maximum) + "] \"" +
+             s.unit + "\" " + m.receivers + "\n";
+    }
+    out += "\n";
+  }
+  out +=
+      "CM_ \"tclf CAN protocol, generated from firmware/protocol/include/tclf/protocol/"
+      "messages.hpp by tclf-protocol-doc --dbc. Do not edit. Every message: byte 0 = CRC-8 "
+      "SAE J1850 (poly 0x1D, init 0xFF, xorout 0xFF) over the Data ID (low byte, then high "
+      "byte) and bytes 1..7; low nibble of byte 1 = alive counter 0..14; unused bits are "
+      "0.\";\n";
+  for (const MessageInfo& m : kMessages) {
+    out += "CM_ BO_ " + integer(m.can_id) + " \"" + m.comment + "\";\n";
+    for (const SignalInfo& s : m.signals) {
+      out += "CM_ SG_ " + integer(m.can_id) + " " + s.name + " \"" + s.comment + "\";\n";
+    }
+  }
+  out += "BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;\n";
+  out += "BA_DEF_ BO_ \"E2EDataID\" INT 0 65535;\n";
+  out += "BA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n";
+  out += "BA_DEF_DEF_ \"E2EDataID\" 0;\n";
+  for (const MessageInfo& m : kMessages) {
+    out += "BA_ \"GenMsgCycleTime\" BO_ " + integer(m.can_id) + " " + integer(m.period_ms) + ";\n";
+    out += "BA_ \"E2EDataID\" BO_ " + integer(m.can_id) + " " + integer(m.data_id) + ";\n";
+  }
+  for (const MessageInfo& m : kMessages) {
+    for (const SignalInfo& s : m.signals) {
+      if (s.values.empty()) {
+        continue;
+      }
+      out += "VAL_ " + integer(m.can_id) + " " + s.name;
+      for (const ValueName& v : s.values) {
+        out += " " + integer(v.raw) + " \"" + v.name + "\"";
+      }
+      out += " ;\n";
+    }
+  }
+  return out;
+}
+
+std::string generate_markdown() {
+  std::string out;
+  out += "| Message | CAN ID | Data ID | DLC | Period | Sender | Receivers | Content |\n";
+  out += "|---|---|---|---|---|---|---|---|\n";
+  for (const MessageInfo& m : kMessages) {
+    out += std::string("| ") + m.name + " | " + hex_id(m.can_id, 3) + " | " + hex_id(m.data_id, 4) +
+           " | " + integer(kFrameDlc) + " | " +
+           (m.period_ms == 0 ? std::string("event") : integer(m.period_ms) + " ms") + " | " +
+           m.sender + " | " + m.receivers + " | " + m.comment + " |\n";
+  }
+  out +=
+      "\nEvery message: byte 0 = CRC-8 SAE J1850 (poly 0x1D, init 0xFF, xorout 0xFF) over the "
+      "Data ID (low byte, then high byte) and bytes 1..7; bits 8..11 = alive counter 0..14 "
+      "(wraps 14 -> 0, 15 invalid). Signals are little-endian (Intel); bits no signal covers "
+      "must be 0.\n";
+  for (const MessageInfo& m : kMessages) {
+    out += std::string("\n#### ") + m.name + " (" + hex_id(m.can_id, 3) + ")\n\n";
+    out += "| Signal | Bits | Type | Scale | Range | Unit | Values | Meaning |\n";
+    out += "|---|---|---|---|---|---|---|---|\n";
+    for (const SignalInfo& s : m.signals) {
+      std::string values;
+      for (const ValueName& v : s.values) {
+        values += (values.empty() ? "" : ", ") + integer(v.raw) + " = " + v.name;
+      }
+      out += std::string("| ") + s.name + " | " + integer(s.start_bit) + ".." +
+             integer(s.start_bit + s.length - 1) + " | " + (s.is_signed ? "s" : "u") +
+             integer(s.length) + " | " + number(s.scale) + " | " + number(s.minimum) + " .. " +
+             number(s.maximum) + " | " + s.unit + " | " + values + " | " + s.comment + " |\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace tclf::protocol

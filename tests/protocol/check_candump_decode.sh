@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Decodes the frames of `tclf-protocol-doc --sample-log` with tools/dbc/tclf_candump_decode.py
+# (a DBC reader independent of the C++ codec) and checks CRC and a few known values.
+# usage: check_candump_decode.sh <tclf-protocol-doc> <repo root>
+set -euo pipefail
+doc=$1
+top=$2
+out=$("$doc" --sample-log | /usr/bin/python3 "$top/tools/dbc/tclf_candump_decode.py" \
+        "$top/firmware/protocol/tclf.dbc" --strict)
+echo "$out"
+expect() {
+  grep -qF -- "$1" <<<"$out" || { echo "missing in decoded output: $1" >&2; exit 1; }
+}
+expect "WheelOdometry [ok] crc="
+expect "alive_counter=14 left_ticks=16777000 ticks right_ticks=4096 ticks"
+expect "drive_state=enabled fault_overcurrent=0 fault_overtemperature=0 fault_encoder=1"
+expect "enable=enable left_wheel_speed=1.234 rad/s right_wheel_speed=-12.6 rad/s"
+expect "action=select_trajectory trajectory_index=3"
+expect "controller_state=tracking"
+expect "fault_estop=1"
+expect "e2e_error_count=7 overrun_count=1 dropped_log_count=0 max_wakeup_latency=120 us max_compute=30 us"
+expect "e1=0.25 m e2=-1.5 m e3=0.1234 rad"
+expect "mu=0.5 V=19.52 G=-32"
+expect "x=3 m y=-2 m theta=1.0472 rad"
+[ "$(grep -c '\[ok\]' <<<"$out")" -eq 8 ] || { echo "not every frame decoded [ok]" >&2; exit 1; }

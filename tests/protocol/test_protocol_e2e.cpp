@@ -1,0 +1,226 @@
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "tclf/protocol/protocol.hpp"
+
+namespace tclf::protocol {
+namespace {
+
+constexpr hal::TimeNs kPeriod = 10'000'000;  // 100 Hz
+
+E2EConfig config(std::uint8_t max_delta, std::uint8_t n_bad, std::uint8_t m_good) {
+  E2EConfig c;
+  c.max_delta_counter = max_delta;
+  c.timeout_ns = 5 * kPeriod;
+  c.bad_to_fault = n_bad;
+  c.good_to_clear = m_good;
+  return c;
+}
+
+TEST(AliveCounter, CountsZeroToFourteenAndWrapsNeverFifteen) {
+  AliveCounter counter;
+  std::vector<std::uint8_t> seen;
+  for (int i = 0; i < 31; ++i) {
+    seen.push_back(counter.next());
+  }
+  for (int i = 0; i < 31; ++i) {
+    EXPECT_EQ(seen[i], i % 15);
+  }
+  EXPECT_EQ(seen[14], 14);
+  EXPECT_EQ(seen[15], 0);  // 14 -> 0
+}
+
+TEST(E2EConfigForPeriod, TimeoutIsPeriodsTimesPeriod) {
+  EXPECT_EQ(e2e_config_for_period(10).timeout_ns, 50'000'000);
+  EXPECT_EQ(e2e_config_for_period(20, 3).timeout_ns, 60'000'000);
+  E2EChecker event(e2e_config_for_period(0));  // SupervisorCommand: no cadence, no timeout
+  EXPECT_EQ(event.check(0, 1), E2EStatus::ok);
+  EXPECT_NE(event.poll_timeout(1'000'000'000'000), E2EStatus::timeout);
+}
+
+TEST(AliveCounterDelta, IsModFifteen) {
+  EXPECT_EQ(alive_counter_delta(1, 0), 1);
+  EXPECT_EQ(alive_counter_delta(0, 14), 1);  // the wrap is one step
+  EXPECT_EQ(alive_counter_delta(1, 14), 2);
+  EXPECT_EQ(alive_counter_delta(14, 0), 14);
+  EXPECT_EQ(alive_counter_delta(5, 5), 0);
+}
+
+class E2ECheckerTest : public ::testing::Test {
+ protected:
+  // Feeds counters one period apart, starting at now_.
+  E2EStatus feed(E2EChecker& c, std::uint8_t counter) {
+    now_ += kPeriod;
+    return c.check(counter, now_);
+  }
+  hal::TimeNs now_ = 1'000'000'000;
+};
+
+TEST_F(E2ECheckerTest, StartsFaultedAndClearsAfterMGoodFrames) {
+  E2EChecker c(config(2, 3, 4));
+  EXPECT_TRUE(c.is_faulted());
+  EXPECT_EQ(c.poll_timeout(now_), E2EStatus::timeout);  // nothing received yet
+  EXPECT_EQ(feed(c, 7), E2EStatus::ok);                 // first frame: any counter
+  EXPECT_TRUE(c.is_faulted());
+  EXPECT_EQ(feed(c, 8), E2EStatus::ok);
+  EXPECT_EQ(feed(c, 9), E2EStatus::ok);
+  EXPECT_TRUE(c.is_faulted());
+  EXPECT_EQ(feed(c, 10), E2EStatus::ok);
+  EXPECT_FALSE(c.is_faulted());
+  EXPECT_EQ(c.consecutive_good(), 4);
+}
+
+TEST_F(E2ECheckerTest, CounterWrapFourteenToZeroIsOk) {
+  E2EChecker c(config(1, 3, 1));
+  AliveCounter sender;
+  for (int i = 0; i < 60; ++i) {  // four full wraps
+    const std::uint8_t counter = sender.next();
+    const E2EStatus status = feed(c, counter);
+    EXPECT_EQ(status, E2EStatus::ok) << "counter " << int{counter};
+  }
+  EXPECT_FALSE(c.is_faulted());
+  EXPECT_EQ(c.counters().ok, 60U);
+  EXPECT_EQ(c.counters().lost_frames, 0U);
+  // Explicitly: 13, 14, 0, 1.
+  E2EChecker d(config(1, 3, 1));
+  EXPECT_EQ(feed(d, 13), E2EStatus::ok);
+  EXPECT_EQ(feed(d, 14), E2EStatus::ok);
+  EXPECT_EQ(feed(d, 0), E2EStatus::ok);
+  EXPECT_EQ(feed(d, 1), E2EStatus::ok);
+}
+
+TEST_F(E2ECheckerTest, LostFramesAcrossTheWrap) {
+  E2EChecker c(config(3, 3, 1));
+  EXPECT_EQ(feed(c, 13), E2EStatus::ok);
+  EXPECT_EQ(feed(c, 1), E2EStatus::ok_some_lost);  // 14 and 0 lost: delta 3
+  EXPECT_EQ(c.counters().lost_frames, 2U);
+  EXPECT_EQ(feed(c, 2), E2EStatus::ok);
+  EXPECT_EQ(feed(c, 14), E2EStatus::wrong_sequence);  // delta 12 > 3
+  EXPECT_EQ(feed(c, 0), E2EStatus::ok);               // resynchronised on 14
+  EXPECT_EQ(feed(c, 12), E2EStatus::wrong_sequence);  // delta 12: not "3 back" either
+  EXPECT_EQ(feed(c, 0), E2EStatus::ok_some_lost);     // 12 -> 0 is delta 3 across the wrap
+}
+
+TEST_F(E2ECheckerTest, MaxDeltaOneMeansAnyLossIsWrongSequence) {
+  E2EChecker c(config(1, 3, 1));
+  EXPECT_EQ(feed(c, 14), E2EStatus::ok);
+  EXPECT_EQ(feed(c, 1), E2EStatus::wrong_sequence);
+}
+
+TEST_F(E2ECheckerTest, RepeatedFramesAreBadAndDoNotRefreshTheTimeout) {
+  E2EChecker c(config(2, 3, 1));
+  EXPECT_EQ(feed(c, 4), E2EStatus::ok);
+  EXPECT_FALSE(c.is_faulted());
+  EXPECT_EQ(feed(c, 4), E2EStatus::repeated);
+  EXPECT_EQ(feed(c, 4), E2EStatus::repeated);
+  EXPECT_FALSE(c.is_faulted());
+  EXPECT_EQ(c.consecutive_bad(), 2);
+  EXPECT_EQ(feed(c, 4), E2EStatus::repeated);
+  EXPECT_TRUE(c.is_faulted());  // N = 3 in a row
+  // A stuck sender repeating one frame times out: repeats are not fresh data.
+  feed(c, 4);
+  feed(c, 4);
+  EXPECT_EQ(c.poll_timeout(now_ + kPeriod), E2EStatus::timeout);
+}
+
+TEST_F(E2ECheckerTest, HysteresisNBadInARowThenMGood) {
+  E2EChecker c(config(2, 3, 2));
+  feed(c, 0);
+  feed(c, 1);
+  ASSERT_FALSE(c.is_faulted());
+  // Bad, good, bad, good...: never N in a row, never faulted.
+  for (std::uint8_t k = 2; k < 12; k += 2) {
+    EXPECT_EQ(c.report_bad_frame(now_), E2EStatus::wrong_crc);
+    EXPECT_TRUE(is_usable(feed(c, k)));
+    EXPECT_FALSE(c.is_faulted());
+  }
+  c.report_bad_frame(now_);
+  c.report_bad_frame(now_);
+  EXPECT_FALSE(c.is_faulted());
+  c.report_bad_frame(now_);
+  EXPECT_TRUE(c.is_faulted());
+  EXPECT_EQ(c.consecutive_bad(), 3);
+  EXPECT_EQ(feed(c, 11), E2EStatus::ok);
+  EXPECT_TRUE(c.is_faulted());  // one good frame is not enough
+  EXPECT_EQ(feed(c, 12), E2EStatus::ok);
+  EXPECT_FALSE(c.is_faulted());
+  EXPECT_EQ(c.counters().wrong_crc, 8U);
+}
+
+TEST_F(E2ECheckerTest, TimeoutAndNoNewData) {
+  E2EChecker c(config(2, 3, 1));
+  feed(c, 0);
+  EXPECT_EQ(c.poll_timeout(now_), E2EStatus::ok);  // one fresh frame since last poll
+  EXPECT_EQ(c.poll_timeout(now_ + 1), E2EStatus::no_new_data);
+  EXPECT_EQ(c.poll_timeout(now_ + 5 * kPeriod), E2EStatus::no_new_data);  // at the bound
+  EXPECT_FALSE(c.is_faulted());
+  EXPECT_EQ(c.poll_timeout(now_ + 5 * kPeriod + 1), E2EStatus::timeout);
+  EXPECT_TRUE(c.is_faulted());
+  EXPECT_EQ(c.counters().timeouts, 1U);
+  EXPECT_EQ(c.poll_timeout(now_ + 6 * kPeriod), E2EStatus::timeout);
+  EXPECT_EQ(c.counters().timeouts, 1U);  // counted once per outage
+  // After a timeout any counter resynchronises (frames were lost for an unknown time).
+  now_ += 6 * kPeriod;
+  EXPECT_EQ(feed(c, 9), E2EStatus::ok);
+  EXPECT_FALSE(c.is_faulted());  // M = 1
+  EXPECT_EQ(feed(c, 10), E2EStatus::ok);
+}
+
+TEST_F(E2ECheckerTest, LateFrameWithoutPollStillCountsAsTimeout) {
+  E2EChecker c(config(2, 3, 2));
+  feed(c, 0);
+  feed(c, 1);
+  ASSERT_FALSE(c.is_faulted());
+  now_ += 10 * kPeriod;  // no poll in between
+  EXPECT_EQ(feed(c, 2), E2EStatus::ok);
+  EXPECT_TRUE(c.is_faulted());  // the outage faulted it; M = 2 good frames to clear
+  EXPECT_EQ(c.counters().timeouts, 1U);
+  EXPECT_EQ(feed(c, 3), E2EStatus::ok);
+  EXPECT_FALSE(c.is_faulted());
+}
+
+TEST_F(E2ECheckerTest, CounterFifteenPassedByMistakeIsBad) {
+  E2EChecker c(config(2, 1, 1));
+  feed(c, 0);
+  EXPECT_EQ(c.check(15, now_ + kPeriod), E2EStatus::wrong_crc);
+  EXPECT_TRUE(c.is_faulted());
+}
+
+TEST_F(E2ECheckerTest, ResetStartsOver) {
+  E2EChecker c(config(2, 3, 1));
+  feed(c, 0);
+  ASSERT_FALSE(c.is_faulted());
+  c.reset();
+  EXPECT_TRUE(c.is_faulted());
+  EXPECT_EQ(c.counters().ok, 0U);
+  EXPECT_EQ(feed(c, 6), E2EStatus::ok);
+}
+
+TEST_F(E2ECheckerTest, WithTheCodec) {
+  // Sender and receiver through real frames, dropping every 7th, corrupting one.
+  E2EChecker c(config(2, 3, 2));
+  AliveCounter sender;
+  int usable = 0;
+  for (int i = 0; i < 100; ++i) {
+    hal::CanFrame f = encode(WheelOdometry{static_cast<std::uint32_t>(82 * i), 0}, sender.next());
+    now_ += kPeriod;
+    if (i % 7 == 6) {
+      continue;  // lost on the bus
+    }
+    if (i == 50) {
+      f.data[5] ^= 0x10;
+    }
+    const auto d = decode_wheel_odometry(f);
+    const E2EStatus s = d ? c.check(d->alive_counter, now_) : c.report_bad_frame(now_);
+    usable += is_usable(s) ? 1 : 0;
+    EXPECT_NE(s, E2EStatus::wrong_sequence);
+  }
+  EXPECT_FALSE(c.is_faulted());
+  EXPECT_EQ(usable, 100 - 14 - 1);
+  EXPECT_EQ(c.counters().wrong_crc, 1U);
+}
+
+}  // namespace
+}  // namespace tclf::protocol
