@@ -20,6 +20,9 @@ function(tclf_add_test_flags target)
   target_compile_options(${target} PRIVATE ${TCLF_WARNINGS} -Wno-null-dereference)
 endfunction()
 
+if(CMAKE_CROSSCOMPILING AND TCLF_BUILD_TESTS)
+  include(CrossGTest)  # GoogleTest built for the target from /usr/src/googletest
+endif()
 find_package(GTest QUIET)
 include(GoogleTest)
 
@@ -35,18 +38,28 @@ function(tclf_add_gtest source)
     set(arg_TIMEOUT 300)
   endif()
   set(props TIMEOUT ${arg_TIMEOUT})
-  if(arg_LABELS)
-    list(APPEND props LABELS "${arg_LABELS}")
+  if("vcan" IN_LIST arg_LABELS)
+    # A vcan0 test that skips (no vcan0) is reported as skipped, and tools/ci/vcan.sh fails on it.
+    list(APPEND props SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   endif()
   # One CTest test per binary keeps the run cheap under qemu and inside user-mode Linux.
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES ${props})
+  if(arg_LABELS)
+    # Set apart: a list value inside ${props} would be flattened into extra arguments.
+    set_tests_properties(${name} PROPERTIES LABELS "${arg_LABELS}")
+  endif()
 endfunction()
 
 # add_subdirectory for each listed child that has a CMakeLists.txt (lets modules arrive one by one).
+# Folders listed in TCLF_SKIP_SUBDIRECTORIES (paths from the repo root, e.g. tools/bench) are left
+# out: the cross presets use it for host-only tools.
 macro(tclf_add_subdirectories)
   foreach(child ${ARGN})
-    if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt")
+    file(RELATIVE_PATH _tclf_child_path "${tclf_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/${child}")
+    if(_tclf_child_path IN_LIST TCLF_SKIP_SUBDIRECTORIES)
+      message(STATUS "tclf: ${_tclf_child_path}/ left out (TCLF_SKIP_SUBDIRECTORIES)")
+    elseif(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt")
       add_subdirectory(${child})
     endif()
   endforeach()

@@ -57,6 +57,17 @@ struct CanFilter {
   bool extended = false;
 };
 
+// True when frame passes filter (CAN_RAW_FILTER semantics; standard and extended kept apart).
+[[nodiscard]] constexpr bool filter_accepts(const CanFilter& filter, const CanFrame& frame) {
+  return filter.extended == frame.extended && (frame.id & filter.mask) == (filter.id & filter.mask);
+}
+
+// True for a frame a classic CAN controller can send: DLC 0..8, 11-bit or 29-bit identifier.
+[[nodiscard]] constexpr bool is_valid_classic_frame(const CanFrame& frame) {
+  const std::uint32_t id_limit = frame.extended ? 0x1FFF'FFFFU : 0x7FFU;
+  return frame.dlc <= 8 && frame.id <= id_limit;
+}
+
 class CanBus {
  public:
   virtual ~CanBus() = default;

@@ -1,0 +1,45 @@
+#include "tclf/hal/monotonic_clock.hpp"
+
+#include <cerrno>
+#include <ctime>
+
+namespace tclf::hal {
+namespace {
+
+constexpr TimeNs kNsPerSecond = 1'000'000'000;
+
+TimeNs to_ns(const timespec& ts) {
+  return static_cast<TimeNs>(ts.tv_sec) * kNsPerSecond + static_cast<TimeNs>(ts.tv_nsec);
+}
+
+timespec to_timespec(TimeNs t_ns) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(t_ns / kNsPerSecond);
+  ts.tv_nsec = static_cast<long>(t_ns % kNsPerSecond);
+  return ts;
+}
+
+}  // namespace
+
+TimeNs monotonic_now_ns() {
+  timespec ts{};
+  // CLOCK_MONOTONIC cannot fail with a valid pointer; a zero time is the safe fallback.
+  if (clock_gettime(CLOCK_MONOTONIC, &ts) != 0) {
+    return 0;
+  }
+  return to_ns(ts);
+}
+
+TimeNs MonotonicClock::now_ns() const { return monotonic_now_ns(); }
+
+void MonotonicClock::sleep_until_ns(TimeNs deadline_ns) {
+  if (deadline_ns <= 0) {
+    return;
+  }
+  const timespec deadline = to_timespec(deadline_ns);
+  // TIMER_ABSTIME: a retry after EINTR sleeps to the same deadline, so no drift accumulates.
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {
+  }
+}
+
+}  // namespace tclf::hal

@@ -1,0 +1,105 @@
+#pragma once
+// Linux SocketCAN backend (CAN_RAW), modelled on can-utils candump/cansend: non-blocking socket
+// bound to one interface, CAN_RAW_FILTER from the config, every error class enabled with
+// CAN_RAW_ERR_FILTER and decoded into BusState, SO_TIMESTAMPNS receive times converted to
+// CLOCK_MONOTONIC, SO_RXQ_OVFL drop counts from recvmsg's control messages, ppoll() for a
+// receive timeout with EINTR retried, every read length checked against CAN_MTU.
+//
+// Faults it survives:
+//  - TX queue full (ENOBUFS/EAGAIN): counted in tx_queue_full, returns would_block at once (never
+//    spins); frames of the configured cyclic IDs are held latest-wins and retried on the next
+//    send()/service().
+//  - Interface down or deleted (ENETDOWN/ENODEV/ENXIO): bus_state becomes down; service(now)
+//    closes the socket and reopens + rebinds it, with exponential backoff between attempts
+//    (reopen_backoff_min_ns doubling up to reopen_backoff_max_ns), as soon as the interface
+//    exists and is up again; reopen_count counts the successes.
+//  - Bus-off / error-passive / error-warning: reported in stats().bus_state from error frames.
+// No allocation after open(); nothing throws. Not thread-safe: one thread uses one bus.
+#include <net/if.h>
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <expected>
+#include <string_view>
+
+#include "tclf/hal/can_bus.hpp"
+#include "tclf/hal/socketcan_frames.hpp"
+
+namespace tclf::hal {
+
+inline constexpr std::size_t kSocketCanMaxFilters = 16;
+
+struct SocketCanConfig {
+  std::array<char, IFNAMSIZ> interface_name{};  // e.g. "can0", "vcan0"; set with set_interface()
+  std::array<CanFilter, kSocketCanMaxFilters> filters{};
+  std::size_t filter_count = 0;  // 0: receive every frame
+  std::array<CyclicId, kMaxCyclicIds> cyclic_ids{};
+  std::size_t cyclic_id_count = 0;
+  bool receive_own_messages = false;             // CAN_RAW_RECV_OWN_MSGS
+  int receive_buffer_bytes = 0;                  // SO_RCVBUF; 0: kernel default
+  int send_buffer_bytes = 0;                     // SO_SNDBUF; 0: kernel default
+  TimeNs reopen_backoff_min_ns = 10'000'000;     // 10 ms
+  TimeNs reopen_backoff_max_ns = 1'000'000'000;  // 1 s
+
+  // false when the name is empty or longer than IFNAMSIZ - 1.
+  bool set_interface(std::string_view name);
+  // false when the table is full.
+  bool add_filter(const CanFilter& filter);
+  bool add_cyclic_id(const CyclicId& cyclic_id);
+};
+
+// Why open() failed: the errno and static message, and a line for a person, e.g.
+// "bind to vcan0 failed: No such device (ENODEV) - is the interface up? ip link show vcan0".
+struct SocketCanError {
+  IoResult result{};
+  std::array<char, 224> text{};
+  [[nodiscard]] std::string_view message() const { return {text.data()}; }
+};
+
+class SocketCanBus final : public CanBus {
+ public:
+  // Opens and binds the socket. A missing interface is an error (a wrong name in the config is
+  // likelier than a late interface); an interface that exists but is down is not: the bus starts
+  // in BusState::down and service() brings it up when the link comes up.
+  [[nodiscard]] static std::expected<SocketCanBus, SocketCanError> open(
+      const SocketCanConfig& config);
+
+  SocketCanBus(SocketCanBus&& other) noexcept;
+  SocketCanBus& operator=(SocketCanBus&& other) noexcept;
+  SocketCanBus(const SocketCanBus&) = delete;
+  SocketCanBus& operator=(const SocketCanBus&) = delete;
+  ~SocketCanBus() override;
+
+  IoResult send(const CanFrame& frame) override;
+  // Error frames are consumed here (counted, decoded into bus_state), never returned; rejected
+  // reads are counted and skipped.
+  IoResult receive(CanFrame& frame, TimeNs timeout_ns) override;
+  // Retries held cyclic frames; when down, reopens with backoff. now_ns: the caller's monotonic
+  // time, used only for the backoff schedule.
+  void service(TimeNs now_ns) override;
+  [[nodiscard]] const CanStats& stats() const override { return stats_; }
+
+  [[nodiscard]] const LatestWinsSlots& cyclic_slots() const { return slots_; }
+  [[nodiscard]] int native_handle() const { return fd_; }
+
+ private:
+  explicit SocketCanBus(const SocketCanConfig& config);
+
+  // Socket, options, bind. On failure fills error (if non-null) and leaves fd_ closed.
+  IoResult open_socket(SocketCanError* error);
+  void close_socket();
+  void enter_down();
+  [[nodiscard]] bool interface_is_up() const;
+  IoStatus write_frame(const CanFrame& frame, IoResult& result);
+
+  SocketCanConfig config_{};
+  int fd_ = -1;
+  CanStats stats_{};
+  LatestWinsSlots slots_{};
+  std::uint32_t last_rxq_ovfl_ = 0;  // SO_RXQ_OVFL is the socket's running drop count
+  TimeNs reopen_backoff_ns_ = 0;
+  TimeNs next_reopen_ns_ = 0;  // 0: try at the next service()
+};
+
+}  // namespace tclf::hal

@@ -1,0 +1,10 @@
+# HAL tests. test_socketcan_vcan needs a real vcan0 (CTest label vcan): run it with
+# tools/with-vcan, as tools/ci/vcan.sh does; without vcan0 it skips, and the CI script fails.
+tclf_add_gtest(test_clock.cpp LINKLIBS tclf_hal_clock)
+tclf_add_gtest(test_virtual_can.cpp LINKLIBS tclf_hal_virtual)
+tclf_add_gtest(test_socketcan_frames.cpp LINKLIBS tclf_hal_socketcan)
+tclf_add_gtest(test_socketcan_vcan.cpp LINKLIBS tclf_hal_socketcan LABELS vcan)
+
+# No allocation after construction, counted by this test's own operator new (do not also link
+# tests/support's tclf_test_alloc_counter: two replacements of operator new would clash).
+tclf_add_gtest(test_virtual_can_alloc.cpp LINKLIBS tclf_hal_virtual)

@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# CI stage: every CTest test labelled vcan, in one user-mode-Linux boot (tools/with-vcan), against
+# the native build in build/ci (preset ci). Run from the repo root (tools/test.sh does).
+# Fails when a test fails, when any vcan test was skipped (e.g. it found no vcan0), or when no
+# vcan test ran at all.
+#   TCLF_VCAN_BUILD_DIR  build tree to test (default build/ci)
+#   TCLF_VCAN_WRAPPER    what runs ctest (default tools/with-vcan); "env" runs it on the host, which
+#                        shows the skip check at work where the host has no vcan0
+set -euo pipefail
+top=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+cd "$top"
+# shellcheck source=tools/lib/deps.sh
+source tools/lib/deps.sh
+tclf_ensure_packages user-mode-linux kmod iproute2 can-utils
+
+build=${TCLF_VCAN_BUILD_DIR:-build/ci}
+if [ ! -f "$build/CTestTestfile.cmake" ]; then
+  echo "tclf vcan: no CTest tree in $build: build it first (cmake --preset ci && cmake --build --preset ci)" >&2
+  exit 1
+fi
+
+expected=$(ctest --test-dir "$build" -L vcan -N | sed -n 's/^Total Tests: *\([0-9]*\).*/\1/p')
+if [ -z "$expected" ] || [ "$expected" -eq 0 ]; then
+  echo "tclf vcan: FAIL: no test carries the CTest label vcan in $build" >&2
+  exit 1
+fi
+echo "tclf vcan: $expected vcan test(s) in $build"
+
+junit="$build/vcan-junit.xml"
+rm -f "$junit"
+set +e
+# One boot for all of them; -j1: the tests take vcan0 down and up, they must not overlap.
+${TCLF_VCAN_WRAPPER:-tools/with-vcan} ctest --test-dir "$build" -L vcan --output-on-failure --output-junit "$PWD/$junit"
+rc=$?
+set -e
+
+if [ ! -s "$junit" ]; then
+  echo "tclf vcan: FAIL: ctest wrote no report ($junit); with-vcan exit status $rc" >&2
+  exit 1
+fi
+# CTest's JUnit report: one <testcase> per test; status="run" passed or failed (<failure>),
+# a SKIP_REGULAR_EXPRESSION match or a skip return code gives status="notrun" / <skipped>.
+ran=$(grep -c '<testcase ' "$junit" || true)
+skipped=$(grep -Ec '<testcase [^>]*status="(notrun|disabled)"' "$junit" || true)
+[ "$skipped" -eq 0 ] && skipped=$(grep -c '<skipped' "$junit" || true)
+failed=$(grep -c '<failure' "$junit" || true)
+echo "tclf vcan: $ran ran, $failed failed, $skipped skipped (report: $junit)"
+if [ "$ran" -eq 0 ]; then
+  echo "tclf vcan: FAIL: no vcan test ran" >&2
+  exit 1
+fi
+if [ "$ran" -ne "$expected" ]; then
+  echo "tclf vcan: FAIL: $expected vcan tests exist but $ran ran" >&2
+  exit 1
+fi
+if [ "$skipped" -ne 0 ]; then
+  echo "tclf vcan: FAIL: vcan tests were skipped (no vcan0 where they ran?):" >&2
+  grep -B1 -E '<skipped|status="notrun"' "$junit" | grep -o 'name="[^"]*"' | sort -u >&2 || true
+  exit 1
+fi
+if [ "$rc" -ne 0 ] || [ "$failed" -ne 0 ]; then
+  echo "tclf vcan: FAIL: ctest exit status $rc, $failed failed" >&2
+  exit 1
+fi
+echo "tclf vcan: all $ran vcan test(s) passed with a real vcan0"
