@@ -1,0 +1,110 @@
+#pragma once
+// Intersection of several convex constraints as one smooth strictly convex constraint: the
+// log-sum-exp smooth maximum
+//   G(x,u) = (1/κ) log Σ_i exp(κ G_i(x,u))   >=   max_i G_i(x,u),
+// so {G <= 0} lies inside every member set (an inner approximation). It is C¹ and strictly
+// convex when the members are (log-sum-exp is convex and increasing in every argument).
+//
+// Conservatism: G <= max_i G_i + log(k)/κ for k members, with equality only where all members
+// are equally active. So the approximation loses at most log(k)/κ in G units, and only near the
+// "corners" where several limits are active together; where one member dominates it is exact
+// up to exp(−κ·gap). Members must therefore be normalised alike — each G_i in units of
+// "fraction of its limit − 1" (all constraints in this folder are) — or κ means different margins
+// for different members. (H2) needs max_i G_i(x, 0) < −log(k)/κ: choose κ large enough, e.g.
+// κ >= 20 loses at most 3.5 % of a limit for two members.
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <expected>
+#include <limits>
+#include <tuple>
+#include <utility>
+
+#include "tclf/core/constraints/constraint.hpp"
+#include "tclf/core/error.hpp"
+#include "tclf/core/types.hpp"
+
+namespace tclf {
+
+template <ConvexConstraint First, ConvexConstraint... Rest>
+struct Intersection {
+  static constexpr int N = First::N;
+  static constexpr int M = First::M;
+  static_assert(((Rest::N == N && Rest::M == M) && ...), "members must share N and M");
+  static constexpr std::size_t count = 1 + sizeof...(Rest);
+
+  double kappa = 20.0;
+  std::tuple<First, Rest...> members;
+
+  Intersection(double kappa_in, First first, Rest... rest)
+      : kappa(kappa_in), members(first, rest...) {}
+
+  [[nodiscard]] static std::expected<Intersection, Error> make(double kappa_in, First first,
+                                                               Rest... rest) {
+    if (!(kappa_in > 0.0) || !std::isfinite(kappa_in)) {
+      return std::unexpected(Error::make(
+          ErrorCode::invalid_argument,
+          "intersection: kappa = %g, need a finite kappa > 0 (the margin is log(k)/kappa)",
+          kappa_in));
+    }
+    return Intersection(kappa_in, first, rest...);
+  }
+
+  // Largest possible gap between G and max_i G_i.
+  [[nodiscard]] double max_conservatism() const {
+    return std::log(static_cast<double>(count)) / kappa;
+  }
+
+  [[nodiscard]] double G(const Vec<N>& x, const Vec<M>& u) const {
+    const auto values = member_values(x, u);
+    double top = -std::numeric_limits<double>::infinity();
+    for (double value : values) {
+      if (std::isnan(value)) {
+        return value;
+      }
+      top = value > top ? value : top;
+    }
+    if (!std::isfinite(top)) {
+      return top;
+    }
+    double sum = 0.0;
+    for (double value : values) {
+      sum += std::exp(kappa * (value - top));
+    }
+    return top + std::log(sum) / kappa;  // shifted by the max: no overflow
+  }
+
+  // ∂G/∂u = Σ_i w_i ∂G_i/∂u, w = softmax(κ G_i).
+  [[nodiscard]] Vec<M> grad_u(const Vec<N>& x, const Vec<M>& u) const {
+    const auto values = member_values(x, u);
+    double top = -std::numeric_limits<double>::infinity();
+    for (double value : values) {
+      top = value > top ? value : top;
+    }
+    std::array<double, count> weights{};
+    double sum = 0.0;
+    for (std::size_t i = 0; i < count; ++i) {
+      weights[i] = std::exp(kappa * (values[i] - top));
+      sum += weights[i];
+    }
+    Vec<M> grad = Vec<M>::Zero();
+    std::apply(
+        [&](const auto&... member) {
+          std::size_t i = 0;
+          ((grad += (weights[i++] / sum) * member.grad_u(x, u)), ...);
+        },
+        members);
+    return grad;
+  }
+
+ private:
+  [[nodiscard]] std::array<double, count> member_values(const Vec<N>& x, const Vec<M>& u) const {
+    return std::apply(
+        [&](const auto&... member) {
+          return std::array<double, count>{static_cast<double>(member.G(x, u))...};
+        },
+        members);
+  }
+};
+
+}  // namespace tclf
