@@ -5,6 +5,5 @@ tclf_add_gtest(test_virtual_can.cpp LINKLIBS tclf_hal_virtual)
 tclf_add_gtest(test_socketcan_frames.cpp LINKLIBS tclf_hal_socketcan)
 tclf_add_gtest(test_socketcan_vcan.cpp LINKLIBS tclf_hal_socketcan LABELS vcan)
 
-# No allocation after construction, counted by this test's own operator new (do not also link
-# tests/support's tclf_test_alloc_counter: two replacements of operator new would clash).
-tclf_add_gtest(test_virtual_can_alloc.cpp LINKLIBS tclf_hal_virtual)
+# No allocation after construction, counted by tests/support's allocation counter.
+tclf_add_gtest(test_virtual_can_alloc.cpp LINKLIBS tclf_hal_virtual tclf_test_alloc_counter)

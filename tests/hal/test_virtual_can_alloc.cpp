@@ -1,32 +1,10 @@
 // No heap allocation after construction: a full send/receive/fault/hook cycle on the virtual bus
-// must not call operator new.
+// must not allocate (tests/support counts new and malloc).
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "alloc_counter.hpp"
 #include "tclf/hal/simulated_clock.hpp"
 #include "tclf/hal/virtual_can.hpp"
-
-namespace {
-std::atomic<std::size_t> g_allocations{0};
-}  // namespace
-
-// This binary's own counting allocator (tests/support's shared one did not exist when this was
-// written; do not link both: they would both replace operator new).
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) {
-    return p;
-  }
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace tclf::hal {
 namespace {
@@ -43,7 +21,7 @@ TEST(VirtualCanAlloc, NoHeapAfterConstruction) {
   auto b = bus.attach();
   ASSERT_TRUE(a.has_value() && b.has_value());
 
-  const std::size_t before = g_allocations.load();
+  const tclf::test::AllocationCounter allocations;
   CanFrame frame;
   frame.id = 0x123;
   frame.dlc = 8;
@@ -64,8 +42,7 @@ TEST(VirtualCanAlloc, NoHeapAfterConstruction) {
     (*b)->service(clock.now_ns());
     clock.advance_ns(500'000);
   }
-  const std::size_t after = g_allocations.load();
-  EXPECT_EQ(after - before, 0U);
+  EXPECT_EQ(allocations.count(), 0U);
   EXPECT_GT(received, 0U);
 }
 

@@ -20,4 +20,5 @@ tclf_ensure_packages() {
 
 # Packages for building and running the native tests.
 TCLF_BUILD_PACKAGES=(cmake g++ make libeigen3-dev libtomlplusplus-dev libboost-dev libgtest-dev
-                     libgmock-dev googletest libbenchmark-dev python3 python3-numpy python3-matplotlib)
+                     libgmock-dev googletest libbenchmark-dev coinor-libipopt-dev pkg-config
+                     python3 python3-numpy python3-matplotlib)
