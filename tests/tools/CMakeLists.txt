@@ -1,0 +1,26 @@
+# The paper's Sec. 6.4 claims, checked on the in-process reproduction of Sec. 6.3.
+if(TARGET tclf_paper_sim)
+  tclf_add_gtest(test_paper_claims.cpp LINKLIBS tclf::paper_sim LABELS tools)
+endif()
+
+# End to end: the program writes metrics.json and the CSVs, and the plot script turns them into
+# the two figures (native builds with Debian's python3 + numpy + matplotlib only).
+if(TARGET tclf-reproduce-paper AND NOT CMAKE_CROSSCOMPILING AND EXISTS /usr/bin/python3)
+  set(paper_out ${CMAKE_CURRENT_BINARY_DIR}/paper_figures_smoke)
+  add_test(NAME paper_figures_smoke
+           COMMAND /bin/sh -c "rm -rf '${paper_out}' && '$<TARGET_FILE:tclf-reproduce-paper>' --out '${paper_out}' && /usr/bin/python3 '${PROJECT_SOURCE_DIR}/tools/plots/paper_figures.py' '${paper_out}' && test -s '${paper_out}/fig2_proposed.png' && test -s '${paper_out}/fig3_comparison.png' && test -s '${paper_out}/metrics.json'")
+  set_tests_properties(paper_figures_smoke PROPERTIES LABELS tools TIMEOUT 300)
+endif()
+
+# bench and region: smoke tests that the benchmark comparison and the region estimate run briefly
+# and write what they promise (the benchmarks themselves are not tests).
+if(TARGET tclf-bench-compare)
+  tclf_add_gtest(test_bench_smoke.cpp LINKLIBS tclf_bench_scenarios tclf_nmpc LABELS tools)
+  target_compile_definitions(test_bench_smoke
+                             PRIVATE TCLF_BENCH_COMPARE_EXE="$<TARGET_FILE:tclf-bench-compare>")
+endif()
+if(TARGET tclf-estimate-region)
+  tclf_add_gtest(test_region.cpp LINKLIBS tclf_region tclf_bench_scenarios LABELS tools)
+  target_compile_definitions(test_region
+                             PRIVATE TCLF_ESTIMATE_REGION_EXE="$<TARGET_FILE:tclf-estimate-region>")
+endif()
