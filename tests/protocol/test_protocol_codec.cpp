@@ -220,7 +220,7 @@ TEST(ControllerStatus, RoundTripsAndSaturatesCounters) {
   s.dropped_log_count = UINT32_MAX;
   s.max_wakeup_latency_us = 1'000'000;
   s.max_compute_us = 511;
-  s.fault_bits = 0x6000;  // undefined bits 13, 14
+  s.fault_bits = 0x4000;  // undefined bit 14
   d = decode_controller_status(encode(s, 0));
   ASSERT_TRUE(d);
   EXPECT_EQ(d->msg.e2e_error_count, 255U);
@@ -390,8 +390,8 @@ TEST(DecodeErrors, ReservedBitsInEveryMessage) {
       EXPECT_EQ(r.error().error, DecodeError::reserved_bits_set) << kMessages[i].name << bit;
       ++tested;
     }
-    // WheelOdometry leaves only the high nibble of byte 1; ControllerStatus bits 29, 30.
-    EXPECT_GE(tested, 2) << kMessages[i].name;
+    // WheelOdometry leaves only the high nibble of byte 1; ControllerStatus only bit 30.
+    EXPECT_GE(tested, 1) << kMessages[i].name;
   }
 }
 

@@ -181,6 +181,58 @@ TEST_F(E2ECheckerTest, LateFrameWithoutPollStillCountsAsTimeout) {
   EXPECT_FALSE(c.is_faulted());
 }
 
+TEST_F(E2ECheckerTest, StuckCounterAfterATimeoutIsStillRepeated) {
+  // A sender stuck on one counter must not get a frame through every timeout: the counter is
+  // compared with the last one received, timeout or not, so N-in-a-row trips.
+  E2EChecker c(config(2, 3, 1));
+  feed(c, 6);
+  ASSERT_EQ(feed(c, 7), E2EStatus::ok);
+  ASSERT_FALSE(c.is_faulted());
+  now_ += 10 * kPeriod;
+  ASSERT_EQ(c.poll_timeout(now_), E2EStatus::timeout);
+  int usable = 0;
+  for (int k = 0; k < 50; ++k) {  // 50 frames spaced by more than the timeout
+    now_ += 6 * kPeriod;
+    const E2EStatus status = c.check(7, now_);
+    EXPECT_EQ(status, E2EStatus::repeated) << k;
+    usable += is_usable(status) ? 1 : 0;
+  }
+  EXPECT_EQ(usable, 0);
+  EXPECT_TRUE(c.is_faulted());
+  EXPECT_GE(c.consecutive_bad(), 3);
+  EXPECT_EQ(c.poll_timeout(now_), E2EStatus::timeout);  // repeats never refresh the timeout
+}
+
+TEST_F(E2ECheckerTest, StuckCounterWithoutPollTripsNInARow) {
+  E2EChecker c(config(2, 3, 1));
+  feed(c, 3);
+  ASSERT_FALSE(c.is_faulted());
+  for (int k = 0; k < 3; ++k) {
+    now_ += 6 * kPeriod;  // each frame is late: the check itself notices the timeout
+    EXPECT_EQ(c.check(3, now_), E2EStatus::repeated);
+  }
+  EXPECT_EQ(c.consecutive_bad(), 3);
+  EXPECT_TRUE(c.is_faulted());
+}
+
+TEST_F(E2ECheckerTest, NewCounterAfterATimeoutResyncsAndCountsTowardRecovery) {
+  E2EChecker c(config(2, 3, 2));
+  feed(c, 0);
+  feed(c, 1);
+  ASSERT_FALSE(c.is_faulted());
+  now_ += 10 * kPeriod;
+  ASSERT_EQ(c.poll_timeout(now_), E2EStatus::timeout);
+  EXPECT_EQ(feed(c, 1), E2EStatus::repeated);  // the old counter again: stale
+  EXPECT_EQ(c.consecutive_bad(), 1);
+  EXPECT_EQ(feed(c, 9), E2EStatus::ok);  // any new counter (frames lost for unknown time)
+  EXPECT_EQ(c.consecutive_bad(), 0);
+  EXPECT_EQ(c.consecutive_good(), 1);
+  EXPECT_TRUE(c.is_faulted());            // M = 2
+  EXPECT_EQ(feed(c, 10), E2EStatus::ok);  // compared with 9 again
+  EXPECT_FALSE(c.is_faulted());
+  EXPECT_EQ(feed(c, 10), E2EStatus::repeated);
+}
+
 TEST_F(E2ECheckerTest, CounterFifteenPassedByMistakeIsBad) {
   E2EChecker c(config(2, 1, 1));
   feed(c, 0);

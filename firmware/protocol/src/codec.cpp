@@ -358,11 +358,11 @@ std::expected<Decoded<SupervisorCommand>, DecodeError> decode_supervisor_command
 
 namespace {
 constexpr std::size_t kCsState = kFirstSignal;
-constexpr std::size_t kCsE2e = 17;  // indices after the 14 fault-bit signals
-constexpr std::size_t kCsOverrun = 18;
-constexpr std::size_t kCsDropped = 19;
-constexpr std::size_t kCsLatency = 20;
-constexpr std::size_t kCsCompute = 21;
+constexpr std::size_t kCsE2e = 18;  // indices after the 15 fault-bit signals
+constexpr std::size_t kCsOverrun = 19;
+constexpr std::size_t kCsDropped = 20;
+constexpr std::size_t kCsLatency = 21;
+constexpr std::size_t kCsCompute = 22;
 static_assert(detail::kControllerStatusSignals.size() == kCsCompute + 1);
 static_assert(detail::kControllerStatusSignals[kCsE2e].start_bit == 32);
 static_assert(detail::kControllerStatusSignals[kCsCompute].start_bit == 56);

@@ -62,7 +62,14 @@ E2EStatus E2EChecker::check(std::uint8_t alive_counter, hal::TimeNs now_ns) {
   }
 
   E2EStatus status = E2EStatus::ok;
-  if (synced_ && !timed_out_) {
+  if (synced_ && timed_out_) {
+    // After a timeout any new counter resynchronises, but the last received one again is a
+    // stuck sender: without this it would get one frame through per timeout and never reach
+    // bad_to_fault in a row.
+    if (alive_counter == last_counter_) {
+      status = E2EStatus::repeated;
+    }
+  } else if (synced_) {
     const std::uint8_t delta = alive_counter_delta(alive_counter, last_counter_);
     if (delta == 0) {
       status = E2EStatus::repeated;
@@ -76,7 +83,8 @@ E2EStatus E2EChecker::check(std::uint8_t alive_counter, hal::TimeNs now_ns) {
       bump(counters_.lost_frames, delta - 1U);
     }
   }
-  // First frame, or first after a timeout: nothing to compare with, accept and resynchronise.
+  // First frame, or first new counter after a timeout: accept and resynchronise (it counts
+  // toward good_to_clear like any usable frame).
 
   switch (status) {
     case E2EStatus::ok:

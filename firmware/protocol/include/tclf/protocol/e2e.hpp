@@ -29,8 +29,9 @@ constexpr std::uint8_t alive_counter_delta(std::uint8_t counter, std::uint8_t pr
 }
 
 enum class E2EStatus : std::uint8_t {
-  ok,              // next counter (or first frame / first after a timeout): data is fresh
-  repeated,        // same counter as the last frame: a stuck or duplicating sender (bad)
+  ok,              // next counter (or first frame / first new counter after a timeout): fresh
+  repeated,        // same counter as the last frame received, also after a timeout: a stuck or
+                   // duplicating sender (bad)
   ok_some_lost,    // 2..max_delta_counter steps: some frames lost, data still usable
   wrong_sequence,  // more than max_delta_counter steps: treated as bad, the checker resyncs
   wrong_crc,       // the frame failed decode (CRC, counter 15, range, ...): bad
@@ -124,9 +125,9 @@ class E2EChecker {
   E2EConfig config_;
   E2ECounters counters_{};
   hal::TimeNs last_usable_ns_ = 0;
-  std::uint8_t last_counter_ = 0;
-  bool synced_ = false;    // a previous counter to compare against exists
-  bool timed_out_ = true;  // no usable frame within timeout_ns (true before the first)
+  std::uint8_t last_counter_ = 0;  // of the last frame received that decoded
+  bool synced_ = false;            // a previous counter to compare against exists
+  bool timed_out_ = true;          // no usable frame within timeout_ns (true before the first)
   bool new_since_poll_ = false;
   bool faulted_ = true;
   std::uint8_t consecutive_bad_ = 0;

@@ -98,8 +98,10 @@ inline constexpr std::uint16_t can_bus = 1U << 9U;  // bus-off / interface down
 inline constexpr std::uint16_t config = 1U << 10U;
 inline constexpr std::uint16_t trajectory = 1U << 11U;      // no/invalid trajectory selected
 inline constexpr std::uint16_t tracking_error = 1U << 12U;  // error beyond the configured bound
+// A WheelOdometry tick jump larger than the wheel-speed limit allows (a glitch, not motion).
+inline constexpr std::uint16_t odometry_implausible = 1U << 13U;
 inline constexpr std::uint16_t other = 1U << 15U;
-inline constexpr std::uint16_t kDefinedMask = 0x9FFFU;
+inline constexpr std::uint16_t kDefinedMask = 0xBFFFU;
 }  // namespace controller_fault
 
 // ---------------------------------------------------------------------------------------------
@@ -378,7 +380,7 @@ inline constexpr std::array<SignalInfo, 4> kSupervisorCommandSignals = {{
      "Trajectory to select (with select_trajectory)"},
 }};
 
-inline constexpr std::array<SignalInfo, 22> kControllerStatusSignals = {{
+inline constexpr std::array<SignalInfo, 23> kControllerStatusSignals = {{
     kCrcSignal,
     kAliveCounterSignal,
     {"controller_state", 12, 4, false, 1.0, 0.0, 0.0, 3.0, "", kControllerStateValues,
@@ -416,6 +418,17 @@ inline constexpr std::array<SignalInfo, 22> kControllerStatusSignals = {{
      "",
      {},
      "Tracking error beyond the configured bound"},
+    {"fault_odometry_implausible",
+     29,
+     1,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     1.0,
+     "",
+     {},
+     "WheelOdometry tick jump beyond the wheel-speed limit"},
     {"fault_other", 31, 1, false, 1.0, 0.0, 0.0, 1.0, "", {}, "Other fault, see the log"},
     {"e2e_error_count", 32, 8, false, 1.0, 0.0, 0.0, 255.0, "", kSaturatedU8,
      "Received frames rejected by decode/E2E, saturating"},

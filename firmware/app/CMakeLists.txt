@@ -1,0 +1,13 @@
+# tclf-controller: the firmware executable. Built into <build>/bin so that --sil finds the
+# sibling tclf-sil (tools/sil puts it there too).
+if(NOT TARGET tclf_hal_socketcan)
+  message(STATUS "tclf-controller: tclf_hal_socketcan not available yet, skipped")
+  return()
+endif()
+add_executable(tclf_controller src/main.cpp)
+set_target_properties(tclf_controller PROPERTIES OUTPUT_NAME tclf-controller
+                                                 RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+target_compile_definitions(tclf_controller PRIVATE TCLF_VERSION="${PROJECT_VERSION}")
+target_link_libraries(tclf_controller PRIVATE tclf_loop tclf_hal_socketcan tclf_hal_clock)
+tclf_add_common_flags(tclf_controller)
+install(TARGETS tclf_controller RUNTIME DESTINATION bin)

@@ -1,0 +1,226 @@
+// tclf-controller: load and validate the config, lock memory, go real-time, open SocketCAN, run
+// the control loop until SIGINT/SIGTERM, stop under control (zero commands), print loop stats.
+#include <getopt.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+
+#include "tclf/firmware/config.hpp"
+#include "tclf/firmware/control_loop.hpp"
+#include "tclf/firmware/telemetry.hpp"
+#include "tclf/hal/monotonic_clock.hpp"
+#include "tclf/hal/socketcan_bus.hpp"
+#include "tclf/protocol/messages.hpp"
+
+#ifndef TCLF_VERSION
+#define TCLF_VERSION "unknown"
+#endif
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "the signal handler needs a lock-free flag");
+
+extern "C" void on_signal(int /*signal*/) { g_stop.store(true, std::memory_order_release); }
+
+void usage(std::FILE* out) {
+  std::fputs(
+      "usage: tclf-controller --config FILE [--can IFACE] [--log DIR]\n"
+      "       tclf-controller --sil ARGS...   (runs tclf-sil from the same directory)\n"
+      "\n"
+      "  -c, --config FILE  firmware TOML (see firmware/deploy/*.toml); validated before anything\n"
+      "                     moves, exit status 2 when it is invalid\n"
+      "  -i, --can IFACE    CAN interface, overrides [can] interface\n"
+      "  -l, --log DIR      write DIR/telemetry.csv from a logger thread (never blocks the loop)\n"
+      "      --sil          exec tclf-sil next to this binary with the other arguments\n"
+      "  -h, --help         this text\n"
+      "  -V, --version      print the version\n"
+      "\n"
+      "SIGINT/SIGTERM: controlled stop (ramp to zero), then exit printing the loop statistics.\n",
+      out);
+}
+
+// --sil: replace this process by the sibling tclf-sil with the same arguments minus --sil.
+[[noreturn]] void exec_sil(int argc, char** argv) {
+  char self[4096];
+  const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+  if (n <= 0) {
+    std::fprintf(stderr, "tclf-controller: cannot read /proc/self/exe: %s\n", std::strerror(errno));
+    std::exit(1);
+  }
+  self[n] = '\0';
+  std::string path(self);
+  path.resize(path.rfind('/') + 1);
+  path += "tclf-sil";
+  std::unique_ptr<char*[]> args(new char*[static_cast<std::size_t>(argc) + 1]);
+  int k = 0;
+  args[k++] = const_cast<char*>("tclf-sil");
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--sil") != 0) args[k++] = argv[i];
+  }
+  args[k] = nullptr;
+  execv(path.c_str(), args.get());
+  std::fprintf(stderr, "tclf-controller: cannot run %s: %s (build the tclf_sil target)\n",
+               path.c_str(), std::strerror(errno));
+  std::exit(1);
+}
+
+// Touch the stack we will use so that no page fault happens in the loop.
+void prefault_stack() {
+  constexpr std::size_t kBytes = 512 * 1024;
+  unsigned char stack[kBytes];
+  std::memset(stack, 0, kBytes);
+  asm volatile("" : : "r"(stack) : "memory");  // keep the writes
+}
+
+void go_realtime(const tclf::firmware::LoopConfig& loop) {
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    std::fprintf(stderr,
+                 "tclf-controller: warning: mlockall failed (%s): page faults may delay the loop; "
+                 "grant CAP_IPC_LOCK or LimitMEMLOCK=infinity\n",
+                 std::strerror(errno));
+  }
+  prefault_stack();
+  if (loop.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(static_cast<std::size_t>(loop.cpu), &set);
+    if (sched_setaffinity(0, sizeof set, &set) != 0) {
+      std::fprintf(stderr, "tclf-controller: warning: cannot pin to CPU %d (%s); running on any\n",
+                   loop.cpu, std::strerror(errno));
+    }
+  }
+  sched_param param{};
+  param.sched_priority = loop.rt_priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
+    std::fprintf(stderr,
+                 "tclf-controller: warning: SCHED_FIFO priority %d not permitted (%s); running "
+                 "with normal scheduling (grant CAP_SYS_NICE or an rtprio limit)\n",
+                 loop.rt_priority, std::strerror(errno));
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--sil") == 0) exec_sil(argc, argv);
+  }
+
+  const char* config_path = nullptr;
+  const char* can_override = nullptr;
+  const char* log_dir = nullptr;
+  static const option kOptions[] = {
+      {"config", required_argument, nullptr, 'c'}, {"can", required_argument, nullptr, 'i'},
+      {"log", required_argument, nullptr, 'l'},    {"help", no_argument, nullptr, 'h'},
+      {"version", no_argument, nullptr, 'V'},      {nullptr, 0, nullptr, 0}};
+  int opt = 0;
+  while ((opt = getopt_long(argc, argv, "c:i:l:hV", kOptions, nullptr)) != -1) {
+    switch (opt) {
+      case 'c':
+        config_path = optarg;
+        break;
+      case 'i':
+        can_override = optarg;
+        break;
+      case 'l':
+        log_dir = optarg;
+        break;
+      case 'h':
+        usage(stdout);
+        return 0;
+      case 'V':
+        std::printf("tclf-controller %s\n", TCLF_VERSION);
+        return 0;
+      default:
+        usage(stderr);
+        return 2;
+    }
+  }
+  if (optind < argc) {
+    std::fprintf(stderr, "tclf-controller: unexpected argument '%s'\n", argv[optind]);
+    usage(stderr);
+    return 2;
+  }
+  if (config_path == nullptr) {
+    std::fputs("tclf-controller: --config FILE is required\n", stderr);
+    usage(stderr);
+    return 2;
+  }
+
+  auto config = tclf::firmware::load_config(config_path);
+  if (!config) {
+    std::fprintf(stderr, "tclf-controller: invalid configuration: %s\n",
+                 config.error().text.data());
+    return 2;
+  }
+  if (can_override != nullptr) {
+    if (auto set = tclf::firmware::set_can_interface(config->can, can_override); !set) {
+      std::fprintf(stderr, "tclf-controller: --can: %s\n", set.error().text.data());
+      return 2;
+    }
+  }
+
+  // The logger thread starts before the loop goes real-time, so it keeps normal scheduling.
+  auto sink = std::make_unique<tclf::firmware::TelemetrySink>();
+  tclf::firmware::CsvTelemetryLogger logger;
+  if (log_dir != nullptr) {
+    const std::string path = std::string(log_dir) + "/telemetry.csv";
+    if (auto started = logger.start(*sink, path.c_str()); !started) {
+      std::fprintf(stderr, "tclf-controller: %s\n", started.error().text.data());
+      return 1;
+    }
+  }
+
+  namespace protocol = tclf::protocol;
+  tclf::hal::SocketCanConfig can;
+  (void)can.set_interface(config->can.interface_name());
+  for (const auto kind :
+       {protocol::MessageKind::wheel_odometry, protocol::MessageKind::drive_status,
+        protocol::MessageKind::supervisor_command}) {
+    (void)can.add_filter({protocol::message_info(kind).can_id, 0x7FF, false});
+  }
+  (void)can.add_cyclic_id(
+      {protocol::message_info(protocol::MessageKind::drive_command).can_id, false});
+  auto bus = tclf::hal::SocketCanBus::open(can);
+  if (!bus) {
+    std::fprintf(stderr, "tclf-controller: %.*s\n", static_cast<int>(bus.error().message().size()),
+                 bus.error().message().data());
+    return 3;
+  }
+
+  tclf::hal::MonotonicClock clock;
+  auto loop = tclf::firmware::ControlLoop::create(*config, *bus, clock, sink.get());
+  if (!loop) {
+    std::fprintf(stderr, "tclf-controller: %s\n", loop.error().text.data());
+    return 2;
+  }
+
+  struct sigaction action {};
+  action.sa_handler = on_signal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+
+  go_realtime(config->loop);
+  std::fprintf(stderr, "tclf-controller: running on %s, period %d ms (%s / %s / %s)\n",
+               config->can.interface_name(), config->loop.period_ms,
+               tclf::firmware::to_string(config->trajectory.type),
+               tclf::firmware::to_string(config->constraint.model),
+               tclf::firmware::to_string(config->controller.type));
+
+  loop->run(g_stop);
+
+  logger.stop();
+  loop->print_stats(stdout);
+  return loop->state() == tclf::firmware::ControllerState::fault ? 1 : 0;
+}

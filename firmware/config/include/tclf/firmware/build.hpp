@@ -1,0 +1,51 @@
+#pragma once
+// Builds the core objects a config describes: the trajectory and the input constraint, as
+// std::variants (no RTTI, no heap). Start-up only.
+#include <expected>
+#include <variant>
+
+#include "tclf/core/constraints/ball.hpp"
+#include "tclf/core/constraints/ellipse.hpp"
+#include "tclf/core/constraints/intersection.hpp"
+#include "tclf/core/constraints/wheel_speed.hpp"
+#include "tclf/core/error.hpp"
+#include "tclf/core/trajectories/circle.hpp"
+#include "tclf/core/trajectories/lemniscate.hpp"
+#include "tclf/core/trajectories/straight_line.hpp"
+#include "tclf/core/trajectories/waypoint_spline.hpp"
+#include "tclf/firmware/config.hpp"
+
+namespace tclf::firmware {
+
+using TrajectoryVariant = std::variant<CircleTrajectory, LemniscateTrajectory,
+                                       StraightLineTrajectory, WaypointSplineTrajectory>;
+
+using BallU = BallConstraint<3, 2>;
+using EllipseU = EllipseConstraint<3>;
+using AsymmetricU = AsymmetricSpeedConstraint<3>;
+using WheelSpeedU = WheelSpeedConstraint<3>;
+using WheelchairU = Intersection<AsymmetricU, WheelSpeedU>;  // asymmetric ∩ wheel-speed p-norm
+using ConstraintVariant = std::variant<BallU, EllipseU, AsymmetricU, WheelSpeedU, WheelchairU>;
+
+// Smoothness of the wheelchair intersection (log-sum-exp): loses at most log(2)/κ ≈ 3.5 % of a
+// limit where both limits are active together.
+inline constexpr double kWheelchairKappa = 20.0;
+
+std::expected<TrajectoryVariant, tclf::Error> make_trajectory(const TrajectoryConfig& config);
+std::expected<ConstraintVariant, tclf::Error> make_constraint(const FirmwareConfig& config);
+
+// Reference at t (dispatch over the variant).
+Reference<3, 2> reference_at(const TrajectoryVariant& trajectory, double t_s);
+double duration_of(const TrajectoryVariant& trajectory);
+// G(x, u) of the configured constraint.
+double constraint_value(const ConstraintVariant& constraint, const Vec<3>& x, const Vec<2>& u);
+
+// Per-wheel speeds [rad/s] from (v, ω) and back, for the chair geometry.
+struct WheelSpeeds {
+  double left_radps = 0.0;
+  double right_radps = 0.0;
+};
+WheelSpeeds wheel_speeds_from(const ChairConfig& chair, double v_mps, double omega_radps);
+Vec<2> body_velocity_from(const ChairConfig& chair, const WheelSpeeds& wheels);
+
+}  // namespace tclf::firmware

@@ -1,0 +1,120 @@
+#include "tclf/firmware/build.hpp"
+
+#include <array>
+
+namespace tclf::firmware {
+
+std::expected<TrajectoryVariant, tclf::Error> make_trajectory(const TrajectoryConfig& config) {
+  switch (config.type) {
+    case TrajectoryType::circle: {
+      CircleTrajectory::Params p;
+      p.radius_m = config.radius_m;
+      p.omega_radps = config.angular_rate_radps;
+      p.duration_s = config.duration_s;
+      return TrajectoryVariant{CircleTrajectory(p)};
+    }
+    case TrajectoryType::lemniscate: {
+      LemniscateTrajectory::Params p;
+      p.amplitude_m = config.size_m;
+      p.omega_radps = config.angular_rate_radps;
+      p.rotation_rad = config.heading_rad;
+      p.duration_s = config.duration_s;
+      return TrajectoryVariant{LemniscateTrajectory(p)};
+    }
+    case TrajectoryType::line: {
+      StraightLineTrajectory::Params p;
+      p.heading_rad = config.heading_rad;
+      p.speed_mps = config.speed_mps;
+      p.duration_s = config.duration_s;
+      return TrajectoryVariant{StraightLineTrajectory(p)};
+    }
+    case TrajectoryType::waypoints: {
+      std::array<Waypoint, kMaxWaypoints> points{};
+      for (std::size_t i = 0; i < config.waypoint_count; ++i) {
+        points[i] = {config.waypoints[i][0], config.waypoints[i][1], config.waypoints[i][2]};
+      }
+      auto spline = WaypointSplineTrajectory::make(
+          std::span<const Waypoint>(points.data(), config.waypoint_count));
+      if (!spline) {
+        return std::unexpected(spline.error());
+      }
+      return TrajectoryVariant{*spline};
+    }
+  }
+  return std::unexpected(Error::make(ErrorCode::invalid_argument, "unknown trajectory type"));
+}
+
+namespace {
+DifferentialDriveGeometry geometry_of(const FirmwareConfig& config) {
+  DifferentialDriveGeometry g;
+  g.track_width_m = config.chair.track_m;
+  g.wheel_radius_m = config.chair.wheel_radius_m;
+  g.wheel_speed_max_radps = config.limits.wheel_speed_radps;
+  return g;
+}
+}  // namespace
+
+std::expected<ConstraintVariant, tclf::Error> make_constraint(const FirmwareConfig& config) {
+  const ConstraintConfig& c = config.constraint;
+  const LimitsConfig& l = config.limits;
+  switch (c.model) {
+    case ConstraintModel::ball: {
+      auto u = BallU::make(c.ball_radius);
+      if (!u) return std::unexpected(u.error());
+      return ConstraintVariant{*u};
+    }
+    case ConstraintModel::ellipse: {
+      auto u = EllipseU::make(c.ellipse_speed_mps, c.ellipse_yaw_rate_radps);
+      if (!u) return std::unexpected(u.error());
+      return ConstraintVariant{*u};
+    }
+    case ConstraintModel::asymmetric: {
+      auto u = AsymmetricU::make(l.forward_speed_mps, l.reverse_speed_mps, l.yaw_rate_radps);
+      if (!u) return std::unexpected(u.error());
+      return ConstraintVariant{*u};
+    }
+    case ConstraintModel::wheel_speed: {
+      auto u = WheelSpeedU::make(geometry_of(config), c.p_norm);
+      if (!u) return std::unexpected(u.error());
+      return ConstraintVariant{*u};
+    }
+    case ConstraintModel::wheelchair: {
+      auto asymmetric =
+          AsymmetricU::make(l.forward_speed_mps, l.reverse_speed_mps, l.yaw_rate_radps);
+      if (!asymmetric) return std::unexpected(asymmetric.error());
+      auto wheels = WheelSpeedU::make(geometry_of(config), c.p_norm);
+      if (!wheels) return std::unexpected(wheels.error());
+      auto u = WheelchairU::make(kWheelchairKappa, *asymmetric, *wheels);
+      if (!u) return std::unexpected(u.error());
+      return ConstraintVariant{*u};
+    }
+  }
+  return std::unexpected(Error::make(ErrorCode::invalid_argument, "unknown constraint model"));
+}
+
+Reference<3, 2> reference_at(const TrajectoryVariant& trajectory, double t_s) {
+  return std::visit([t_s](const auto& traj) { return traj.reference(t_s); }, trajectory);
+}
+
+double duration_of(const TrajectoryVariant& trajectory) {
+  return std::visit([](const auto& traj) { return static_cast<double>(traj.duration_s()); },
+                    trajectory);
+}
+
+double constraint_value(const ConstraintVariant& constraint, const Vec<3>& x, const Vec<2>& u) {
+  return std::visit([&](const auto& c) { return static_cast<double>(c.G(x, u)); }, constraint);
+}
+
+WheelSpeeds wheel_speeds_from(const ChairConfig& chair, double v_mps, double omega_radps) {
+  const double half_track = 0.5 * chair.track_m;
+  return {(v_mps - omega_radps * half_track) / chair.wheel_radius_m,
+          (v_mps + omega_radps * half_track) / chair.wheel_radius_m};
+}
+
+Vec<2> body_velocity_from(const ChairConfig& chair, const WheelSpeeds& wheels) {
+  const double r = chair.wheel_radius_m;
+  return {0.5 * r * (wheels.left_radps + wheels.right_radps),
+          r * (wheels.right_radps - wheels.left_radps) / chair.track_m};
+}
+
+}  // namespace tclf::firmware

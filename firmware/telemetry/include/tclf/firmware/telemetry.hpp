@@ -1,0 +1,84 @@
+#pragma once
+// Telemetry from the control loop to a logger thread. The loop pushes one record per cycle into
+// a wait-free single-producer/single-consumer ring of compile-time capacity; when it is full the
+// record is dropped and counted: the loop never waits. A logger thread drains it to CSV.
+#include <atomic>
+#include <boost/lockfree/spsc_queue.hpp>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <expected>
+#include <thread>
+
+#include "tclf/core/error.hpp"
+
+namespace tclf::firmware {
+
+struct TelemetryRecord {
+  std::int64_t time_ns = 0;     // loop clock at the start of the cycle
+  double t_s = 0.0;             // trajectory time (0 when not tracking)
+  std::uint8_t state = 0;       // ControllerState
+  std::uint32_t reasons = 0;    // fault_bit
+  std::uint32_t status = 0;     // status_bit
+  double x[3]{};                // odometry pose (x, y, θ) in the trajectory frame
+  double x_d[3]{};              // desired pose
+  double e[3]{};                // e = x − x_d, e3 wrapped
+  double u_r[2]{};              // reference input (v, ω)
+  double u_raw[2]{};            // controller output before the rate limiter
+  double u[2]{};                // command sent (after limiter and quantisation check)
+  double wheel_radps[2]{};      // decoded per-wheel setpoints (left, right)
+  double lyapunov_v = 0.0;      // V(t, e) (87)
+  double constraint_g = 0.0;    // G(x, u) of the command sent (≤ 0 inside U)
+  std::int64_t latency_ns = 0;  // actual − planned wake-up
+  std::int64_t compute_ns = 0;
+};
+
+inline constexpr std::size_t kTelemetryCapacity = 4096;
+
+class TelemetrySink {
+ public:
+  // Loop side: never blocks, never allocates. Returns false (and counts) when full.
+  bool try_push(const TelemetryRecord& record) {
+    if (queue_.push(record)) {
+      return true;
+    }
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  // Consumer side.
+  bool try_pop(TelemetryRecord& record) { return queue_.pop(record); }
+  [[nodiscard]] std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
+
+ private:
+  boost::lockfree::spsc_queue<TelemetryRecord, boost::lockfree::capacity<kTelemetryCapacity>>
+      queue_;
+  std::atomic<std::uint64_t> dropped_{0};
+};
+
+// Writes the CSV header line and one line per record.
+void write_csv_header(std::FILE* file);
+void write_csv_record(std::FILE* file, const TelemetryRecord& record);
+
+// Logger thread: drains a sink into a CSV file until stop(). Not real-time; runs at normal
+// priority, polling every few milliseconds.
+class CsvTelemetryLogger {
+ public:
+  CsvTelemetryLogger() = default;
+  CsvTelemetryLogger(const CsvTelemetryLogger&) = delete;
+  CsvTelemetryLogger& operator=(const CsvTelemetryLogger&) = delete;
+  ~CsvTelemetryLogger() { stop(); }
+
+  std::expected<void, tclf::Error> start(TelemetrySink& sink, const char* csv_path);
+  void stop();  // drains what is left, closes the file
+  [[nodiscard]] std::uint64_t written() const { return written_.load(std::memory_order_relaxed); }
+
+ private:
+  void drain();
+  TelemetrySink* sink_ = nullptr;
+  std::FILE* file_ = nullptr;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> written_{0};
+};
+
+}  // namespace tclf::firmware

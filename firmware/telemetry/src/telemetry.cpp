@@ -1,0 +1,68 @@
+#include "tclf/firmware/telemetry.hpp"
+
+#include <cerrno>
+#include <chrono>
+#include <cinttypes>
+#include <cstring>
+
+namespace tclf::firmware {
+
+void write_csv_header(std::FILE* file) {
+  std::fputs(
+      "time_ns,t_s,state,reasons,status,x,y,theta,xd,yd,thetad,e1,e2,e3,u1r,u2r,u1_raw,u2_raw,"
+      "u1,u2,left_radps,right_radps,V,G,latency_ns,compute_ns\n",
+      file);
+}
+
+void write_csv_record(std::FILE* file, const TelemetryRecord& r) {
+  std::fprintf(file,
+               "%" PRId64 ",%.4f,%u,%" PRIu32 ",%" PRIu32
+               ",%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,"
+               "%.4f,%.4f,%.6g,%.6g,%" PRId64 ",%" PRId64 "\n",
+               r.time_ns, r.t_s, static_cast<unsigned>(r.state), r.reasons, r.status, r.x[0],
+               r.x[1], r.x[2], r.x_d[0], r.x_d[1], r.x_d[2], r.e[0], r.e[1], r.e[2], r.u_r[0],
+               r.u_r[1], r.u_raw[0], r.u_raw[1], r.u[0], r.u[1], r.wheel_radps[0], r.wheel_radps[1],
+               r.lyapunov_v, r.constraint_g, r.latency_ns, r.compute_ns);
+}
+
+std::expected<void, tclf::Error> CsvTelemetryLogger::start(TelemetrySink& sink,
+                                                           const char* csv_path) {
+  stop();
+  file_ = std::fopen(csv_path, "w");
+  if (file_ == nullptr) {
+    return std::unexpected(Error::make(ErrorCode::io, "cannot create telemetry file %s: %s",
+                                       csv_path, std::strerror(errno)));
+  }
+  write_csv_header(file_);
+  sink_ = &sink;
+  stop_.store(false, std::memory_order_relaxed);
+  thread_ = std::thread([this] {
+    while (!stop_.load(std::memory_order_acquire)) {
+      drain();
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    drain();
+  });
+  return {};
+}
+
+void CsvTelemetryLogger::drain() {
+  TelemetryRecord record;
+  while (sink_->try_pop(record)) {
+    write_csv_record(file_, record);
+    written_.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+void CsvTelemetryLogger::stop() {
+  if (thread_.joinable()) {
+    stop_.store(true, std::memory_order_release);
+    thread_.join();
+  }
+  if (file_ != nullptr) {
+    std::fclose(file_);
+    file_ = nullptr;
+  }
+}
+
+}  // namespace tclf::firmware

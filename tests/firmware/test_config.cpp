@@ -1,0 +1,256 @@
+#include <gtest/gtest.h>
+
+#include <string>
+#include <string_view>
+#include <variant>
+
+#include "tclf/firmware/build.hpp"
+#include "tclf/firmware/config.hpp"
+
+namespace tclf::firmware {
+namespace {
+
+// A complete, valid file; tests replace one line to make it bad.
+const std::string kValid = R"(
+[chair]
+wheel_radius_m = 0.1325
+track_m = 0.496
+encoder_ticks_per_rev = 4096
+[limits]
+forward_speed_mps = 1.667
+reverse_speed_mps = 0.556
+wheel_speed_radps = 12.6
+yaw_rate_radps = 1.5
+accel_mps2 = 1.0
+yaw_accel_radps2 = 3.0
+jerk_mps3 = 0
+[constraint]
+model = "asymmetric"
+[controller]
+type = "proposed"
+c_gain = 1.0
+[trajectory]
+type = "circle"
+radius_m = 2.0
+angular_rate_radps = 0.25
+duration_s = 20.0
+initial_pose = [0.0, -2.0, 0.0]
+[loop]
+period_ms = 10
+[can]
+interface = "vcan0"
+[timeouts]
+odometry_ms = 30
+[safety]
+e2e_max_bad_in_row = 5
+[sim]
+anything = "goes here"
+)";
+
+std::string with(std::string text, std::string_view from, std::string_view to) {
+  const auto pos = text.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  text.replace(pos, from.size(), to);
+  return text;
+}
+std::string with(std::string_view from, std::string_view to) { return with(kValid, from, to); }
+
+std::string error_of(const std::string& text) {
+  auto config = parse_config(text);
+  EXPECT_FALSE(config.has_value());
+  return config ? std::string() : std::string(config.error().message());
+}
+
+TEST(Config, ValidFileLoadsWithItsValues) {
+  auto config = parse_config(kValid);
+  ASSERT_TRUE(config.has_value()) << config.error().message();
+  EXPECT_DOUBLE_EQ(config->chair.wheel_radius_m, 0.1325);
+  EXPECT_EQ(config->constraint.model, ConstraintModel::asymmetric);
+  EXPECT_EQ(config->trajectory.type, TrajectoryType::circle);
+  EXPECT_DOUBLE_EQ(config->trajectory.initial_pose[1], -2.0);
+  EXPECT_STREQ(config->can.interface_name(), "vcan0");
+}
+
+TEST(Config, EmptyFileGivesTheDefaultsAndTheyAreValid) {
+  auto config = parse_config("");
+  ASSERT_TRUE(config.has_value()) << config.error().message();
+  EXPECT_EQ(config->loop.period_ms, 10);
+}
+
+TEST(Config, OutOfRangeNumberNamesKeyValueAndRange) {
+  EXPECT_EQ(error_of(with("forward_speed_mps = 1.667", "forward_speed_mps = 9")),
+            "limits.forward_speed_mps = 9 is outside [0.1, 3]");
+}
+
+TEST(Config, OutOfRangeIntegerNamesKeyValueAndRange) {
+  EXPECT_EQ(error_of(with("period_ms = 10", "period_ms = 0")),
+            "loop.period_ms = 0 is outside [1, 100]");
+}
+
+TEST(Config, WrongTypeIsRejected) {
+  EXPECT_NE(error_of(with("track_m = 0.496", "track_m = \"wide\""))
+                .find("chair.track_m must be a number"),
+            std::string::npos);
+  EXPECT_NE(error_of(with("period_ms = 10", "period_ms = 10.5")).find("must be an integer"),
+            std::string::npos);
+}
+
+TEST(Config, NotANumberIsRejected) {
+  EXPECT_NE(error_of(with("c_gain = 1.0", "c_gain = nan")).find("controller.c_gain = nan"),
+            std::string::npos);
+  EXPECT_NE(error_of(with("c_gain = 1.0", "c_gain = inf")).find("controller.c_gain = inf"),
+            std::string::npos);
+}
+
+TEST(Config, UnknownKeyIsRejected) {
+  const std::string error = error_of(with("track_m = 0.496", "track_m = 0.496\ntrack_width = 1"));
+  EXPECT_NE(error.find("unknown key chair.track_width"), std::string::npos) << error;
+}
+
+TEST(Config, UnknownTableIsRejected) {
+  const std::string error = error_of(kValid + "\n[motors]\ngain = 1\n");
+  EXPECT_NE(error.find("[motors]"), std::string::npos) << error;
+}
+
+TEST(Config, SimTableIsIgnored) { EXPECT_TRUE(parse_config(kValid + "\n").has_value()); }
+
+TEST(Config, UnknownChoiceListsTheAllowedValues) {
+  const std::string error = error_of(with("model = \"asymmetric\"", "model = \"square\""));
+  EXPECT_NE(error.find("constraint.model = \"square\" is not one of"), std::string::npos) << error;
+  EXPECT_NE(error.find("\"wheelchair\""), std::string::npos) << error;
+}
+
+TEST(Config, SyntaxErrorGivesTheLine) {
+  const std::string error = error_of("[chair]\nwheel_radius_m = = 1\n");
+  EXPECT_NE(error.find("line 2"), std::string::npos) << error;
+}
+
+TEST(Config, InconsistentTimeoutsAreRejected) {
+  const std::string error =
+      error_of(with("odometry_ms = 30", "odometry_ms = 30\nodometry_fault_ms = 20"));
+  EXPECT_NE(error.find("timeouts.odometry_fault_ms = 20"), std::string::npos) << error;
+}
+
+TEST(Config, TrajectoryOutsideTheLimitsViolatesAssumption2) {
+  // 3 m radius at 0.8 rad/s = 2.4 m/s, beyond the 1.667 m/s forward limit.
+  const std::string error =
+      error_of(with("angular_rate_radps = 0.25", "angular_rate_radps = 0.8\nradius_m = 3.0")
+                   .replace(kValid.find("radius_m = 2.0"), 14, "              "));
+  EXPECT_NE(error.find("Assumption 2"), std::string::npos) << error;
+}
+
+TEST(Config, StartFacingBackwardsIsRejected) {
+  const std::string error =
+      error_of(with("initial_pose = [0.0, -2.0, 0.0]", "initial_pose = [0.0, -2.0, 3.0]"));
+  EXPECT_NE(error.find("reverse"), std::string::npos) << error;
+}
+
+TEST(Config, BadInitialPoseShapeIsRejected) {
+  const std::string error =
+      error_of(with("initial_pose = [0.0, -2.0, 0.0]", "initial_pose = [0.0, -2.0]"));
+  EXPECT_NE(error.find("trajectory.initial_pose must be an array of 3 numbers"), std::string::npos)
+      << error;
+}
+
+TEST(Config, WaypointsNeedAtLeastTwoPoints) {
+  const std::string error = error_of(with("type = \"circle\"", "type = \"waypoints\""));
+  EXPECT_NE(error.find("waypoints"), std::string::npos) << error;
+}
+
+TEST(Config, WaypointTrajectoryLoads) {
+  auto config = parse_config(with("type = \"circle\"",
+                                  "type = \"waypoints\"\nwaypoints = [[0, 0, 0], [5, 2, 0], "
+                                  "[10, 4, 1]]")
+                                 .replace(kValid.find("initial_pose"), 0, ""));
+  ASSERT_TRUE(config.has_value()) << config.error().message();
+  EXPECT_EQ(config->trajectory.waypoint_count, 3u);
+}
+
+TEST(Config, NormConstrainedNeedsTheBall) {
+  const std::string error = error_of(with("type = \"proposed\"", "type = \"norm_constrained\""));
+  EXPECT_NE(error.find("ball only"), std::string::npos) << error;
+}
+
+TEST(Config, WheelSpeedTooLowForTheForwardLimitIsRejected) {
+  const std::string error = error_of(with("wheel_speed_radps = 12.6", "wheel_speed_radps = 5"));
+  EXPECT_NE(error.find("limits.forward_speed_mps = 1.667 exceeds"), std::string::npos) << error;
+}
+
+TEST(Config, TooLongInterfaceNameIsRejected) {
+  const std::string error =
+      error_of(with("interface = \"vcan0\"", "interface = \"averyveryverylongname\""));
+  EXPECT_NE(error.find("can.interface"), std::string::npos) << error;
+  CanConfig can;
+  EXPECT_FALSE(set_can_interface(can, "averyveryverylongname").has_value());
+  EXPECT_TRUE(set_can_interface(can, "can1").has_value());
+  EXPECT_STREQ(can.interface_name(), "can1");
+}
+
+TEST(Config, MissingFileSaysWhich) {
+  auto config = load_config("/nonexistent/tclf.toml");
+  ASSERT_FALSE(config.has_value());
+  EXPECT_NE(config.error().message().find("/nonexistent/tclf.toml"), std::string::npos);
+}
+
+TEST(Config, DeployedPaperConfigLoadsAndValidates) {
+  auto config = load_config(TCLF_DEPLOY_DIR "/paper.toml");
+  ASSERT_TRUE(config.has_value()) << config.error().message();
+  EXPECT_EQ(config->constraint.model, ConstraintModel::ball);
+  EXPECT_DOUBLE_EQ(config->constraint.ball_radius, 6.0);
+  EXPECT_EQ(config->trajectory.type, TrajectoryType::circle);
+}
+
+TEST(Config, DeployedWheelchairConfigLoadsAndValidates) {
+  auto config = load_config(TCLF_DEPLOY_DIR "/wheelchair.toml");
+  ASSERT_TRUE(config.has_value()) << config.error().message();
+  EXPECT_EQ(config->constraint.model, ConstraintModel::wheelchair);
+  EXPECT_EQ(config->trajectory.type, TrajectoryType::lemniscate);
+}
+
+TEST(Build, WheelchairIsTheAsymmetricLimitsIntersectedWithTheWheelSpeedLimit) {
+  auto config = parse_config(with("model = \"asymmetric\"", "model = \"wheelchair\""));
+  ASSERT_TRUE(config.has_value()) << config.error().message();
+  auto u = make_constraint(*config);
+  ASSERT_TRUE(u.has_value());
+  ASSERT_TRUE(std::holds_alternative<WheelchairU>(*u));
+  const Vec<3> x = Vec<3>::Zero();
+  // Inside the ellipse (23) but over the wheel limit: 1.55 + 0.248·0.6 = 1.70 m/s > 1.67 m/s.
+  const Vec<2> fast_turn(1.55, 0.6);
+  const AsymmetricU ellipse{1.667, 0.556, 1.5};
+  ASSERT_LT(ellipse.G(x, fast_turn), 0.0);
+  EXPECT_GT(constraint_value(*u, x, fast_turn), 0.0);
+  // Inside the wheel limit but outside the ellipse (reverse beyond 0.556 m/s).
+  EXPECT_GT(constraint_value(*u, x, Vec<2>(-0.7, 0.0)), 0.0);
+  EXPECT_LT(constraint_value(*u, x, Vec<2>(1.0, 0.3)), 0.0);
+}
+
+TEST(Config, WheelchairTrajectoryOverTheWheelLimitFailsAssumption2) {
+  // A wide circle at 1.62 m/s: inside the ellipse (23), but straight-ahead the p-norm inner set
+  // of the wheel limit allows only 2^(−1/16) · 1.67 = 1.60 m/s.
+  const std::string text = with("radius_m = 2.0\nangular_rate_radps = 0.25",
+                                "radius_m = 20.0\nangular_rate_radps = 0.081");
+  ASSERT_TRUE(parse_config(text).has_value()) << error_of(text);  // fine for "asymmetric"
+  const std::string error =
+      error_of(with(text, "model = \"asymmetric\"", "model = \"wheelchair\""));
+  EXPECT_NE(error.find("Assumption 2"), std::string::npos) << error;
+  EXPECT_NE(error.find("\"wheelchair\""), std::string::npos) << error;
+}
+
+TEST(Config, WheelchairWithNormConstrainedIsAClearError) {
+  const std::string error = error_of(with(with("model = \"asymmetric\"", "model = \"wheelchair\""),
+                                          "type = \"proposed\"", "type = \"norm_constrained\""));
+  EXPECT_NE(error.find("ball only"), std::string::npos) << error;
+  EXPECT_NE(error.find("\"wheelchair\""), std::string::npos) << error;
+}
+
+TEST(Build, WheelSpeedsRoundTrip) {
+  ChairConfig chair;
+  const WheelSpeeds w = wheel_speeds_from(chair, 1.0, 0.5);
+  const Vec<2> u = body_velocity_from(chair, w);
+  EXPECT_NEAR(u(0), 1.0, 1e-12);
+  EXPECT_NEAR(u(1), 0.5, 1e-12);
+  EXPECT_GT(w.right_radps, w.left_radps);
+}
+
+}  // namespace
+}  // namespace tclf::firmware

@@ -1,0 +1,443 @@
+// ControlLoop on the virtual bus with the simulated clock and a drive stub: the normal run and
+// every named fault reaction, with every command frame checked against U and the limits.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+
+#include "loop_harness.hpp"
+
+namespace tclf::firmware {
+namespace {
+
+using testing::DriveStub;
+using testing::kMs;
+using testing::LoopHarness;
+using testing::test_config;
+using Action = protocol::SupervisorAction;
+
+bool is(const CycleReport& r, ControllerState s) { return r.state == s; }
+auto state_is(ControllerState s) {
+  return [s](const CycleReport& r) { return r.state == s; };
+}
+
+// After every test: every command the drive saw was inside U and within the rate limits.
+void expect_commands_admissible(LoopHarness& h) {
+  EXPECT_GT(h.drive().commands, 0u);
+  EXPECT_LE(h.drive().max_g, 0.0);
+}
+
+TEST(Loop, PowerUpSendsNeutralZeroCommandsEveryCycle) {
+  LoopHarness h;
+  for (int i = 0; i < 50; ++i) {
+    const CycleReport r = h.tick();
+    EXPECT_TRUE(is(r, ControllerState::idle));
+    EXPECT_EQ(r.command[0], 0.0);
+    EXPECT_EQ(r.command[1], 0.0);
+  }
+  h.tick();
+  EXPECT_FALSE(h.drive().last_enable);
+  EXPECT_EQ(h.drive().commands, 50u);
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, TracksTheTrajectoryInsideUAndWithinTheRateLimitsThenStopsAtTheEnd) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  const double e0 = std::hypot(h.loop().last_report().error[0], h.loop().last_report().error[1]);
+  // 8 s trajectory.
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 900));
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::trajectory_end, 0u);
+  const double e_end = std::hypot(h.loop().last_report().error[0], h.loop().last_report().error[1]);
+  EXPECT_LT(e_end, 0.5 * e0);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::idle), 300));
+  h.tick();
+  EXPECT_EQ(h.drive().last_u(0), 0.0);
+  expect_commands_admissible(h);
+  const double dt = 0.01;
+  EXPECT_LE(h.drive().max_dv_mps, h.config().limits.accel_mps2 * dt + 1e-3);
+  EXPECT_LE(h.drive().max_dw_radps, h.config().limits.yaw_accel_radps2 * dt + 1e-3);
+}
+
+TEST(Loop, EnableRefusedWithoutOdometry) {
+  LoopHarness h;
+  h.drive().send_odometry = false;
+  for (int i = 0; i < 5; ++i) h.tick();
+  h.supervisor(Action::enable);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(is(h.tick(), ControllerState::idle));
+  EXPECT_EQ(h.loop().stats().enables_rejected, 1u);
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, EnableRefusedWhenTheDriveReportsAFault) {
+  LoopHarness h;
+  h.drive().report_fault = true;
+  for (int i = 0; i < 5; ++i) h.tick();
+  h.supervisor(Action::enable);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(is(h.tick(), ControllerState::idle));
+}
+
+TEST(Loop, OdometryLostForThreePeriodsStopsAndFaultsIfItPersists) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 100; ++i) h.tick();
+  h.drive().send_odometry = false;
+  int ticks = 0;
+  ASSERT_TRUE(h.tick_until(
+      [&](const CycleReport& r) {
+        ++ticks;
+        return r.state == ControllerState::stopping;
+      },
+      10));
+  EXPECT_LE(ticks, 5);  // last frame + 30 ms
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::odometry_timeout, 0u);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 30));
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::odometry_lost, 0u);
+  h.tick();
+  EXPECT_EQ(h.drive().last_u(0), 0.0);
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, OdometryGapThatHealsEndsInIdleNotFault) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 100; ++i) h.tick();
+  h.drive().send_odometry = false;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 10));
+  h.drive().send_odometry = true;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::idle), 300));
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, DriveStatusMissingStopsThenFaults) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 100; ++i) h.tick();
+  h.drive().send_status = false;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 30));
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::drive_status_timeout, 0u);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 300));
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, DriveReportingAFaultStopsThenFaults) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 100; ++i) h.tick();
+  h.drive().report_fault = true;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 5));
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::drive_fault, 0u);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 300));
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, WrongCrcFramesAreDiscardedAndTrackingGoesOn) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  h.drive().corrupt_odometry_crc = true;
+  h.tick();
+  h.tick();
+  h.drive().corrupt_odometry_crc = false;
+  for (int i = 0; i < 20; ++i) EXPECT_TRUE(is(h.tick(), ControllerState::tracking));
+  EXPECT_EQ(h.loop().stats().e2e_wrong_crc, 2u);
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, ConsecutiveBadOdometryCountersStop) {
+  FirmwareConfig config = test_config();
+  config.timeouts.odometry_ms = 100;  // so that the N-in-a-row rule, not the timeout, trips
+  config.timeouts.odometry_fault_ms = 400;
+  LoopHarness h(config);
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  h.drive().repeat_odometry_counter = true;  // a stuck sender: every frame "repeated"
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 10));
+  EXPECT_EQ(h.loop().last_report().reasons, fault_bit::odometry_e2e);
+  EXPECT_GE(h.loop().stats().e2e_repeated, 1u);
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, CorruptedOdometryFramesInARowStop) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  h.drive().corrupt_odometry_crc = true;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 10));
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, EstopZeroesTheNextCommandThenFaultsAndNeedsResetAndEnable) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 150; ++i) h.tick();
+  ASSERT_GT(std::abs(h.loop().last_report().command[0]), 0.1);
+  h.supervisor(Action::estop);
+  const CycleReport r = h.tick();
+  EXPECT_TRUE(is(r, ControllerState::fault));
+  EXPECT_NE(r.reasons & fault_bit::estop, 0u);
+  EXPECT_EQ(r.command[0], 0.0);
+  EXPECT_EQ(r.command[1], 0.0);
+  h.tick();
+  EXPECT_FALSE(h.drive().last_enable);  // neutral
+  // Enable alone does nothing; reset, then enable.
+  h.supervisor(Action::enable);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(is(h.tick(), ControllerState::fault));
+  h.supervisor(Action::fault_reset);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::idle), 3));
+  for (int i = 0; i < 30; ++i) h.tick();  // the wheels come to rest
+  h.supervisor(Action::enable);
+  EXPECT_TRUE(h.tick_until(state_is(ControllerState::tracking), 3));
+  EXPECT_LE(h.drive().max_g, 0.0);
+}
+
+TEST(Loop, BusOffFaultsAndResetWaitsForTheBus) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  h.controller_endpoint().set_bus_state(hal::BusState::bus_off);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 3));
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::bus_off, 0u);
+  h.supervisor(Action::fault_reset);  // not received while bus-off
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(is(h.tick(), ControllerState::fault));
+  h.controller_endpoint().set_bus_state(hal::BusState::error_active);
+  for (int i = 0; i < 5; ++i) h.tick();
+  h.supervisor(Action::fault_reset);
+  EXPECT_TRUE(h.tick_until(state_is(ControllerState::idle), 3));
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, InterfaceDownFaults) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  h.controller_endpoint().set_bus_state(hal::BusState::down);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 3));
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::bus_off, 0u);
+}
+
+TEST(Loop, ImplausibleTickJumpStopsThenFaults) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  const double x_before = h.loop().last_report().pose[0];
+  h.drive().tick_jump = 100000;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 3));
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::odometry_implausible, 0u);
+  EXPECT_LT(std::abs(h.loop().last_report().pose[0] - x_before), 0.05);  // no teleport
+  EXPECT_EQ(h.loop().stats().odometry_rejected, 1u);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 300));
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, ImplausibleTickJumpHasItsOwnBusFaultBit) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  h.drive().tick_jump = 100000;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 300));
+  for (int i = 0; i < 15; ++i) h.tick();  // a ControllerStatus (100 ms) reaches the drive
+  const std::uint16_t bits = h.drive().last_status_fault_bits;
+  EXPECT_NE(bits & protocol::controller_fault::odometry_implausible, 0u);
+  EXPECT_EQ(bits & protocol::controller_fault::odometry_e2e, 0u);  // not an E2E fault
+}
+
+TEST(Loop, StuckOdometryCounterAcrossTheE2ETimeoutStops) {
+  // Frames with one counter, spaced wider than the E2E timeout: the checker calls every one
+  // "repeated" and the N-in-a-row rule trips (no frame slips through per timeout).
+  FirmwareConfig config = test_config();
+  config.timeouts.odometry_ms = 30;
+  config.timeouts.odometry_fault_ms = 2000;
+  LoopHarness h(config);
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  h.drive().repeat_odometry_counter = true;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 10));
+  EXPECT_GE(h.loop().stats().e2e_repeated, 1u);
+  // The 30 ms timeout stops it first here; what matters is that no frame slips through per
+  // timeout (that would be one in four): every frame of the stuck sender is "repeated".
+  const std::uint64_t repeated = h.loop().stats().e2e_repeated;
+  for (int i = 0; i < 100; ++i) h.tick();
+  EXPECT_EQ(h.loop().stats().e2e_repeated, repeated + 100);
+  EXPECT_NE(h.loop().state(), ControllerState::tracking);
+  expect_commands_admissible(h);
+}
+
+// A fast circle with the chair started behind the reference: the controller works at the boundary
+// of U, where the asymmetric ellipse (23) alone allows |wheel| > wheel_speed_radps (v ≈ 1.5 m/s
+// with ω ≈ 0.8 rad/s gives 12.8 rad/s).
+FirmwareConfig boundary_config(ConstraintModel model) {
+  FirmwareConfig config = test_config();
+  config.constraint.model = model;
+  config.trajectory.radius_m = 2.0;
+  config.trajectory.angular_rate_radps = 0.7;  // 1.4 m/s, 0.7 rad/s: 11.9 rad/s outer wheel
+  config.trajectory.duration_s = 9.0;
+  config.trajectory.initial_pose = {-0.8, -2.2, 0.0};  // 0.8 m behind: it has to catch up
+  config.safety.max_error_norm = 3.0;
+  config.limits.accel_mps2 = 3.0;
+  config.limits.yaw_accel_radps2 = 6.0;
+  return config;
+}
+
+void run_to_the_end(LoopHarness& h) {
+  ASSERT_TRUE(h.start_tracking());
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::idle), 2000));
+  EXPECT_GT(h.drive().commands, 800u);  // 9 s of tracking at 100 Hz
+}
+
+TEST(Loop, WheelchairCommandsSatisfyTheAsymmetricLimitsAndTheWheelSpeedLimit) {
+  const FirmwareConfig config = boundary_config(ConstraintModel::wheelchair);
+  LoopHarness h(config);
+  run_to_the_end(h);
+  // Every DriveCommand frame the drive decoded from the bus:
+  const DriveStub& d = h.drive();
+  EXPECT_LE(d.max_g, 0.0);             // the configured intersection
+  EXPECT_LE(d.max_g_asymmetric, 0.0);  // (23), so −v_rev ≤ v ≤ v_fwd and |ω| ≤ ω_max
+  EXPECT_LE(d.max_v_mps, config.limits.forward_speed_mps);
+  EXPECT_GE(d.min_v_mps, -config.limits.reverse_speed_mps);
+  EXPECT_LE(d.max_abs_w_radps, config.limits.yaw_rate_radps);
+  EXPECT_LE(d.max_wheel_abs_radps, config.limits.wheel_speed_radps);
+  // The wheel limit was active (the p-norm inner set gives ≥ 2^(−1/16) ≈ 96 % of it).
+  EXPECT_GT(d.max_wheel_abs_radps, 0.9 * config.limits.wheel_speed_radps);
+}
+
+TEST(Loop, TheAsymmetricModelAloneWouldExceedTheWheelLimitInTheSameScenario) {
+  // Why "wheelchair" must be the intersection: the same run on the plain ellipse.
+  const FirmwareConfig config = boundary_config(ConstraintModel::asymmetric);
+  LoopHarness h(config);
+  run_to_the_end(h);
+  EXPECT_LE(h.drive().max_g_asymmetric, 0.0);
+  EXPECT_GT(h.drive().max_wheel_abs_radps, config.limits.wheel_speed_radps);
+}
+
+TEST(Loop, HeadingHeldNearPiStopsThenFaultsNeverTracked) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 100; ++i) h.tick();
+  // Something turns the chair round (π in 1 s) behind the controller's back.
+  h.drive().extra_yaw_radps = std::numbers::pi;
+  for (int i = 0; i < 100; ++i) h.tick();
+  h.drive().extra_yaw_radps = 0.0;
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 600));
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::reverse_tracking, 0u);
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, LeavingTheCertifiedRegionIsReportedNotAStop) {
+  FirmwareConfig config = test_config();
+  config.safety.max_error_norm = 0.1;  // the 0.2 m start offset is outside
+  LoopHarness h(config);
+  ASSERT_TRUE(h.start_tracking());
+  const CycleReport r = h.tick();
+  EXPECT_TRUE(is(r, ControllerState::tracking));
+  EXPECT_NE(r.status & status_bit::outside_certified_region, 0u);
+}
+
+TEST(Loop, DisableRampsDownWithinTheDecelerationLimitThenIdle) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 150; ++i) h.tick();
+  h.supervisor(Action::disable);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::stopping), 3));
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::idle), 300));
+  EXPECT_LE(h.drive().max_dv_mps, h.config().limits.accel_mps2 * 0.01 + 1e-3);
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, StatusHeartbeatAndTelemetryAreSentAndTheSinkGetsRecords) {
+  auto sink = std::make_unique<TelemetrySink>();
+  LoopHarness h(test_config(), sink.get());
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 20; ++i) h.tick();
+  int records = 0;
+  TelemetryRecord rec;
+  while (sink->try_pop(rec)) ++records;
+  EXPECT_GE(records, 25);
+  // Per cycle: command + 2 telemetry frames, plus a status every 100 ms.
+  EXPECT_GE(h.loop().stats().frames_sent, 3u * h.loop().stats().cycles);
+}
+
+TEST(Loop, OneMillisecondPeriodWorks) {
+  FirmwareConfig config = test_config();
+  config.loop.period_ms = 1;
+  config.timeouts.odometry_ms = 30;
+  LoopHarness h(config);
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 2000; ++i) ASSERT_TRUE(is(h.tick(), ControllerState::tracking)) << i;
+  EXPECT_LE(h.drive().max_g, 0.0);
+  EXPECT_LE(h.drive().max_dv_mps, config.limits.accel_mps2 * 0.001 + 1e-3);
+}
+
+// A clock whose cycles take 12 ms of a 10 ms period, and which asks run() to stop after a while.
+class SlowClock final : public hal::Clock {
+ public:
+  explicit SlowClock(std::atomic<bool>& stop) : stop_(stop) {}
+  [[nodiscard]] hal::TimeNs now_ns() const override { return t_ns_; }
+  void sleep_until_ns(hal::TimeNs deadline_ns) override {
+    t_ns_ = std::max(t_ns_, deadline_ns);
+    if (++sleeps_ == 60) stop_.store(true);
+  }
+  void burn(hal::TimeNs ns) { t_ns_ += ns; }
+
+ private:
+  std::atomic<bool>& stop_;
+  hal::TimeNs t_ns_ = 1'000'000'000;
+  int sleeps_ = 0;
+};
+
+// A CanBus that makes every cycle slow (service() is called once per cycle).
+class SlowBus final : public hal::CanBus {
+ public:
+  explicit SlowBus(SlowClock& clock) : clock_(clock) {}
+  hal::IoResult send(const hal::CanFrame&) override { return hal::IoResult::success(); }
+  hal::IoResult receive(hal::CanFrame&, hal::TimeNs) override {
+    return hal::IoResult::would_block();
+  }
+  void service(hal::TimeNs) override { clock_.burn(12 * kMs); }
+  [[nodiscard]] const hal::CanStats& stats() const override { return stats_; }
+
+ private:
+  SlowClock& clock_;
+  hal::CanStats stats_{};
+};
+
+TEST(Loop, OverrunsAreCountedAndFaultAfterTheConfiguredNumberInARow) {
+  std::atomic<bool> stop{false};
+  SlowClock clock(stop);
+  SlowBus bus(clock);
+  auto loop = ControlLoop::create(test_config(), bus, clock, nullptr);
+  ASSERT_TRUE(loop.has_value());
+  loop->run(stop);
+  EXPECT_GE(loop->stats().overruns, 20u);
+  EXPECT_EQ(loop->state(), ControllerState::fault);
+  EXPECT_GE(loop->stats().compute.max_ns(), 12 * kMs);
+}
+
+TEST(DurationHistogram, QuantilesMaxAndMean) {
+  DurationHistogram h;
+  for (int i = 1; i <= 100; ++i) h.add(i * 1000);  // 1 .. 100 us
+  h.add(5'000'000);                                // one 5 ms outlier: overflow bin
+  EXPECT_EQ(h.count(), 101u);
+  EXPECT_EQ(h.max_ns(), 5'000'000);
+  EXPECT_LE(h.quantile_ns(0.5), 52'000);
+  EXPECT_GE(h.quantile_ns(0.5), 48'000);
+  EXPECT_EQ(h.quantile_ns(1.0), 5'000'000);
+  EXPECT_NEAR(h.mean_ns(), (5050.0 * 1000 + 5e6) / 101, 1.0);
+  h.add(-5);  // a clock that went backwards counts as 0, never as a negative bin
+  EXPECT_EQ(h.count(), 102u);
+}
+
+TEST(Loop, CreateRejectsAnInvalidConfig) {
+  FirmwareConfig config = test_config();
+  config.trajectory.angular_rate_radps = 2.0;  // 4 m/s on a 2 m circle
+  hal::SimulatedClock clock;
+  hal::VirtualCanBus bus(clock, {});
+  auto ep = bus.attach();
+  ASSERT_TRUE(ep.has_value());
+  auto loop = ControlLoop::create(config, **ep, clock, nullptr);
+  ASSERT_FALSE(loop.has_value());
+  EXPECT_NE(loop.error().message().find("Assumption 2"), std::string_view::npos);
+}
+
+}  // namespace
+}  // namespace tclf::firmware

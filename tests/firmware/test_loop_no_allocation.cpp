@@ -1,0 +1,57 @@
+// 100,000 cycles of ControlLoop::cycle() under the allocation counter: no heap after create(),
+// in every state (tracking, stopping, idle, fault and reset), with telemetry flowing.
+#include <gtest/gtest.h>
+
+#include "alloc_counter.hpp"
+#include "loop_harness.hpp"
+
+namespace tclf::firmware {
+namespace {
+
+using testing::LoopHarness;
+using Action = protocol::SupervisorAction;
+
+TEST(LoopNoAllocation, HundredThousandCyclesAllocateNothing) {
+  FirmwareConfig config = testing::test_config();
+  config.trajectory.duration_s = 300.0;
+  auto sink = std::make_unique<TelemetrySink>();
+  LoopHarness h(config, sink.get());
+  ASSERT_TRUE(h.start_tracking());
+
+  std::uint64_t tracking_cycles = 0;
+  std::uint64_t fault_cycles = 0;
+  std::uint64_t records = 0;
+  double max_g = -1.0;
+  TelemetryRecord record;
+  while (sink->try_pop(record)) {
+  }
+  {
+    tclf::test::AllocationCounter counter;
+    for (int i = 0; i < 100'000; ++i) {
+      // Walk the states: a disable/enable every 20 s, an e-stop + reset every 50 s.
+      const int phase = i % 5000;
+      if (phase == 2000) h.supervisor(Action::disable);
+      if (phase == 2400) h.supervisor(Action::enable);
+      if (i % 10'000 == 3000) h.supervisor(Action::estop);
+      if (i % 10'000 == 3100) h.supervisor(Action::fault_reset);
+      if (i % 10'000 == 3200) h.supervisor(Action::enable);
+      const CycleReport r = h.tick();
+      tracking_cycles += r.state == ControllerState::tracking ? 1 : 0;
+      fault_cycles += r.state == ControllerState::fault ? 1 : 0;
+      max_g = std::max(max_g, r.constraint_g);
+      while (sink->try_pop(record)) ++records;
+    }
+    EXPECT_EQ(counter.count(), 0u) << "ControlLoop::cycle() allocated on the heap";
+  }
+  if (!tclf::test::counts_malloc()) {
+    GTEST_LOG_(INFO) << "malloc is not counted in this build (ASan): only operator new was";
+  }
+  EXPECT_GT(tracking_cycles, 50'000u);
+  EXPECT_GT(fault_cycles, 0u);
+  EXPECT_EQ(records, 100'000u);
+  EXPECT_LE(max_g, 0.0);
+  EXPECT_LE(h.drive().max_g, 0.0);
+}
+
+}  // namespace
+}  // namespace tclf::firmware

@@ -1,0 +1,191 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "tclf/firmware/odometry.hpp"
+
+namespace tclf::firmware {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+OdometryParams params() {
+  OdometryParams p;
+  p.wheel_radius_m = 0.1325;
+  p.track_m = 0.496;
+  p.ticks_per_rev = 4096;
+  p.max_wheel_speed_radps = 12.6;
+  return p;
+}
+
+// Ticks for a wheel angle [rad].
+std::uint32_t ticks(double angle_rad) {
+  const auto t = static_cast<std::int64_t>(std::llround(angle_rad / (2.0 * kPi) * 4096.0));
+  return static_cast<std::uint32_t>(t) & 0xFFFFFFu;
+}
+
+TEST(WrappedDelta, HandlesTheTwentyFourBitWrapBothWays) {
+  EXPECT_EQ(wrapped_delta(5, 0xFFFFFB), 10);
+  EXPECT_EQ(wrapped_delta(0xFFFFFB, 5), -10);
+  EXPECT_EQ(wrapped_delta(100, 100), 0);
+  EXPECT_EQ(wrapped_delta(0x7FFFFF, 0), 0x7FFFFF);
+  EXPECT_EQ(wrapped_delta(0x800000, 0), -0x800000);
+}
+
+TEST(Odometry, FirstSampleOnlyLatches) {
+  DiffDriveOdometry odom(params());
+  odom.reset({1.0, 2.0, 0.5});
+  EXPECT_EQ(odom.update(1000, 2000, 0.01), OdometryUpdate::first_sample);
+  EXPECT_DOUBLE_EQ(odom.pose().x_m, 1.0);
+  EXPECT_DOUBLE_EQ(odom.pose().y_m, 2.0);
+}
+
+TEST(Odometry, StraightLine) {
+  DiffDriveOdometry odom(params());
+  odom.reset({0.0, 0.0, kPi / 4});
+  ASSERT_EQ(odom.update(0, 0, 0.01), OdometryUpdate::first_sample);
+  // 1 m/s: wheel at 1/0.1325 rad/s, 100 steps of 10 ms.
+  const double wheel_radps = 1.0 / 0.1325;
+  for (int k = 1; k <= 100; ++k) {
+    const std::uint32_t t = ticks(wheel_radps * 0.01 * k);
+    ASSERT_EQ(odom.update(t, t, 0.01), OdometryUpdate::ok);
+  }
+  const double travelled = 2.0 * kPi * 0.1325 * static_cast<double>(ticks(wheel_radps)) / 4096.0;
+  EXPECT_NEAR(odom.pose().x_m, travelled * std::cos(kPi / 4), 1e-9);
+  EXPECT_NEAR(odom.pose().y_m, travelled * std::sin(kPi / 4), 1e-9);
+  EXPECT_NEAR(odom.pose().theta_rad, kPi / 4, 1e-12);
+  EXPECT_NEAR(odom.angular_radps(), 0.0, 1e-12);
+}
+
+TEST(Odometry, SpinInPlace) {
+  DiffDriveOdometry odom(params());
+  odom.reset({0.5, -0.5, 0.0});
+  ASSERT_EQ(odom.update(0, 0, 0.01), OdometryUpdate::first_sample);
+  // Right forward, left back by the same angle: pure rotation, position unchanged.
+  const double wheel_angle = (kPi / 2) * 0.496 / 2.0 / 0.1325;  // quarter turn of the chair
+  const int steps = 50;
+  for (int k = 1; k <= steps; ++k) {
+    const double a = wheel_angle * k / steps;
+    ASSERT_EQ(odom.update(ticks(-a), ticks(a), 0.01), OdometryUpdate::ok);
+  }
+  EXPECT_NEAR(odom.pose().x_m, 0.5, 1e-12);
+  EXPECT_NEAR(odom.pose().y_m, -0.5, 1e-12);
+  EXPECT_NEAR(odom.pose().theta_rad, kPi / 2, 2.0 * kPi / 4096 * 0.1325 / 0.496 * 2);
+}
+
+TEST(Odometry, ArcIntegrationIsExactOnACircle) {
+  // One big step along a constant-curvature arc lands exactly on the circle.
+  const double radius = 2.0;
+  const double dtheta = kPi / 2;
+  const Pose2d end = DiffDriveOdometry::integrate({radius, 0.0, kPi / 2}, radius * dtheta, dtheta);
+  EXPECT_NEAR(end.x_m, 0.0, 1e-12);
+  EXPECT_NEAR(end.y_m, radius, 1e-12);
+  EXPECT_NEAR(end.theta_rad, kPi, 1e-12);
+}
+
+TEST(Odometry, CircleFromTicksStaysOnTheCircle) {
+  OdometryParams p = params();
+  DiffDriveOdometry odom(p);
+  // Circle of radius 1 m at 0.5 m/s: ω = 0.5 rad/s.
+  const double v = 0.5;
+  const double w = 0.5;
+  const double left_radps = (v - w * p.track_m / 2) / p.wheel_radius_m;
+  const double right_radps = (v + w * p.track_m / 2) / p.wheel_radius_m;
+  odom.reset({1.0, 0.0, kPi / 2});  // centre at the origin
+  ASSERT_EQ(odom.update(0, 0, 0.01), OdometryUpdate::first_sample);
+  double max_radius_error = 0.0;
+  for (int k = 1; k <= 1257; ++k) {  // ~ one lap
+    const double t = 0.01 * k;
+    ASSERT_EQ(odom.update(ticks(left_radps * t), ticks(right_radps * t), 0.01), OdometryUpdate::ok);
+    const double r = std::hypot(odom.pose().x_m, odom.pose().y_m);
+    max_radius_error = std::max(max_radius_error, std::abs(r - 1.0));
+  }
+  // Only tick quantisation remains (a tick is 0.2 mm of wheel travel).
+  EXPECT_LT(max_radius_error, 2e-3);
+}
+
+TEST(Odometry, IntegratesAcrossTheTickCounterWrap) {
+  DiffDriveOdometry odom(params());
+  odom.reset({});
+  ASSERT_EQ(odom.update(0xFFFFF0, 0xFFFFF0, 0.01), OdometryUpdate::first_sample);
+  ASSERT_EQ(odom.update(0x000010, 0x000010, 0.01), OdometryUpdate::ok);  // +32 ticks
+  const double expected = 32.0 / 4096.0 * 2.0 * kPi * 0.1325;
+  EXPECT_NEAR(odom.pose().x_m, expected, 1e-12);
+  EXPECT_GT(odom.linear_mps(), 0.0);
+}
+
+TEST(Odometry, RejectsAJumpBeyondTheWheelSpeedLimit) {
+  DiffDriveOdometry odom(params());
+  odom.reset({});
+  ASSERT_EQ(odom.update(0, 0, 0.01), OdometryUpdate::first_sample);
+  // 12.6 rad/s × 10 ms = 0.126 rad = 82 ticks; 5000 ticks is not motion.
+  EXPECT_EQ(odom.update(5000, 0, 0.01), OdometryUpdate::implausible);
+  EXPECT_DOUBLE_EQ(odom.pose().x_m, 0.0);
+  EXPECT_EQ(odom.rejected_count(), 1u);
+  // The counters were re-latched: motion from the new value integrates normally.
+  EXPECT_EQ(odom.update(5010, 10, 0.01), OdometryUpdate::ok);
+  EXPECT_GT(odom.pose().x_m, 0.0);
+}
+
+TEST(Odometry, BunchedReceiveTimesAreNotAJump) {
+  // Two frames sampled 10 ms apart but read 0.1 ms apart: normal motion, not a fault.
+  DiffDriveOdometry odom(params());
+  odom.reset({});
+  ASSERT_EQ(odom.update(0, 0, 0.01), OdometryUpdate::first_sample);
+  EXPECT_EQ(odom.update(80, 80, 0.0001), OdometryUpdate::ok);  // 12.3 rad/s over 10 ms
+  EXPECT_LT(odom.left_wheel_radps(), 12.6);
+}
+
+TEST(Odometry, BunchedFramesAfterAGapWithLegitimateMotionAreAccepted) {
+  // The drive samples every 10 ms at 12 rad/s (78 ticks per sample). One frame is read 8 ms
+  // late, the next on time: receive intervals 18 ms then 2 ms, each carrying one sample period.
+  DiffDriveOdometry odom(params());
+  odom.reset({});
+  const double w = 12.0;
+  ASSERT_EQ(odom.update(0, 0, 0.01), OdometryUpdate::first_sample);
+  EXPECT_EQ(odom.update(ticks(w * 0.01), ticks(w * 0.01), 0.018), OdometryUpdate::ok);
+  EXPECT_EQ(odom.update(ticks(w * 0.02), ticks(w * 0.02), 0.002), OdometryUpdate::ok);
+  for (int k = 3; k < 10; ++k) {  // then back on the 10 ms grid
+    EXPECT_EQ(odom.update(ticks(w * 0.01 * k), ticks(w * 0.01 * k), 0.01), OdometryUpdate::ok);
+  }
+  EXPECT_EQ(odom.rejected_count(), 0u);
+  // Straight ahead: 9 samples × 10 ms × 12 rad/s × r.
+  EXPECT_NEAR(odom.pose().x_m, w * 0.09 * 0.1325, 2e-3);
+}
+
+TEST(Odometry, LateFrameThenALostOneIsNotAJump) {
+  // Sample 0 read 9 ms late, sample 10 lost, sample 20 on time: 20 ms of motion in an 11 ms
+  // receive interval. Within (dt_rx + one period) × margin, so accepted.
+  DiffDriveOdometry odom(params());
+  odom.reset({});
+  ASSERT_EQ(odom.update(0, 0, 0.01), OdometryUpdate::first_sample);
+  EXPECT_EQ(odom.update(ticks(12.0 * 0.02), ticks(12.0 * 0.02), 0.011), OdometryUpdate::ok);
+}
+
+TEST(Odometry, ARealJumpIsStillRejectedWhateverTheReceiveInterval) {
+  for (const double dt_s : {0.0, 0.002, 0.01, 0.018}) {
+    DiffDriveOdometry odom(params());
+    odom.reset({});
+    ASSERT_EQ(odom.update(1000, 1000, 0.01), OdometryUpdate::first_sample);
+    // Allowed: 12.6 rad/s × (dt + 10 ms) × 1.5 → at most 2 + 0.529 × 652 ≈ 347 ticks at 18 ms.
+    EXPECT_EQ(odom.update(1400, 1000, dt_s), OdometryUpdate::implausible) << dt_s;
+    EXPECT_EQ(odom.update(1400, 1000 - 400, dt_s), OdometryUpdate::implausible) << dt_s;
+    EXPECT_DOUBLE_EQ(odom.pose().x_m, 0.0);
+    EXPECT_EQ(odom.rejected_count(), 2u);
+  }
+}
+
+TEST(Odometry, SameReceiveStampCountsAsZeroAndNonFiniteIsIgnored) {
+  DiffDriveOdometry odom(params());
+  odom.reset({});
+  ASSERT_EQ(odom.update(0, 0, 0.01), OdometryUpdate::first_sample);
+  EXPECT_EQ(odom.update(10, 10, 0.0), OdometryUpdate::ok);  // two frames in one read
+  EXPECT_EQ(odom.update(20, 20, std::nan("")), OdometryUpdate::bad_dt);
+  EXPECT_EQ(odom.update(20, 20, std::numeric_limits<double>::infinity()), OdometryUpdate::bad_dt);
+  EXPECT_EQ(odom.update(500, 20, 0.0), OdometryUpdate::implausible);
+}
+
+}  // namespace
+}  // namespace tclf::firmware
