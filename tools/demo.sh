@@ -1,0 +1,185 @@
+#!/usr/bin/env bash
+# tools/demo.sh [--out DIR] [--vcan]
+# The main demo of tclf. As root on a fresh Debian 12 it first installs the packages it misses,
+# then builds what it needs (preset "release", only the needed targets) and runs, lock-step and
+# deterministic, the SIL scenarios
+#   paper       firmware/deploy/paper.toml: the paper's circle (99) with the ball ‖u‖ ≤ 6 (85)
+#   wheelchair  firmware/deploy/wheelchair.toml: a lemniscate inside the asymmetric speed limits
+#               ∩ the per-wheel speed limit, starting off the path
+# For each it writes DIR/<name>.csv, DIR/<name>.json, DIR/<name>_{trajectory,error,inputs}.png,
+# and DIR/summary.json for all; then prints a one-screen summary.
+#   --vcan  also runs tclf-controller and tclf-robot-sim as two real processes in real time over a
+#           vcan0 (tools/with-vcan: user-mode Linux where the kernel has no CAN), records the bus
+#           with candump -L, and decodes it into DIR/vcan/.
+# Default DIR: out/demo.
+set -euo pipefail
+top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$top"
+
+out=out/demo
+vcan=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --out) out=${2:?--out needs a directory}; shift 2 ;;
+    --vcan) vcan=1; shift ;;
+    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "tools/demo.sh: unknown option $1 (use --out DIR, --vcan)" >&2; exit 2 ;;
+  esac
+done
+mkdir -p "$out"
+out=$(cd "$out" && pwd)
+
+# shellcheck source=tools/lib/deps.sh
+source tools/lib/deps.sh
+packages=("${TCLF_BUILD_PACKAGES[@]}")
+[ "$vcan" = 1 ] && packages+=(can-utils user-mode-linux kmod iproute2)
+tclf_ensure_packages "${packages[@]}"
+
+# Debian's python3 has python3-matplotlib; a python3 earlier on PATH (pyenv, venv) may not.
+py=python3
+[ -x /usr/bin/python3 ] && py=/usr/bin/python3
+
+build=build/release
+targets=(tclf_sil_tool)
+[ "$vcan" = 1 ] && targets+=(tclf_controller tclf_robot_sim_tool tclf_supervisor_tool)
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  echo "tclf demo: configuring (cmake --preset release)"
+  cmake --preset release >/dev/null
+fi
+echo "tclf demo: building ${targets[*]}"
+cmake --build "$build" --target "${targets[@]}" -j2 >/dev/null
+
+find_bin() {
+  local path
+  for path in "$build/bin/$1" $(find "$build" -name "$1" -type f -perm -u+x 2>/dev/null); do
+    [ -x "$path" ] && { echo "$path"; return 0; }
+  done
+  echo "tclf demo: $1 was not built (look in $build)" >&2
+  return 1
+}
+sil=$(find_bin tclf-sil)
+
+scenarios=(paper wheelchair)
+for name in "${scenarios[@]}"; do
+  echo "tclf demo: SIL scenario $name"
+  "$sil" --config "firmware/deploy/$name.toml" --out "$out" --scenario "$name" --quiet
+  MPLBACKEND=Agg "$py" tools/plots/demo_plots.py "$out" "$name"
+done
+
+if [ "$vcan" = 1 ]; then
+  controller=$(find_bin tclf-controller)
+  robot_sim=$(find_bin tclf-robot-sim)
+  supervisor=$(find_bin tclf-supervisor)
+  vdir="$out/vcan"
+  rm -rf "$vdir"
+  mkdir -p "$vdir"
+  # Same scenario as the SIL one, with timeouts loosened for user-mode Linux, whose timing is
+  # functional but not real-time (a 30 ms odometry timeout trips on scheduling hiccups there).
+  # The simulated drive runs SCHED_FIFO above the controller: a real drive is its own hardware,
+  # and on one guest CPU a late controller at priority 80 would otherwise starve it.
+  sed -e 's/^odometry_ms = .*/odometry_ms = 150/' -e 's/^odometry_fault_ms = .*/odometry_fault_ms = 400/' \
+      -e 's/^drive_status_ms = .*/drive_status_ms = 400/' -e 's/^overruns_to_fault = .*/overruns_to_fault = 1000/' \
+      -e 's/^interface = .*/interface = "vcan0"/' \
+      firmware/deploy/wheelchair.toml >"$vdir/wheelchair-vcan.toml"
+  echo 'watchdog_ms = 500' >>"$vdir/wheelchair-vcan.toml"  # [sim] is the last table
+  duration=$(awk -F= '/^duration_s/ {gsub(/ /, "", $2); print $2; exit}' "$vdir/wheelchair-vcan.toml")
+  cat >"$vdir/run.sh" <<RUN
+set -u
+cd "$vdir"
+stdbuf -oL candump -L vcan0 >bus.log &
+dump=\$!
+sleep 0.3
+"$top/$robot_sim" --config wheelchair-vcan.toml --can vcan0 --rt-priority 90 >robot_sim.log 2>&1 &
+sim=\$!
+"$top/$controller" --config wheelchair-vcan.toml --can vcan0 >controller.log 2>&1 &
+ctl=\$!
+sleep 2
+# Enable; again if it was refused (the guest's timing may leave odometry stale for a moment).
+for attempt in 1 2 3 4 5; do
+  "$top/$supervisor" --can vcan0 --state-file supervisor.counter enable
+  sleep 1
+  state=\$(grep ' 200#' bus.log | tail -n 1 | sed 's/.*#..\(.\).*/\1/')
+  [ "\$state" = 1 ] && break  # ControllerStatus state nibble: 1 = TRACKING
+done
+sleep $(awk -v d="$duration" 'BEGIN {print d + 4}')
+kill -TERM \$ctl; sleep 0.5; kill -TERM \$sim; sleep 0.2; kill -TERM \$dump
+wait
+echo done
+RUN
+  echo "tclf demo: vcan0 run (real time, ~$(awk -v d="$duration" 'BEGIN {print int(d + 7)}') s, in user-mode Linux if the kernel has no CAN)"
+  tools/with-vcan bash "$vdir/run.sh" >"$vdir/with-vcan.log" 2>&1 || {
+    echo "tclf demo: the vcan0 run failed; see $vdir/with-vcan.log" >&2
+    exit 1
+  }
+  "$py" - "$vdir" <<'PY'
+# Decode the recorded bus (candump -L) with the layout of firmware/protocol/messages.hpp.
+import json, math, struct, sys
+vdir = sys.argv[1]
+STATES = {0: "IDLE", 1: "TRACKING", 2: "STOPPING", 3: "FAULT"}
+cmds, errs, states = [], [], []
+for line in open(f"{vdir}/bus.log"):
+    parts = line.split()
+    if len(parts) != 3 or "#" not in parts[2]:
+        continue
+    t = float(parts[0].strip("()"))
+    ident, data = parts[2].split("#")
+    if len(data) != 16:
+        continue
+    b = bytes.fromhex(data)
+    ident = int(ident, 16)
+    if ident == 0x100:  # DriveCommand: int16 left/right at 0.001 rad/s, enable bit 12
+        left, right = struct.unpack_from("<hh", b, 2)
+        cmds.append((t, left * 1e-3, right * 1e-3, (b[1] >> 4) & 1))
+    elif ident == 0x300:  # TelemetryError: int16 e1, e2 (1 mm), e3 (0.1 mrad)
+        e1, e2, e3 = struct.unpack_from("<hhh", b, 2)
+        if -32768 not in (e1, e2, e3):
+            errs.append((t, math.sqrt((e1 * 1e-3) ** 2 + (e2 * 1e-3) ** 2 + (e3 * 1e-4) ** 2)))
+    elif ident == 0x200:  # ControllerStatus: state in bits 12..15
+        states.append((t, STATES.get(b[1] >> 4, "?")))
+tracking = [t for t, s in states if s == "TRACKING"]
+summary = {
+    "command_frames": len(cmds),
+    "max_abs_wheel_radps": max((max(abs(l), abs(r)) for _, l, r, _ in cmds), default=0.0),
+    "tracking_s": (tracking[-1] - tracking[0]) if tracking else 0.0,
+    "final_state": states[-1][1] if states else "none",
+}
+if tracking:
+    late = [e for t, e in errs if tracking[-1] - 1.0 <= t <= tracking[-1]]
+    early = [e for t, e in errs if tracking[0] <= t <= tracking[0] + 1.0]
+    summary["initial_error_norm"] = sum(early) / len(early) if early else None
+    summary["final_error_norm"] = sum(late) / len(late) if late else None
+json.dump(summary, open(f"{vdir}/vcan_summary.json", "w"), indent=2)
+PY
+fi
+
+"$py" - "$out" "$vcan" "${scenarios[@]}" <<'PY'
+import json, os, sys
+out, vcan, names = sys.argv[1], sys.argv[2] == "1", sys.argv[3:]
+scenarios = {n: json.load(open(os.path.join(out, f"{n}.json"))) for n in names}
+keys = ["cycles", "max_constraint_value", "violating_cycles", "iae_error_norm", "final_error_norm",
+        "final_true_error_norm", "max_wakeup_latency_us", "overruns", "final_state"]
+summary = {"scenarios": {n: {k: s[k] for k in keys} for n, s in scenarios.items()}}
+if vcan:
+    summary["vcan"] = json.load(open(os.path.join(out, "vcan", "vcan_summary.json")))
+json.dump(summary, open(os.path.join(out, "summary.json"), "w"), indent=2)
+
+def fmt(v):
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+print()
+print("tclf demo — SIL, lock-step, the firmware's ControlLoop against the simulated wheelchair")
+print(f"{'':24}" + "".join(f"{n:>16}" for n in names))
+for k in keys:
+    print(f"{k:24}" + "".join(f"{fmt(scenarios[n][k]):>16}" for n in names))
+ok = all(s["violating_cycles"] == 0 and s["final_state"] == "IDLE" for s in scenarios.values())
+print()
+print("constraint held on every command sent (G <= 0), both back to IDLE: " + ("yes" if ok else "NO"))
+if vcan:
+    v = summary["vcan"]
+    print(f"vcan0 (real time, two processes): {v['command_frames']} command frames, "
+          f"max |wheel| {v['max_abs_wheel_radps']:.3f} rad/s, tracked {v['tracking_s']:.1f} s, "
+          f"error {fmt(v.get('initial_error_norm'))} -> {fmt(v.get('final_error_norm'))}, "
+          f"final {v['final_state']}")
+print(f"files: {out}/summary.json, <scenario>.csv, <scenario>_{{trajectory,error,inputs}}.png")
+sys.exit(0 if ok else 1)
+PY

@@ -1,0 +1,57 @@
+#pragma once
+// The simulator's settings: the [chair] table (shared with the controller), the chair's true start
+// pose, and the simulator-only [sim] table, which the controller ignores. Faults come from
+// [sim].faults or from the command line (--fault kind@at_s[:duration_s[:value]]).
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <expected>
+#include <string_view>
+
+#include "tclf/core/error.hpp"
+#include "tclf/robot_sim/wheelchair_model.hpp"
+
+namespace tclf::robot_sim {
+
+enum class FaultKind : std::uint8_t {
+  stop_sending,     // send nothing at all (a dead drive or a cut cable)
+  freeze_odometry,  // keep sending odometry, but with the tick counters stuck
+  corrupt_crc,      // every frame sent carries a wrong CRC
+  repeat_counter,   // every frame sent repeats the previous alive counter
+  drive_fault,      // DriveStatus reports a drive fault; the drive stops
+  slip_burst,       // extra slip on the left wheel (value = slip fraction, default 0.5)
+};
+
+const char* to_string(FaultKind kind);
+
+struct FaultEvent {
+  double at_s = 0.0;  // seconds since the simulator started
+  FaultKind kind = FaultKind::stop_sending;
+  double duration_s = 1.0;  // <= 0: until the simulator stops
+  double value = 0.5;       // slip_burst: slip fraction
+};
+
+inline constexpr std::size_t kMaxFaults = 16;
+
+struct SimConfig {
+  WheelchairParams model;
+  Pose2 initial_pose_true;  // default: [trajectory].initial_pose
+  double latency_ms = 0.0;  // extra delay of every frame this node sends (0 = none)
+  double odometry_rate_hz = 100.0;
+  double drive_status_rate_hz = 50.0;
+  double ground_truth_rate_hz = 100.0;
+  double watchdog_ms = 200.0;  // no valid DriveCommand this long -> the drive stops
+  double settle_s = 0.5;       // SIL: time from start to the first enable
+  std::array<FaultEvent, kMaxFaults> faults{};
+  std::size_t fault_count = 0;
+};
+
+// Reads [chair], [trajectory].initial_pose and [sim]; unknown keys inside [sim] are rejected.
+std::expected<SimConfig, tclf::Error> parse_sim_config(std::string_view toml_text);
+std::expected<SimConfig, tclf::Error> load_sim_config(const char* path);
+
+// "kind@at_s[:duration_s[:value]]", e.g. "freeze_odometry@5:1".
+std::expected<FaultEvent, tclf::Error> parse_fault(std::string_view spec);
+std::expected<void, tclf::Error> add_fault(SimConfig& config, const FaultEvent& fault);
+
+}  // namespace tclf::robot_sim

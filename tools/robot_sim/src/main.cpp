@@ -1,0 +1,168 @@
+// tclf-robot-sim --config FILE --can IFACE [--fault kind@at_s[:duration_s[:value]]]...
+//                [--duration S] [--rt-priority N] [--tick-ms T] [--quiet]
+// The simulated wheelchair drive in real time on SocketCAN: polls once per shortest publication
+// period (10 ms by default; --tick-ms) on absolute deadlines (CLOCK_MONOTONIC). SIGINT/SIGTERM
+// stop it and print its counters. --rt-priority runs it SCHED_FIFO, like a drive's firmware, so
+// that the gap between sampling the encoders and sending the frame stays small.
+#include <sched.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string_view>
+
+#include "tclf/hal/monotonic_clock.hpp"
+#include "tclf/hal/socketcan_bus.hpp"
+#include "tclf/protocol/protocol.hpp"
+#include "tclf/robot_sim/robot_sim_node.hpp"
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int /*signal*/) { g_stop = 1; }
+
+int usage(const char* why) {
+  std::fprintf(stderr,
+               "tclf-robot-sim: %s\n"
+               "usage: tclf-robot-sim --config FILE --can IFACE [--fault kind@at_s[:dur_s[:value]]]"
+               "... [--duration S] [--rt-priority N] [--tick-ms T] [--quiet]\n"
+               "faults: stop_sending freeze_odometry corrupt_crc repeat_counter drive_fault "
+               "slip_burst\n",
+               why);
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const char* config_path = nullptr;
+  const char* interface = nullptr;
+  double duration_s = 0.0;
+  bool quiet = false;
+  int rt_priority = 0;
+  double tick_ms = 0.0;
+  constexpr int kMaxCliFaults = 8;
+  const char* faults[kMaxCliFaults] = {};
+  int fault_count = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (arg == "--config" && has_value) {
+      config_path = argv[++i];
+    } else if (arg == "--can" && has_value) {
+      interface = argv[++i];
+    } else if (arg == "--duration" && has_value) {
+      duration_s = std::strtod(argv[++i], nullptr);
+    } else if (arg == "--fault" && has_value) {
+      if (fault_count == kMaxCliFaults) return usage("too many --fault options (at most 8)");
+      faults[fault_count++] = argv[++i];
+    } else if (arg == "--rt-priority" && has_value) {
+      rt_priority = std::atoi(argv[++i]);
+      if (rt_priority < 1 || rt_priority > 99) return usage("--rt-priority must be 1..99");
+    } else if (arg == "--tick-ms" && has_value) {
+      tick_ms = std::strtod(argv[++i], nullptr);
+      if (!(tick_ms > 0.0 && tick_ms <= 100.0)) return usage("--tick-ms must be in (0, 100]");
+    } else if (arg == "--quiet") {
+      quiet = true;
+    } else {
+      return usage("unknown or incomplete option");
+    }
+  }
+  if (config_path == nullptr || interface == nullptr) return usage("--config and --can are needed");
+
+  auto config = tclf::robot_sim::load_sim_config(config_path);
+  if (!config) {
+    std::fprintf(stderr, "tclf-robot-sim: %s\n", config.error().text.data());
+    return 1;
+  }
+  for (int i = 0; i < fault_count; ++i) {
+    auto fault = tclf::robot_sim::parse_fault(faults[i]);
+    if (!fault) {
+      std::fprintf(stderr, "tclf-robot-sim: %.*s\n",
+                   static_cast<int>(fault.error().message().size()),
+                   fault.error().message().data());
+      return 2;
+    }
+    if (auto added = tclf::robot_sim::add_fault(*config, *fault); !added) {
+      std::fprintf(stderr, "tclf-robot-sim: %s\n", added.error().text.data());
+      return 2;
+    }
+  }
+
+  tclf::hal::SocketCanConfig can_config;
+  if (!can_config.set_interface(interface)) return usage("bad interface name");
+  // The drive listens to DriveCommand only.
+  (void)can_config.add_filter(
+      {tclf::protocol::message_info(tclf::protocol::MessageKind::drive_command).can_id, 0x7FF,
+       false});
+  auto bus = tclf::hal::SocketCanBus::open(can_config);
+  if (!bus) {
+    std::fprintf(stderr, "tclf-robot-sim: %.*s\n", static_cast<int>(bus.error().message().size()),
+                 bus.error().message().data());
+    return 1;
+  }
+
+  struct sigaction action {};
+  action.sa_handler = on_signal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+
+  if (rt_priority > 0) {
+    sched_param param{};
+    param.sched_priority = rt_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
+      std::fprintf(stderr,
+                   "tclf-robot-sim: SCHED_FIFO %d refused (%s): running at normal priority "
+                   "(needs root or CAP_SYS_NICE)\n",
+                   rt_priority, std::strerror(errno));
+    }
+  }
+
+  tclf::hal::MonotonicClock clock;
+  tclf::robot_sim::RobotSimNode node(*config, *bus, clock);
+  node.start();
+  // Wake once per shortest publication period, on absolute deadlines (a drive sends on a fixed
+  // grid). Commands still act from their receive time: the node steps the model piecewise.
+  const tclf::hal::TimeNs tick_ns =
+      tick_ms > 0.0 ? static_cast<tclf::hal::TimeNs>(tick_ms * 1e6)
+                    : static_cast<tclf::hal::TimeNs>(
+                          1e9 / std::max({config->odometry_rate_hz, config->drive_status_rate_hz,
+                                          config->ground_truth_rate_hz}));
+  tclf::hal::TimeNs deadline_ns = clock.now_ns();
+  const tclf::hal::TimeNs end_ns =
+      duration_s > 0.0 ? deadline_ns + static_cast<tclf::hal::TimeNs>(duration_s * 1e9) : 0;
+  if (!quiet) {
+    std::fprintf(stderr, "tclf-robot-sim: on %s, pose (%.3f, %.3f, %.3f), %zu fault(s)\n",
+                 interface, config->initial_pose_true.x_m, config->initial_pose_true.y_m,
+                 config->initial_pose_true.theta_rad, config->fault_count);
+  }
+  while (g_stop == 0 && (end_ns == 0 || clock.now_ns() < end_ns)) {
+    bus->service(clock.now_ns());
+    node.poll();
+    deadline_ns += tick_ns;
+    const tclf::hal::TimeNs now_ns = clock.now_ns();
+    if (deadline_ns < now_ns) deadline_ns = now_ns;  // late (e.g. in user-mode Linux): catch up
+    clock.sleep_until_ns(deadline_ns);
+  }
+  const auto& s = node.stats();
+  std::fprintf(stderr,
+               "tclf-robot-sim: stopped after %.2f s: commands accepted %llu, bad frames %llu, "
+               "repeated %llu, wrong sequence %llu, over limit %llu, watchdog trips %llu, "
+               "frames sent %llu (failed %llu, suppressed %llu, corrupted %llu, repeated %llu)\n",
+               node.time_since_start_s(), static_cast<unsigned long long>(s.commands_accepted),
+               static_cast<unsigned long long>(s.commands_bad_frame),
+               static_cast<unsigned long long>(s.commands_repeated),
+               static_cast<unsigned long long>(s.commands_wrong_sequence),
+               static_cast<unsigned long long>(s.commands_over_limit),
+               static_cast<unsigned long long>(s.watchdog_trips),
+               static_cast<unsigned long long>(s.frames_sent),
+               static_cast<unsigned long long>(s.send_failures),
+               static_cast<unsigned long long>(s.frames_suppressed),
+               static_cast<unsigned long long>(s.frames_corrupted),
+               static_cast<unsigned long long>(s.frames_repeated));
+  return 0;
+}

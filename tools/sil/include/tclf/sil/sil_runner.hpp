@@ -1,0 +1,50 @@
+#pragma once
+// Software-in-the-loop: the firmware's ControlLoop and the simulated wheelchair (RobotSimNode)
+// on the in-process virtual bus with the SimulatedClock, lock-step and deterministic. Each
+// period: advance the clock one period, poll the drive (it applies the commands of the previous
+// cycle from the moment they were sent, then publishes), run loop.cycle(). A supervisor endpoint
+// sends enable after a settle time; an observer endpoint decodes what was really on the bus.
+#include <cstdint>
+#include <expected>
+#include <string>
+
+#include "tclf/core/error.hpp"
+
+namespace tclf::sil {
+
+struct SilOptions {
+  std::string config_path;
+  std::string out_dir;      // empty: write nothing (tests)
+  std::string scenario;     // empty: the config file's stem
+  double duration_s = 0.0;  // 0: settle + trajectory + 10 s for STOPPING -> IDLE
+  double settle_s = 0.5;    // time before the first enable
+  bool quiet = false;
+};
+
+struct SilSummary {
+  std::string scenario;
+  std::uint64_t cycles = 0;
+  double max_constraint_value = 0.0;   // max G(x, u) over every DriveCommand on the bus
+  std::uint64_t violating_cycles = 0;  // cycles whose command had G > 0
+  std::uint64_t command_frames = 0;
+  double iae_error_norm = 0.0;         // ∫‖e‖ dt over TRACKING (odometry pose vs reference)
+  double final_error_norm = 0.0;       // ‖e‖ at the last TRACKING cycle
+  double final_true_error_norm = 0.0;  // ‖x_true − x_d‖ (e3 wrapped) at the same cycle
+  double initial_error_norm = 0.0;     // ‖e‖ at the first TRACKING cycle
+  double max_wakeup_latency_us = 0.0;  // lock-step: 0 by construction (no real sleeping)
+  std::uint64_t overruns = 0;
+  std::uint64_t tracking_cycles = 0;
+  std::uint64_t drive_over_limit = 0;  // commands the simulated drive had to clamp
+  std::string final_state;             // IDLE / TRACKING / STOPPING / FAULT
+  std::string csv_path;
+  std::string json_path;
+};
+
+// Runs one scenario. Writes out_dir/<scenario>.csv, <scenario>.json (the summary object) and
+// <scenario>_boundary.csv (the boundary of U in the (v, ω) plane at the start pose).
+std::expected<SilSummary, tclf::Error> run_scenario(const SilOptions& options);
+
+// The summary as one JSON object (no trailing newline).
+std::string to_json(const SilSummary& summary);
+
+}  // namespace tclf::sil

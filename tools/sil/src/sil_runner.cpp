@@ -1,0 +1,274 @@
+#include "tclf/sil/sil_runner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "tclf/firmware/build.hpp"
+#include "tclf/firmware/config.hpp"
+#include "tclf/firmware/control_loop.hpp"
+#include "tclf/hal/simulated_clock.hpp"
+#include "tclf/hal/virtual_can.hpp"
+#include "tclf/protocol/protocol.hpp"
+#include "tclf/robot_sim/robot_sim_node.hpp"
+#include "tclf/robot_sim/sim_config.hpp"
+
+namespace tclf::sil {
+
+namespace {
+
+using firmware::ControllerState;
+
+const char* state_name(ControllerState state) {
+  switch (state) {
+    case ControllerState::idle:
+      return "IDLE";
+    case ControllerState::tracking:
+      return "TRACKING";
+    case ControllerState::stopping:
+      return "STOPPING";
+    case ControllerState::fault:
+      return "FAULT";
+  }
+  return "UNKNOWN";
+}
+
+std::string stem_of(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+  const std::size_t dot = name.find_last_of('.');
+  return dot == std::string::npos ? name : name.substr(0, dot);
+}
+
+double wrap_angle(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
+
+struct FileCloser {
+  std::FILE* file = nullptr;
+  ~FileCloser() {
+    if (file != nullptr) std::fclose(file);
+  }
+};
+
+void append_number(std::string& out, const char* key, double value, bool last = false) {
+  char buffer[96];
+  if (std::isfinite(value)) {
+    std::snprintf(buffer, sizeof buffer, "\"%s\": %.9g%s", key, value, last ? "" : ", ");
+  } else {
+    std::snprintf(buffer, sizeof buffer, "\"%s\": null%s", key, last ? "" : ", ");
+  }
+  out += buffer;
+}
+
+void append_count(std::string& out, const char* key, std::uint64_t value) {
+  char buffer[96];
+  std::snprintf(buffer, sizeof buffer, "\"%s\": %llu, ", key,
+                static_cast<unsigned long long>(value));
+  out += buffer;
+}
+
+// The boundary of U(x) in the (v, ω) plane: along each direction, bisect G(r d) = 0 (U is convex
+// and contains 0, so each ray crosses the boundary once).
+bool write_boundary(const std::string& path, const firmware::ConstraintVariant& constraint,
+                    const Vec<3>& x) {
+  std::FILE* file = std::fopen(path.c_str(), "w");
+  if (file == nullptr) return false;
+  std::fprintf(file, "v,omega\n");
+  constexpr int kDirections = 720;
+  constexpr double kFar = 100.0;
+  for (int i = 0; i < kDirections; ++i) {
+    const double angle = 2.0 * std::numbers::pi * i / kDirections;
+    const Vec<2> d(std::cos(angle), std::sin(angle));
+    if (firmware::constraint_value(constraint, x, Vec<2>(kFar * d)) <= 0.0) continue;
+    double lo = 0.0;
+    double hi = kFar;
+    for (int k = 0; k < 60; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (firmware::constraint_value(constraint, x, Vec<2>(mid * d)) <= 0.0 ? lo : hi) = mid;
+    }
+    std::fprintf(file, "%.6f,%.6f\n", lo * d(0), lo * d(1));
+  }
+  std::fclose(file);
+  return true;
+}
+
+}  // namespace
+
+std::string to_json(const SilSummary& s) {
+  std::string out = "{";
+  append_count(out, "cycles", s.cycles);
+  append_number(out, "max_constraint_value", s.max_constraint_value);
+  append_count(out, "violating_cycles", s.violating_cycles);
+  append_number(out, "iae_error_norm", s.iae_error_norm);
+  append_number(out, "final_error_norm", s.final_error_norm);
+  append_number(out, "final_true_error_norm", s.final_true_error_norm);
+  append_number(out, "initial_error_norm", s.initial_error_norm);
+  append_number(out, "max_wakeup_latency_us", s.max_wakeup_latency_us);
+  append_count(out, "overruns", s.overruns);
+  append_count(out, "command_frames", s.command_frames);
+  append_count(out, "tracking_cycles", s.tracking_cycles);
+  append_count(out, "drive_over_limit", s.drive_over_limit);
+  out += "\"final_state\": \"" + s.final_state + "\"}";
+  return out;
+}
+
+std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
+  auto config = firmware::load_config(options.config_path.c_str());
+  if (!config) return std::unexpected(config.error());
+  auto sim_config = robot_sim::load_sim_config(options.config_path.c_str());
+  if (!sim_config) return std::unexpected(sim_config.error());
+  auto trajectory = firmware::make_trajectory(config->trajectory);
+  if (!trajectory) return std::unexpected(trajectory.error());
+  auto constraint = firmware::make_constraint(*config);
+  if (!constraint) return std::unexpected(constraint.error());
+
+  SilSummary summary;
+  summary.scenario = options.scenario.empty() ? stem_of(options.config_path) : options.scenario;
+
+  // Time starts at 1 s so that no timestamp is 0 (0 means "never" in several places).
+  constexpr hal::TimeNs kStartNs = 1'000'000'000;
+  hal::SimulatedClock clock(kStartNs);
+  hal::VirtualCanBus bus(clock, hal::VirtualCanConfig{});
+  auto controller_bus = bus.attach();
+  auto drive_bus = bus.attach();
+  auto supervisor_bus = bus.attach();
+  auto observer_bus = bus.attach();
+  if (!controller_bus || !drive_bus || !supervisor_bus || !observer_bus) {
+    return std::unexpected(Error::make(ErrorCode::io, "virtual bus: cannot attach 4 endpoints"));
+  }
+  auto loop = firmware::ControlLoop::create(*config, **controller_bus, clock, nullptr);
+  if (!loop) return std::unexpected(loop.error());
+  robot_sim::RobotSimNode drive(*sim_config, **drive_bus, clock);
+  drive.start();
+
+  FileCloser csv;
+  if (!options.out_dir.empty()) {
+    summary.csv_path = options.out_dir + "/" + summary.scenario + ".csv";
+    summary.json_path = options.out_dir + "/" + summary.scenario + ".json";
+    csv.file = std::fopen(summary.csv_path.c_str(), "w");
+    if (csv.file == nullptr) {
+      return std::unexpected(Error::make(
+          ErrorCode::io, "cannot write %s: does the directory exist?", summary.csv_path.c_str()));
+    }
+    std::fprintf(csv.file,
+                 "t_s,state,x_est,y_est,theta_est,x_true,y_true,theta_true,x_d,y_d,theta_d,e1,e2,"
+                 "e3,v_cmd,omega_cmd,left_cmd_radps,right_cmd_radps,G,mu,V,wake_latency_us\n");
+    const Vec<3> x0(sim_config->initial_pose_true.x_m, sim_config->initial_pose_true.y_m,
+                    sim_config->initial_pose_true.theta_rad);
+    (void)write_boundary(options.out_dir + "/" + summary.scenario + "_boundary.csv", *constraint,
+                         x0);
+  }
+
+  const double settle_s = options.settle_s >= 0.0 ? options.settle_s : sim_config->settle_s;
+  const hal::TimeNs period_ns = loop->period_ns();
+  const double dt_s = static_cast<double>(period_ns) * 1e-9;
+  const double total_s = options.duration_s > 0.0
+                             ? options.duration_s
+                             : settle_s + firmware::duration_of(*trajectory) + 10.0;
+  const auto total_cycles = static_cast<std::uint64_t>(std::ceil(total_s / dt_s));
+
+  protocol::AliveCounter supervisor_counter;
+  bool ever_tracking = false;
+  int enable_attempts = 0;
+  hal::TimeNs next_enable_ns = kStartNs + static_cast<hal::TimeNs>(settle_s * 1e9);
+  hal::TimeNs fault_since_ns = 0;
+  summary.max_constraint_value = -INFINITY;
+  protocol::DriveCommand command{};
+  double mu = NAN;
+
+  for (std::uint64_t k = 0; k < total_cycles; ++k) {
+    clock.advance_ns(period_ns);
+    const hal::TimeNs now_ns = clock.now_ns();
+    // Enable after the settle time; retried a few times in case the first one was refused
+    // (e.g. odometry not yet healthy).
+    if (!ever_tracking && enable_attempts < 10 && now_ns >= next_enable_ns &&
+        loop->state() == ControllerState::idle) {
+      protocol::SupervisorCommand enable{protocol::SupervisorAction::enable, 0};
+      (void)(*supervisor_bus)->send(protocol::encode(enable, supervisor_counter.next()));
+      ++enable_attempts;
+      next_enable_ns = now_ns + 200'000'000;
+    }
+    drive.poll();
+    const firmware::CycleReport report = loop->cycle();
+    ++summary.cycles;
+
+    // What was really on the bus this cycle.
+    bool command_seen = false;
+    hal::CanFrame frame;
+    while ((*observer_bus)->receive(frame, 0).ok()) {
+      if (frame.id == protocol::message_info(protocol::MessageKind::drive_command).can_id) {
+        if (auto decoded = protocol::decode_drive_command(frame)) {
+          command = decoded->msg;
+          command_seen = true;
+        }
+      } else if (frame.id ==
+                 protocol::message_info(protocol::MessageKind::telemetry_lyapunov).can_id) {
+        if (auto decoded = protocol::decode_telemetry_lyapunov(frame)) mu = decoded->msg.mu;
+      }
+    }
+    const Vec<3> x_est(report.pose[0], report.pose[1], report.pose[2]);
+    const Vec<2> u = firmware::body_velocity_from(
+        config->chair, {command.left_wheel_radps, command.right_wheel_radps});
+    const double g = firmware::constraint_value(*constraint, x_est, u);
+    if (command_seen) {
+      ++summary.command_frames;
+      summary.max_constraint_value = std::max(summary.max_constraint_value, g);
+      if (g > 0.0) ++summary.violating_cycles;
+    }
+
+    const Reference<3, 2> ref = firmware::reference_at(*trajectory, report.t_s);
+    const robot_sim::Pose2& truth = drive.model().pose();
+    const double e_norm =
+        std::sqrt(report.error[0] * report.error[0] + report.error[1] * report.error[1] +
+                  report.error[2] * report.error[2]);
+    const double tx = truth.x_m - ref.x_d(0);
+    const double ty = truth.y_m - ref.x_d(1);
+    const double tth = wrap_angle(truth.theta_rad - ref.x_d(2));
+    if (report.state == ControllerState::tracking) {
+      if (!ever_tracking) summary.initial_error_norm = e_norm;
+      ever_tracking = true;
+      ++summary.tracking_cycles;
+      summary.iae_error_norm += e_norm * dt_s;
+      summary.final_error_norm = e_norm;
+      summary.final_true_error_norm = std::sqrt(tx * tx + ty * ty + tth * tth);
+    }
+
+    if (csv.file != nullptr) {
+      std::fprintf(csv.file,
+                   "%.3f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,"
+                   "%.4f,%.4f,%.6f,%.5f,%.6f,%.1f\n",
+                   static_cast<double>(now_ns - kStartNs) * 1e-9, state_name(report.state),
+                   x_est(0), x_est(1), x_est(2), truth.x_m, truth.y_m, truth.theta_rad, ref.x_d(0),
+                   ref.x_d(1), wrap_angle(ref.x_d(2)), report.error[0], report.error[1],
+                   report.error[2], u(0), u(1), command.left_wheel_radps, command.right_wheel_radps,
+                   g, mu, report.lyapunov_v, 0.0);
+    }
+
+    // Done: back to IDLE after the trajectory, or one second into a FAULT.
+    if (ever_tracking && report.state == ControllerState::idle) break;
+    if (report.state == ControllerState::fault) {
+      if (fault_since_ns == 0) fault_since_ns = now_ns;
+      if (now_ns - fault_since_ns > 1'000'000'000) break;
+    }
+  }
+
+  const firmware::LoopStats& stats = loop->stats();
+  summary.overruns = stats.overruns;
+  summary.max_wakeup_latency_us = static_cast<double>(stats.wake_latency.max_ns()) * 1e-3;
+  summary.final_state = state_name(loop->state());
+  summary.drive_over_limit = drive.stats().commands_over_limit;
+  if (summary.command_frames == 0) summary.max_constraint_value = NAN;
+
+  if (!summary.json_path.empty()) {
+    std::FILE* json = std::fopen(summary.json_path.c_str(), "w");
+    if (json == nullptr) {
+      return std::unexpected(
+          Error::make(ErrorCode::io, "cannot write %s", summary.json_path.c_str()));
+    }
+    std::fprintf(json, "%s\n", to_json(summary).c_str());
+    std::fclose(json);
+  }
+  return summary;
+}
+
+}  // namespace tclf::sil
