@@ -14,6 +14,11 @@ endif()
 add_library(tclf_protocol_doc STATIC src/protocol_doc.cpp)
 target_link_libraries(tclf_protocol_doc PUBLIC tclf_protocol)
 tclf_add_common_flags(tclf_protocol_doc)
+# GCC 12 at -O3 reports a false -Wrestrict inside libstdc++'s std::string operator+ (a known
+# GCC 12 false positive); the generator is a host tool, so silence only that warning here.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(tclf_protocol_doc PRIVATE -Wno-restrict)
+endif()
 
 add_executable(tclf_protocol_doc_tool src/protocol_doc_main.cpp)
 set_target_properties(tclf_protocol_doc_tool PROPERTIES OUTPUT_NAME tclf-protocol-doc)

@@ -7,7 +7,7 @@ target_compile_definitions(test_protocol_dbc
 tclf_add_gtest(test_protocol_can_utils.cpp LINKLIBS tclf_protocol LABELS vcan)
 
 # The DBC read by an independent decoder (tools/dbc/tclf_candump_decode.py, stdlib Python).
-if(EXISTS /usr/bin/python3)
+if(EXISTS /usr/bin/python3 AND NOT CMAKE_CROSSCOMPILING)  # runs the generator on the host
   add_test(NAME test_protocol_dbc_python
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_candump_decode.sh
                    $<TARGET_FILE:tclf_protocol_doc_tool> ${PROJECT_SOURCE_DIR})

@@ -169,7 +169,8 @@ void VirtualCanBus::deliver_from(const VirtualCanEndpoint& sender, const CanFram
     copy.rx_time_ns = due_ns > last_due_ns ? due_ns : last_due_ns;
     if (corrupted && copy.dlc > 0) {
       const std::uint64_t bit = bit_draw % (static_cast<std::uint64_t>(copy.dlc) * 8U);
-      copy.data[bit / 8U] = static_cast<std::uint8_t>(copy.data[bit / 8U] ^ (1U << (bit % 8U)));
+      const auto byte = static_cast<std::size_t>(bit / 8U);  // size_t: 32-bit targets too
+      copy.data[byte] = static_cast<std::uint8_t>(copy.data[byte] ^ (1U << (bit % 8U)));
       ++fault_stats_.corrupted;
     }
     if (receiver.push_rx(copy)) {
