@@ -24,3 +24,18 @@ if(TARGET tclf-estimate-region)
   target_compile_definitions(test_region
                              PRIVATE TCLF_ESTIMATE_REGION_EXE="$<TARGET_FILE:tclf-estimate-region>")
 endif()
+
+# --- loop latency and SIL speed: smoke tests that the programs run briefly and write their JSON
+# (tools/bench/loop_latency, tools/bench/sil_speed); no timing is asserted ---
+if(TARGET tclf-loop-latency)
+  tclf_add_gtest(test_loop_latency_smoke.cpp LABELS tools TIMEOUT 120)
+  target_compile_definitions(test_loop_latency_smoke PRIVATE
+                             TCLF_LOOP_LATENCY_EXE="$<TARGET_FILE:tclf-loop-latency>"
+                             TCLF_SMOKE_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+endif()
+if(TARGET tclf-sil-speed)
+  tclf_add_gtest(test_sil_speed_smoke.cpp LABELS tools TIMEOUT 300)
+  target_compile_definitions(test_sil_speed_smoke PRIVATE
+                             TCLF_SIL_SPEED_EXE="$<TARGET_FILE:tclf-sil-speed>"
+                             TCLF_SMOKE_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+endif()

@@ -28,3 +28,6 @@ if(TARGET tclf_protocol)
   target_sources(tclf-bench PRIVATE src/bench_protocol.cpp)
   target_link_libraries(tclf-bench PRIVATE tclf_protocol)
 endif()
+
+# --- loop latency and SIL speed benchmarks (tools/bench/loop_latency, tools/bench/sil_speed) ---
+tclf_add_subdirectories(loop_latency sil_speed)
