@@ -12,3 +12,11 @@ if(EXISTS /usr/bin/python3 AND NOT CMAKE_CROSSCOMPILING)  # runs the generator o
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_candump_decode.sh
                    $<TARGET_FILE:tclf_protocol_doc_tool> ${PROJECT_SOURCE_DIR})
 endif()
+
+# The README's protocol table is the generator's, so it cannot drift from the codec and the DBC.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME protocol_readme_table
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_readme_table.sh
+                   $<TARGET_FILE:tclf_protocol_doc_tool> ${PROJECT_SOURCE_DIR}/README.md)
+  set_tests_properties(protocol_readme_table PROPERTIES LABELS protocol)
+endif()

@@ -20,20 +20,6 @@ namespace {
 
 using firmware::ControllerState;
 
-const char* state_name(ControllerState state) {
-  switch (state) {
-    case ControllerState::idle:
-      return "IDLE";
-    case ControllerState::tracking:
-      return "TRACKING";
-    case ControllerState::stopping:
-      return "STOPPING";
-    case ControllerState::fault:
-      return "FAULT";
-  }
-  return "UNKNOWN";
-}
-
 std::string stem_of(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
   std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
@@ -237,7 +223,7 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
       std::fprintf(csv.file,
                    "%.3f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,"
                    "%.4f,%.4f,%.6f,%.5f,%.6f,%.1f\n",
-                   static_cast<double>(now_ns - kStartNs) * 1e-9, state_name(report.state),
+                   static_cast<double>(now_ns - kStartNs) * 1e-9, firmware::to_string(report.state),
                    x_est(0), x_est(1), x_est(2), truth.x_m, truth.y_m, truth.theta_rad, ref.x_d(0),
                    ref.x_d(1), wrap_angle(ref.x_d(2)), report.error[0], report.error[1],
                    report.error[2], u(0), u(1), command.left_wheel_radps, command.right_wheel_radps,
@@ -255,7 +241,7 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
   const firmware::LoopStats& stats = loop->stats();
   summary.overruns = stats.overruns;
   summary.max_wakeup_latency_us = static_cast<double>(stats.wake_latency.max_ns()) * 1e-3;
-  summary.final_state = state_name(loop->state());
+  summary.final_state = firmware::to_string(loop->state());
   summary.drive_over_limit = drive.stats().commands_over_limit;
   if (summary.command_frames == 0) summary.max_constraint_value = NAN;
 
