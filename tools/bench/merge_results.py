@@ -51,9 +51,16 @@ def main():
     for key in ("solver_closed_form_ball", "solver_generic_ball", "solver_generic_wheelchair"):
         methods[key] = dict(per_step[key])
         methods[key]["ratio_to_proposed"] = per_step[key]["ns_per_step_median"] / base
+    # With --benchmark_repetitions the aggregates are named *_mean, *_median, *_stddev, *_cv:
+    # take the mean and the median, never the spread (the last entry is the coefficient of
+    # variation, a fraction, not a time).
     for name, value in gbench.items():
         if name.startswith("BM_protocol"):
-            methods["protocol_encode_decode_e2e"] = {"gbench_mean_ns": value}
+            row = methods.setdefault("protocol_encode_decode_e2e", {})
+            if name.endswith("_median"):
+                row["gbench_median_ns"] = value
+            elif name.endswith("_mean") or not name.endswith(("_stddev", "_cv")):
+                row["gbench_mean_ns"] = value
     nm = compare["nmpc"]
     med = max(nm["paper"]["solve_ns_median"], 0)
     methods["nmpc_ipopt"] = {
