@@ -6,7 +6,7 @@ if(NOT TARGET tclf_loop OR NOT TARGET tclf_robot_sim)
   return()
 endif()
 add_executable(tclf-loop-latency src/loop_latency_main.cpp)
-target_link_libraries(tclf-loop-latency PRIVATE tclf_loop tclf_config tclf_robot_sim
+target_link_libraries(tclf-loop-latency PRIVATE tclf_bench_scenarios tclf_loop tclf_config tclf_robot_sim
                                                 tclf_hal_virtual tclf_hal_clock tclf_protocol)
 target_compile_definitions(tclf-loop-latency
                            PRIVATE TCLF_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/firmware/deploy/wheelchair.toml")

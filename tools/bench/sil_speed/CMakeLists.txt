@@ -6,7 +6,7 @@ if(NOT TARGET tclf_sil)
 endif()
 find_package(Threads REQUIRED)
 add_executable(tclf-sil-speed src/sil_speed_main.cpp)
-target_link_libraries(tclf-sil-speed PRIVATE tclf_sil tclf_config tclf_core Threads::Threads)
+target_link_libraries(tclf-sil-speed PRIVATE tclf_bench_scenarios tclf_sil tclf_config tclf_core Threads::Threads)
 target_compile_definitions(tclf-sil-speed
                            PRIVATE TCLF_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/firmware/deploy")
 tclf_add_common_flags(tclf-sil-speed)

@@ -25,6 +25,7 @@
 #include <string_view>
 #include <vector>
 
+#include "tclf/bench/json_text.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
 #include "tclf/hal/monotonic_clock.hpp"
@@ -40,27 +41,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kRtPriority = 80;
 constexpr std::int64_t kWarmupCycles = 10;  // first cycles fault in caches and pages
 
-std::string json_escape(std::string_view text) {
-  std::string out;
-  for (const char c : text) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      out += ' ';
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
-std::string number(double value) {
-  if (!std::isfinite(value)) return "null";
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.6g", value);
-  return buffer;
-}
+using tclf::bench::json_escape;
+std::string number(double value) { return tclf::bench::json_number(value); }
 
 struct Percentiles {
   double p50_us = kNaN;
@@ -128,21 +110,6 @@ struct OurResult {
   Percentiles wake;
   Percentiles compute;
 };
-
-const char* state_name(tclf::firmware::ControllerState state) {
-  using tclf::firmware::ControllerState;
-  switch (state) {
-    case ControllerState::idle:
-      return "IDLE";
-    case ControllerState::tracking:
-      return "TRACKING";
-    case ControllerState::stopping:
-      return "STOPPING";
-    case ControllerState::fault:
-      return "FAULT";
-  }
-  return "UNKNOWN";
-}
 
 // Our own absolute-deadline loop around cycle(): run() keeps only a 4 µs-bin histogram, we want
 // every sample. Same clock calls as run(): sleep_until_ns(deadline), then now_ns().
@@ -232,7 +199,7 @@ std::optional<OurResult> measure_loop(const char* config_path, int period_ms, do
       }
     }
   }
-  result.final_state = state_name(loop->state());
+  result.final_state = tclf::firmware::to_string(loop->state());
   result.wake = percentiles_of(wake_ns);
   result.compute = percentiles_of(compute_ns);
   return result;

@@ -28,6 +28,7 @@
 #include <thread>
 #include <vector>
 
+#include "tclf/bench/json_text.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/sil/sil_runner.hpp"
@@ -39,27 +40,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr std::array<const char*, 3> kControllers = {"proposed", "norm_constrained",
                                                      "scaled_sontag"};
 
-std::string json_escape(std::string_view text) {
-  std::string out;
-  for (const char c : text) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      out += ' ';
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
-std::string number(double value) {
-  if (!std::isfinite(value)) return "null";
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.6g", value);
-  return buffer;
-}
+using tclf::bench::json_escape;
+std::string number(double value) { return tclf::bench::json_number(value); }
 
 bool read_file(const std::string& path, std::string& text) {
   std::FILE* file = std::fopen(path.c_str(), "r");
