@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# CI stage: every CTest test labelled vcan, in one user-mode-Linux boot (tools/with-vcan), against
-# the native build in build/ci (preset ci). Run from the repo root (tools/test.sh does).
+# CI stage: every CTest test labelled vcan, in one guest boot (tools/with-vcan picks the way that
+# works on this host: user-mode Linux, UML with the XSAVE shim, or QEMU), against the native build
+# in build/ci (preset ci). Run from the repo root (tools/test.sh does).
 # Fails when a test fails, when any vcan test was skipped (e.g. it found no vcan0), or when no
 # vcan test ran at all.
 #   TCLF_VCAN_BUILD_DIR  build tree to test (default build/ci)
@@ -35,7 +36,11 @@ rc=$?
 set -e
 
 if [ ! -s "$junit" ]; then
-  echo "tclf vcan: FAIL: ctest wrote no report ($junit); with-vcan exit status $rc" >&2
+  if [ "$rc" -eq 125 ]; then
+    echo "tclf vcan: FAIL: tools/with-vcan found no way to a vcan0 on this host (its reasons are above)" >&2
+  else
+    echo "tclf vcan: FAIL: ctest wrote no report ($junit); with-vcan exit status $rc" >&2
+  fi
   exit 1
 fi
 # CTest's JUnit report: one <testcase> per test; status="run" passed or failed (<failure>),

@@ -3,7 +3,7 @@
 # this machine's / (hostfs), so the command runs on the same files, and its result is written next
 # to it. PID 1 must never exit (the guest kernel would panic): every path ends in poweroff -f.
 # The kernel passes tclf_run=<dir> from its command line as an environment variable; <dir> holds
-# cmd.sh (written by tools/with-vcan) and receives output, status and setup.log.
+# cmd.sh (written by tools/with-vcan) and receives started, output, status and setup.log.
 export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 run="${tclf_run:-}"
 
@@ -37,7 +37,9 @@ setup() {
 
 if setup >"$run/setup.log" 2>&1; then
   # Output goes to the file and to the console (the host's stdout) as it comes.
+  # "started" tells tools/with-vcan that this way gave a vcan0 and CMD ran: it is not retried.
   status_file="$run/status.part"
+  : >"$run/started"
   { /bin/bash "$run/cmd.sh" </dev/null 2>&1; echo $? >"$status_file"; } | tee "$run/output"
   mv "$status_file" "$run/status"
 else
