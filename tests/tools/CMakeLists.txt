@@ -39,3 +39,11 @@ if(TARGET tclf-sil-speed)
                              TCLF_SIL_SPEED_EXE="$<TARGET_FILE:tclf-sil-speed>"
                              TCLF_SMOKE_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 endif()
+
+# tools/with-vcan's choice of a way to a vcan0 (host, uml, uml-shim, qemu), with fake guests, on
+# any CPU; and the vcan stage's refusal of skipped vcan tests (host shell scripts: native only).
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME test_with_vcan COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/test_with_vcan.sh
+                                       ${PROJECT_BINARY_DIR})
+  set_tests_properties(test_with_vcan PROPERTIES LABELS tools TIMEOUT 120 FAIL_REGULAR_EXPRESSION "FAIL - ")
+endif()
