@@ -3,23 +3,9 @@
 #include <cerrno>
 #include <ctime>
 
+#include "tclf/hal/timespec.hpp"
+
 namespace tclf::hal {
-namespace {
-
-constexpr TimeNs kNsPerSecond = 1'000'000'000;
-
-TimeNs to_ns(const timespec& ts) {
-  return static_cast<TimeNs>(ts.tv_sec) * kNsPerSecond + static_cast<TimeNs>(ts.tv_nsec);
-}
-
-timespec to_timespec(TimeNs t_ns) {
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(t_ns / kNsPerSecond);
-  ts.tv_nsec = static_cast<long>(t_ns % kNsPerSecond);
-  return ts;
-}
-
-}  // namespace
 
 TimeNs monotonic_now_ns() {
   timespec ts{};

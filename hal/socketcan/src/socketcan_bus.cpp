@@ -15,26 +15,15 @@
 #include <utility>
 
 #include "tclf/hal/monotonic_clock.hpp"
+#include "tclf/hal/timespec.hpp"
 
 namespace tclf::hal {
 namespace {
 
-constexpr TimeNs kNsPerSecond = 1'000'000'000;
 // Frames one receive() may skip (error frames, rejected reads) before it yields: a flood of error
 // frames must not keep the control loop in here.
 constexpr int kMaxSkippedPerReceive = 64;
 constexpr int kMaxEintrRetries = 8;
-
-TimeNs to_ns(const timespec& ts) {
-  return static_cast<TimeNs>(ts.tv_sec) * kNsPerSecond + static_cast<TimeNs>(ts.tv_nsec);
-}
-
-timespec to_timespec(TimeNs t_ns) {
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(t_ns / kNsPerSecond);
-  ts.tv_nsec = static_cast<long>(t_ns % kNsPerSecond);
-  return ts;
-}
 
 TimeNs realtime_now_ns() {
   timespec ts{};
