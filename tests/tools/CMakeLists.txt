@@ -8,8 +8,13 @@ endif()
 if(TARGET tclf-reproduce-paper AND NOT CMAKE_CROSSCOMPILING AND EXISTS /usr/bin/python3)
   set(paper_out ${CMAKE_CURRENT_BINARY_DIR}/paper_figures_smoke)
   add_test(NAME paper_figures_smoke
-           COMMAND /bin/sh -c "rm -rf '${paper_out}' && '$<TARGET_FILE:tclf-reproduce-paper>' --out '${paper_out}' && /usr/bin/python3 '${PROJECT_SOURCE_DIR}/tools/plots/paper_figures.py' '${paper_out}' && test -s '${paper_out}/fig2_proposed.png' && test -s '${paper_out}/fig3_comparison.png' && test -s '${paper_out}/metrics.json'")
+           COMMAND /bin/sh -c "rm -rf '${paper_out}' && '$<TARGET_FILE:tclf-reproduce-paper>' --out '${paper_out}' && /usr/bin/python3 '${PROJECT_SOURCE_DIR}/tools/plots/paper_figures.py' '${paper_out}' && test -s '${paper_out}/fig2_proposed.png' && test -s '${paper_out}/fig3_comparison.png' && test -s '${paper_out}/metrics.json' && test -s '${paper_out}/e3_negative/metrics.json'")
   set_tests_properties(paper_figures_smoke PROPERTIES LABELS tools TIMEOUT 300)
+  # The scenario comes from the command line, and metrics.json says which e(0) ran.
+  set(paper_cli_out ${CMAKE_CURRENT_BINARY_DIR}/paper_cli_e0)
+  add_test(NAME paper_cli_e0
+           COMMAND /bin/sh -c "rm -rf '${paper_cli_out}' && '$<TARGET_FILE:tclf-reproduce-paper>' --out '${paper_cli_out}' --e0 3,2,-pi/3 --T 0.5 --dt 0.002 --controller proposed && grep -q '\"e0\": \\[3.0, 2.0, -1.0471975511965976\\], \"x0\": \\[3.0, 0.0, -1.0471975511965976\\]' '${paper_cli_out}/metrics.json' && grep -q '\"T\": 0.5' '${paper_cli_out}/metrics.json' && test -s '${paper_cli_out}/proposed.csv' && test ! -e '${paper_cli_out}/sontag.csv' && test ! -e '${paper_cli_out}/e3_negative'")
+  set_tests_properties(paper_cli_e0 PROPERTIES LABELS tools TIMEOUT 60)
 endif()
 
 # bench and region: smoke tests that the benchmark comparison and the region estimate run briefly

@@ -34,9 +34,20 @@ def load(directory):
         path = os.path.join(directory, key + ".csv")
         if os.path.exists(path):
             runs[key] = np.genfromtxt(path, delimiter=",", names=True)
-    if "proposed" not in runs:
-        raise SystemExit(f"paper_figures.py: {directory}/proposed.csv is missing")
+    if not runs:
+        raise SystemExit(f"paper_figures.py: no <controller>.csv in {directory}")
     return metrics, runs
+
+
+def e0_label(setup):
+    """e(0) from metrics.json, with multiples of pi/3 written as such."""
+    def entry(v):
+        for k in (-3, -2, -1, 1, 2, 3):
+            if abs(v - k * np.pi / 3.0) < 1e-12:
+                return {1: r"\pi/3", -1: r"-\pi/3", 2: r"2\pi/3", -2: r"-2\pi/3",
+                        3: r"\pi", -3: r"-\pi"}[k]
+        return f"{v:g}"
+    return "$e(0) = (" + ", ".join(entry(v) for v in setup["e0"]) + ")$"
 
 
 def positions(run, setup):
@@ -83,7 +94,7 @@ def figure2(metrics, runs, out):
     for a in axes:
         a.grid(alpha=0.3)
     fig.suptitle("Fig. 2 reproduced: proposed controller (64), circle (99), "
-                 r"$e(0) = (3, 2, \pi/3)$, $\beta = 6$")
+                 + e0_label(setup) + rf", $\beta = {setup['beta']:g}$")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
@@ -127,7 +138,7 @@ def figure3(metrics, runs, out):
             zoom.plot(run["t"][early], run["u_norm"][early], color=colour, ls=style)
     for a in (ax, zoom):
         a.axhline(setup["beta"], color="black", lw=1.0, ls="--")
-    ax.text(19.8, setup["beta"] - 0.15, rf"$\beta$ = {setup['beta']:g}", ha="right", va="top")
+    ax.text(0.99 * setup["T"], setup["beta"] - 0.15, rf"$\beta$ = {setup['beta']:g}", ha="right", va="top")
     zoom.set_title("enlarged: first 3 s", fontsize=8)
     zoom.tick_params(labelsize=7)
     zoom.grid(alpha=0.3)
@@ -137,7 +148,7 @@ def figure3(metrics, runs, out):
     ax.legend(loc="upper left", fontsize=7)
     for a in axes:
         a.grid(alpha=0.3)
-    fig.suptitle("Fig. 3 reproduced: comparison of the tracking controllers")
+    fig.suptitle("Fig. 3 reproduced: comparison of the tracking controllers, " + e0_label(setup))
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
@@ -150,9 +161,13 @@ def main(argv):
     metrics, runs = load(directory)
     fig2 = os.path.join(directory, "fig2_proposed.png")
     fig3 = os.path.join(directory, "fig3_comparison.png")
-    figure2(metrics, runs, fig2)
-    figure3(metrics, runs, fig3)
-    print(f"wrote {fig2} and {fig3}")
+    if "proposed" in runs:
+        figure2(metrics, runs, fig2)
+        figure3(metrics, runs, fig3)
+        print(f"wrote {fig2} and {fig3}")
+    else:  # Fig. 2 is the proposed controller's
+        figure3(metrics, runs, fig3)
+        print(f"wrote {fig3} (no proposed.csv, so no {fig2})")
 
 
 if __name__ == "__main__":

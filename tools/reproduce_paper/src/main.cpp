@@ -1,12 +1,15 @@
-// tclf-reproduce-paper --out DIR [--csv-every N]
-// Runs the Sec. 6.3 simulation for the four controllers and writes DIR/metrics.json and one
-// DIR/<controller>.csv each (every N-th step, default 10; the metrics use every step).
+// tclf-reproduce-paper: the Sec. 6.3 simulation; see usage() or --help.
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <numbers>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <vector>
 
@@ -14,7 +17,34 @@
 
 namespace {
 
+using tclf::paper::ControllerKind;
 using tclf::paper::RunResult;
+
+constexpr const char* kUsage =
+    "usage: tclf-reproduce-paper --out DIR [--e0 E1,E2,E3] [--T SECONDS] [--dt SECONDS]\n"
+    "                            [--controller NAME|all] [--csv-every N]\n"
+    "Simulates paper Sec. 6.3 (circle (99), r = 2 m, omega = pi/4 rad/s, beta = 6,\n"
+    "C = |LgV|^2, Q = 0.25 (e1^2 + e2^2 + 0.25 sin^2 e3), RK4 with the input held over each step)\n"
+    "and writes DIR/metrics.json and DIR/<controller>.csv (every N-th step, default 10; the\n"
+    "metrics use every step).\n"
+    "  --e0 E1,E2,E3   initial tracking error e(0) = x(0) - x_d(0); each entry a number or\n"
+    "                  [-]pi[/N] (e.g. --e0 -3,-2,pi/3). Without --e0 two cases run:\n"
+    "                    DIR/             e(0) = (-3, -2, pi/3), the paper's case\n"
+    "                    DIR/e3_negative/ e(0) = (-3, -2, -pi/3), the second reading\n"
+    "                  With --e0, only that case, in DIR.\n"
+    "  --T SECONDS     duration (default 20), a whole number of steps\n"
+    "  --dt SECONDS    step (default 0.001)\n"
+    "  --controller    proposed, sontag, norm_constrained, scaled_sontag or all (default all);\n"
+    "                  the claims in metrics.json need proposed, sontag and norm_constrained\n"
+    "                  and are null when one of those did not run\n";
+
+int usage(const char* problem = nullptr) {
+  if (problem != nullptr) {
+    std::fprintf(stderr, "tclf-reproduce-paper: %s\n", problem);
+  }
+  std::fputs(kUsage, stderr);
+  return 2;
+}
 
 // Shortest decimal that reads back as the same double, with ".0" on integers (6.0, not 6).
 std::string json_number(double v) {
@@ -32,9 +62,55 @@ std::string json_number(double v) {
   return s;
 }
 
-int usage() {
-  std::fprintf(stderr, "usage: tclf-reproduce-paper --out DIR [--csv-every N]\n");
-  return 2;
+// A finite number, or [-]pi[/N] (N a positive number).
+std::optional<double> parse_number(std::string_view text) {
+  const std::string s(text);
+  if (s.empty()) {
+    return std::nullopt;
+  }
+  std::size_t i = 0;
+  double sign = 1.0;
+  if (s[0] == '-' || s[0] == '+') {
+    sign = s[0] == '-' ? -1.0 : 1.0;
+    i = 1;
+  }
+  if (s.compare(i, 2, "pi") == 0) {
+    if (i + 2 == s.size()) {
+      return sign * std::numbers::pi;
+    }
+    if (s[i + 2] != '/') {
+      return std::nullopt;
+    }
+    const auto d = parse_number(std::string_view(s).substr(i + 3));
+    if (!d || !(*d > 0.0)) {
+      return std::nullopt;
+    }
+    return sign * std::numbers::pi / *d;
+  }
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || errno != 0 || !std::isfinite(v)) {
+    return std::nullopt;
+  }
+  return v;
+}
+
+std::optional<tclf::Vec<3>> parse_e0(std::string_view text) {
+  tclf::Vec<3> e0;
+  for (int k = 0; k < 3; ++k) {
+    const std::size_t comma = text.find(',');
+    if ((k < 2) != (comma != std::string_view::npos)) {
+      return std::nullopt;  // exactly three entries
+    }
+    const auto v = parse_number(text.substr(0, comma));
+    if (!v) {
+      return std::nullopt;
+    }
+    e0(k) = *v;
+    text = comma == std::string_view::npos ? std::string_view{} : text.substr(comma + 1);
+  }
+  return e0;
 }
 
 bool write_csv(const std::string& path, const RunResult& run, long every) {
@@ -57,8 +133,17 @@ bool write_csv(const std::string& path, const RunResult& run, long every) {
   return std::fclose(f) == 0;
 }
 
+const tclf::paper::Metrics* find(const std::vector<RunResult>& runs, ControllerKind kind) {
+  for (const auto& r : runs) {
+    if (r.kind == kind) {
+      return &r.metrics;
+    }
+  }
+  return nullptr;
+}
+
 bool write_metrics(const std::string& path, const tclf::paper::Sec63Setup& s,
-                   const std::vector<RunResult>& runs, long every) {
+                   std::string_view reading, const std::vector<RunResult>& runs, long every) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) {
     std::fprintf(stderr, "tclf-reproduce-paper: cannot write %s: %s\n", path.c_str(),
@@ -66,10 +151,13 @@ bool write_metrics(const std::string& path, const tclf::paper::Sec63Setup& s,
     return false;
   }
   const auto n = [](double v) { return json_number(v); };
+  // x(0) = e(0) + x_d(0), x_d(0) = (0, −r, 0) on the circle (99).
+  const tclf::Vec<3> x0 = s.e0 + tclf::Vec<3>(0.0, -s.radius_m, 0.0);
   std::string json =
       "{\"setup\": {\"beta\": " + n(s.beta) + ", \"dt\": " + n(s.dt_s) +
       ", \"T\": " + n(s.duration_s) + ", \"e0\": [" + n(s.e0(0)) + ", " + n(s.e0(1)) + ", " +
-      n(s.e0(2)) + "],\n           \"radius\": " + n(s.radius_m) +
+      n(s.e0(2)) + "], \"x0\": [" + n(x0(0)) + ", " + n(x0(1)) + ", " + n(x0(2)) +
+      "], \"reading\": \"" + std::string(reading) + "\",\n           \"radius\": " + n(s.radius_m) +
       ", \"omega\": " + n(s.omega_radps) + ", \"c_gain\": " + n(s.c_gain) +
       ", \"integrator\": \"rk4_zoh\", \"csv_every\": " + std::to_string(every) +
       ", \"violation_tolerance\": " + n(s.violation_tolerance) + "},\n \"controllers\": {";
@@ -82,82 +170,77 @@ bool write_metrics(const std::string& path, const tclf::paper::Sec63Setup& s,
             ", \"constraint_violation_steps\": " + std::to_string(m.constraint_violation_steps) +
             ",\n    \"ise_error_norm\": " + n(m.ise_error_norm) +
             ", \"time_error_below_0p1\": " + n(m.time_error_below_0p1_s) +
+            ", \"time_error_below_0p01\": " + n(m.time_error_below_0p01_s) +
+            ", \"time_error_below_0p001\": " + n(m.time_error_below_0p001_s) +
             ", \"max_mu\": " + n(m.max_mu) + ", \"steps\": " + std::to_string(m.steps) +
             ", \"description\": \"" + std::string(description(runs[i].kind)) + "\"}";
   }
-  // The Sec. 6.4 statements, evaluated on these runs.
-  const auto find = [&](tclf::paper::ControllerKind kind) -> const tclf::paper::Metrics& {
-    for (const auto& r : runs) {
-      if (r.kind == kind) {
-        return r.metrics;
-      }
-    }
-    return runs.front().metrics;  // main() always runs all four
-  };
-  const auto& proposed = find(tclf::paper::ControllerKind::proposed);
-  const auto& sontag = find(tclf::paper::ControllerKind::sontag);
-  const auto& norm_constrained = find(tclf::paper::ControllerKind::norm_constrained);
+  // The Sec. 6.4 statements, evaluated on these runs; null where a controller they compare did
+  // not run.
+  const auto* proposed = find(runs, ControllerKind::proposed);
+  const auto* sontag = find(runs, ControllerKind::sontag);
+  const auto* norm_constrained = find(runs, ControllerKind::norm_constrained);
+  const bool have = proposed != nullptr && sontag != nullptr && norm_constrained != nullptr;
   bool all_converge = true;
   for (const auto& r : runs) {
     all_converge = all_converge && r.metrics.final_error_norm < 1e-2;
   }
   const auto b = [](bool v) { return std::string(v ? "true" : "false"); };
-  json +=
-      "},\n \"claims\": {\"proposed_within_beta\": " + b(proposed.constraint_violation_steps == 0) +
-      ", \"sontag_exceeds_beta\": " + b(sontag.constraint_violation_steps > 0) +
-      ", \"proposed_iae_below_norm_constrained\": " +
-      b(proposed.iae_error_norm < norm_constrained.iae_error_norm) +
-      ",\n            \"all_final_error_below_1e-2\": " + b(all_converge) +
-      ", \"sontag_smallest_final_error\": " +
-      b(sontag.final_error_norm < proposed.final_error_norm &&
-        sontag.final_error_norm < norm_constrained.final_error_norm) +
-      ", \"sontag_smallest_iae\": " +
-      b(sontag.iae_error_norm < proposed.iae_error_norm &&
-        sontag.iae_error_norm < norm_constrained.iae_error_norm) +
-      "}}\n";
+  const auto claim = [&](auto&& value) { return have ? b(value()) : std::string("null"); };
+  json += "},\n \"claims\": {\"proposed_within_beta\": " +
+          claim([&] { return proposed->constraint_violation_steps == 0; }) +
+          ", \"sontag_exceeds_beta\": " +
+          claim([&] { return sontag->constraint_violation_steps > 0; }) +
+          ", \"proposed_iae_below_norm_constrained\": " +
+          claim([&] { return proposed->iae_error_norm < norm_constrained->iae_error_norm; }) +
+          ",\n            \"all_final_error_below_1e-2\": " + b(all_converge) +
+          ", \"sontag_smallest_final_error\": " + claim([&] {
+            return sontag->final_error_norm < proposed->final_error_norm &&
+                   sontag->final_error_norm < norm_constrained->final_error_norm;
+          }) +
+          ", \"sontag_smallest_iae\": " + claim([&] {
+            return sontag->iae_error_norm < proposed->iae_error_norm &&
+                   sontag->iae_error_norm < norm_constrained->iae_error_norm;
+          }) +
+          "}}\n";
   const bool written = std::fputs(json.c_str(), f) >= 0;
   return std::fclose(f) == 0 && written;
 }
 
-}  // namespace
+struct Case {
+  std::string dir;
+  std::string reading;  // "paper", "paper_e3_negative" or "custom"
+  tclf::Vec<3> e0;
+};
 
-int main(int argc, char** argv) {
-  std::string out_dir;
-  long every = 10;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--out" && i + 1 < argc) {
-      out_dir = argv[++i];
-    } else if (arg == "--csv-every" && i + 1 < argc) {
-      every = std::strtol(argv[++i], nullptr, 10);
-    } else {
-      return usage();
-    }
-  }
-  if (out_dir.empty() || every < 1) {
-    return usage();
-  }
+bool run_case(const Case& c, tclf::paper::Sec63Setup setup,
+              const std::vector<ControllerKind>& controllers, long every) {
   std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
+  std::filesystem::create_directories(c.dir, ec);
   if (ec) {
-    std::fprintf(stderr, "tclf-reproduce-paper: cannot create %s: %s\n", out_dir.c_str(),
+    std::fprintf(stderr, "tclf-reproduce-paper: cannot create %s: %s\n", c.dir.c_str(),
                  ec.message().c_str());
-    return 1;
+    return false;
   }
-
-  const tclf::paper::Sec63Setup setup;
+  setup.e0 = c.e0;
   std::vector<RunResult> runs;
   bool ok = true;
   for (const auto kind : tclf::paper::kAllControllers) {
+    const std::string csv = c.dir + "/" + std::string(key(kind)) + ".csv";
+    if (std::find(controllers.begin(), controllers.end(), kind) == controllers.end()) {
+      std::filesystem::remove(csv, ec);  // a CSV of an earlier run would be plotted with these
+      continue;
+    }
     runs.push_back(tclf::paper::simulate_sec63(kind, setup));
-    ok = write_csv(out_dir + "/" + std::string(key(kind)) + ".csv", runs.back(), every) && ok;
+    ok = write_csv(csv, runs.back(), every) && ok;
   }
-  ok = write_metrics(out_dir + "/metrics.json", setup, runs, every) && ok;
+  ok = write_metrics(c.dir + "/metrics.json", setup, c.reading, runs, every) && ok;
 
   std::printf(
-      "Sec. 6.3: circle r = %.1f m, omega = pi/4 rad/s, e(0) = (3, 2, pi/3), beta = %.1f,"
-      " RK4 + ZOH, dt = %.0f ms, T = %.0f s\n",
-      setup.radius_m, setup.beta, setup.dt_s * 1e3, setup.duration_s);
+      "Sec. 6.3 (%s): circle r = %.1f m, omega = pi/4 rad/s, e(0) = (%.6g, %.6g, %.6g),"
+      " beta = %.1f, RK4 + ZOH, dt = %g s, T = %g s\n",
+      c.reading.c_str(), setup.radius_m, setup.e0(0), setup.e0(1), setup.e0(2), setup.beta,
+      setup.dt_s, setup.duration_s);
   std::printf("%-18s %14s %14s %16s %16s\n", "controller", "max |u|", "IAE |e|", "|e(T)|",
               "steps |u|>beta");
   for (const auto& r : runs) {
@@ -165,7 +248,93 @@ int main(int argc, char** argv) {
                 r.metrics.max_input_norm, r.metrics.iae_error_norm, r.metrics.final_error_norm,
                 r.metrics.constraint_violation_steps);
   }
-  std::printf("wrote %s/metrics.json and %s/<controller>.csv (every %ld-th step)\n",
-              out_dir.c_str(), out_dir.c_str(), every);
+  std::printf("wrote %s/metrics.json and %s/<controller>.csv (every %ld-th step)\n\n",
+              c.dir.c_str(), c.dir.c_str(), every);
+  return ok;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out_dir;
+  long every = 10;
+  std::optional<tclf::Vec<3>> e0;
+  tclf::paper::Sec63Setup setup;
+  std::vector<ControllerKind> controllers(tclf::paper::kAllControllers.begin(),
+                                          tclf::paper::kAllControllers.end());
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "-h" || arg == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (i + 1 >= argc) {
+      return usage((std::string(arg) + " needs a value, or is unknown").c_str());
+    }
+    const std::string_view value = argv[++i];
+    if (arg == "--out") {
+      out_dir = value;
+    } else if (arg == "--csv-every") {
+      const auto v = parse_number(value);
+      if (!v || *v < 1.0 || *v != std::floor(*v) || *v > 1e9) {
+        return usage("--csv-every must be a whole number >= 1");
+      }
+      every = static_cast<long>(*v);
+    } else if (arg == "--e0") {
+      e0 = parse_e0(value);
+      if (!e0) {
+        return usage(("--e0 \"" + std::string(value) +
+                      "\": expected three comma-separated numbers, e.g. -3,-2,pi/3")
+                         .c_str());
+      }
+    } else if (arg == "--T" || arg == "--dt") {
+      const auto v = parse_number(value);
+      if (!v || !(*v > 0.0)) {
+        return usage((std::string(arg) + " \"" + std::string(value) +
+                      "\": expected a positive number of seconds")
+                         .c_str());
+      }
+      (arg == "--T" ? setup.duration_s : setup.dt_s) = *v;
+    } else if (arg == "--controller") {
+      if (value == "all") {
+        controllers.assign(tclf::paper::kAllControllers.begin(),
+                           tclf::paper::kAllControllers.end());
+      } else if (const auto kind = tclf::paper::controller_from_key(value)) {
+        controllers.assign(1, *kind);
+      } else {
+        return usage(("--controller \"" + std::string(value) +
+                      "\": expected proposed, sontag, norm_constrained, scaled_sontag or all")
+                         .c_str());
+      }
+    } else {
+      return usage(("unknown option " + std::string(arg)).c_str());
+    }
+  }
+  if (out_dir.empty()) {
+    return usage("--out DIR is required");
+  }
+  // The series keep every step (about 80 bytes each): cap them, and make T a whole number of
+  // steps so the run ends at T.
+  const double steps = setup.duration_s / setup.dt_s;
+  constexpr double kMaxSteps = 5e6;
+  if (steps > kMaxSteps) {
+    return usage("--T / --dt is more than 5,000,000 steps; use a larger --dt or a shorter --T");
+  }
+  if (std::abs(steps - std::round(steps)) > 1e-6 * steps || std::round(steps) < 1.0) {
+    return usage("--T must be a whole, positive number of --dt steps");
+  }
+
+  std::vector<Case> cases;
+  if (e0) {
+    cases.push_back({out_dir, "custom", *e0});
+  } else {
+    cases.push_back({out_dir, "paper", tclf::paper::to_vec(tclf::paper::kE0)});
+    cases.push_back({out_dir + "/e3_negative", "paper_e3_negative",
+                     tclf::paper::to_vec(tclf::paper::kE0HeadingMinus)});
+  }
+  bool ok = true;
+  for (const auto& c : cases) {
+    ok = run_case(c, setup, controllers, every) && ok;
+  }
   return ok ? 0 : 1;
 }

@@ -41,6 +41,15 @@ std::string_view description(ControllerKind kind) {
   return "unknown";
 }
 
+std::optional<ControllerKind> controller_from_key(std::string_view name) {
+  for (const ControllerKind kind : kAllControllers) {
+    if (key(kind) == name) {
+      return kind;
+    }
+  }
+  return std::nullopt;
+}
+
 namespace {
 
 template <class Ctrl>
@@ -56,7 +65,7 @@ RunResult run(ControllerKind kind, const Ctrl& controller, const Sec63Setup& set
   Metrics& m = result.metrics;
   m.steps = steps;
 
-  Vec<3> x = setup.e0 + circle.reference(0.0).x_d;  // e(0) = (3, 2, π/3) -> x(0) = (3, 0, π/3)
+  Vec<3> x = setup.e0 + circle.reference(0.0).x_d;  // x(0) = e(0) + x_d(0), x_d(0) = (0, −r, 0)
   double prev_e_norm = 0.0;
   for (long k = 0; k <= steps; ++k) {
     const double t = static_cast<double>(k) * setup.dt_s;
@@ -79,10 +88,16 @@ RunResult run(ControllerKind kind, const Ctrl& controller, const Sec63Setup& set
     if (k > 0) {
       m.iae_error_norm += 0.5 * setup.dt_s * (prev_e_norm + p.e_norm);  // trapezoid
       m.ise_error_norm += 0.5 * setup.dt_s * (prev_e_norm * prev_e_norm + p.e_norm * p.e_norm);
-      if (prev_e_norm >= 0.1 && p.e_norm < 0.1) {
-        m.time_error_below_0p1_s = t;
-      }
     }
+    // The last time ‖e‖ crossed below each level (t = 0 if it starts below).
+    const auto crossed_below = [&](double level, double& time_s) {
+      if (p.e_norm < level && (k == 0 || prev_e_norm >= level)) {
+        time_s = t;
+      }
+    };
+    crossed_below(0.1, m.time_error_below_0p1_s);
+    crossed_below(0.01, m.time_error_below_0p01_s);
+    crossed_below(0.001, m.time_error_below_0p001_s);
     prev_e_norm = p.e_norm;
     if (k == steps) {
       m.final_error_norm = p.e_norm;
