@@ -26,18 +26,38 @@ endif()
 find_package(GTest QUIET)
 include(GoogleTest)
 
+if(CMAKE_CROSSCOMPILING_EMULATOR)
+  # Tests run under the emulator (the aarch64 preset: qemu-aarch64) get TCLF_TEST_SCALE, read by
+  # tests/support/test_scale.hpp, and at most this ctest timeout. The native counts under qemu:
+  #   cmake --preset aarch64 -DTCLF_EMULATED_TEST_SCALE=1 -DTCLF_EMULATED_TEST_TIMEOUT_S=900
+  set(TCLF_EMULATED_TEST_SCALE 0.05 CACHE STRING
+      "Fraction (0, 1] of the random case counts run under CMAKE_CROSSCOMPILING_EMULATOR")
+  set(TCLF_EMULATED_TEST_TIMEOUT_S 120 CACHE STRING
+      "Upper bound of each test's ctest timeout under CMAKE_CROSSCOMPILING_EMULATOR (seconds)")
+endif()
+
 # tclf_add_gtest(<source.cpp> LINKLIBS <libs...> [LABELS <labels...>] [TIMEOUT <s>])
 # The test binary is named after its file: tests/core/test_ball.cpp -> test_ball.
 function(tclf_add_gtest source)
   cmake_parse_arguments(arg "" "TIMEOUT" "LINKLIBS;LABELS" ${ARGN})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE ${arg_LINKLIBS} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${arg_LINKLIBS} tclf::test_scale GTest::gtest
+                                        GTest::gtest_main)
   tclf_add_test_flags(${name})
   if(NOT arg_TIMEOUT)
     set(arg_TIMEOUT 300)
   endif()
-  set(props TIMEOUT ${arg_TIMEOUT})
+  if(CMAKE_CROSSCOMPILING_EMULATOR)
+    # Under qemu-user: fewer random cases (tests/support/test_scale.hpp) and a timeout that still
+    # catches a hang but fails within minutes.
+    if(arg_TIMEOUT GREATER TCLF_EMULATED_TEST_TIMEOUT_S)
+      set(arg_TIMEOUT ${TCLF_EMULATED_TEST_TIMEOUT_S})
+    endif()
+    set(props TIMEOUT ${arg_TIMEOUT} ENVIRONMENT "TCLF_TEST_SCALE=${TCLF_EMULATED_TEST_SCALE}")
+  else()
+    set(props TIMEOUT ${arg_TIMEOUT})
+  endif()
   if("vcan" IN_LIST arg_LABELS)
     # A vcan0 test that skips (no vcan0) is reported as skipped, and tools/ci/vcan.sh fails on it.
     list(APPEND props SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

@@ -23,13 +23,23 @@ step "aarch64: configure (preset aarch64)"
 cmake --preset aarch64 >/dev/null
 step "aarch64: build"
 cmake --build --preset aarch64 -j2
-# Every unit test but: the vcan0 ones (need a CAN kernel, see tools/ci/vcan.sh); the two longest
-# core sweeps, which take 3-5 min each under qemu (test_minimizing_input, test_core_no_allocation;
-# TCLF_CROSS_ALL_TESTS=1 runs them too; both run natively in the first stage).
-skip='^(test_minimizing_input|test_core_no_allocation)$'
-[ "${TCLF_CROSS_ALL_TESTS:-0}" = 1 ] && skip='^$'
-step "aarch64: unit tests under qemu-aarch64 (ctest --preset aarch64 -LE vcan -E '$skip')"
-ctest --preset aarch64 -LE vcan -E "$skip" --no-tests=error
+# Every unit test but the vcan0 ones (they need a CAN kernel, see tools/ci/vcan.sh). Under qemu the
+# build gives each test TCLF_TEST_SCALE (0.05 of the random case counts, see
+# tests/support/test_scale.hpp) and a ctest timeout of at most 120 s: cache variables
+# TCLF_EMULATED_TEST_SCALE and TCLF_EMULATED_TEST_TIMEOUT_S (cmake/TclfTargets.cmake). The full
+# counts run natively in the first stage.
+step "aarch64: unit tests under qemu-aarch64 (ctest --preset aarch64 -LE vcan)"
+ctest_log=build/aarch64/cross-ctest.log
+ctest_status=0
+ctest --preset aarch64 -LE vcan --no-tests=error 2>&1 | tee "$ctest_log" || ctest_status=$?
+# The slowest tests, to see the margin left under the timeout (load: 1, 5, 15 min averages).
+echo "5 slowest tests under qemu-aarch64 (load average $(cut -d' ' -f1-3 /proc/loadavg)):"
+sed -nE 's/^ *[0-9]+\/[0-9]+ Test +#[0-9]+: ([^ ]+) .* ([0-9.]+) sec$/\2 s  \1/p' "$ctest_log" |
+  sort -rn | head -n 5 | sed 's/^/  /'
+if [ "$ctest_status" != 0 ]; then
+  echo "tclf cross: FAIL: unit tests under qemu-aarch64 (ctest status $ctest_status, $ctest_log)"
+  exit "$ctest_status"
+fi
 step "aarch64: size budget of tclf-controller"
 tools/ci/size-budget.sh build/aarch64
 
