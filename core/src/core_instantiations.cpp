@@ -15,9 +15,11 @@ using Wheelchair3 = Intersection<Asymmetric3, Wheel3>;
 
 #define TCLF_INSTANTIATE_SOLVERS(C)                                                            \
   template MinimizingInput<2> minimizing_input(const C&, const Vec<3>&, const Vec<2>&,         \
-                                               const Vec<2>&, const SolverOptions&);           \
+                                               const Vec<2>&, const SolverOptions&,            \
+                                               SolverWarmStart<2>*);                           \
   template MinimizingInput<2> minimizing_input_generic(const C&, const Vec<3>&, const Vec<2>&, \
-                                                       const Vec<2>&, const SolverOptions&);   \
+                                                       const Vec<2>&, const SolverOptions&,    \
+                                                       SolverWarmStart<2>*);                   \
   template class ProposedController<UnicycleTclf, C>;                                          \
   template class ScaledSontagController<UnicycleTclf, C>;
 
@@ -40,5 +42,6 @@ static_assert(Controller<NormConstrainedController<UnicycleTclf>>);
 static_assert(Controller<ScaledSontagController<UnicycleTclf, Ellipse3>>);
 static_assert(ConvexConstraint<Wheelchair3> && !HasClosedFormMinimizer<Wheelchair3>);
 static_assert(HasClosedFormMinimizer<Wheel3> && HasAnalyticHessian<Wheel3>);
+static_assert(HasJet<Wheelchair3> && HasMinimizerStart<Wheelchair3>);
 
 }  // namespace tclf

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "tclf/core/all.hpp"
+#include "test_scale.hpp"
 #include "test_systems.hpp"
 
 namespace tclf {
@@ -14,7 +15,9 @@ namespace {
 using testing::random_interior;
 using testing::random_unit;
 
-constexpr int kSamples = 2000;
+const int kSamples = test::scaled(2000, 100);
+// Points of the two uniform sweeps (the EXPECT_GT bounds below are fractions of it).
+const int kSweep = test::scaled(100000, 5000);
 
 template <class C>
 void expect_gradient_matches_finite_differences(const C& con, const Vec<C::N>& x,
@@ -189,14 +192,14 @@ TEST(WheelSpeedConstraint, InsideTheDiamondWithTheDocumentedLoss) {
   std::uniform_real_distribution<double> v(-1.2 * s, 1.2 * s);
   std::uniform_real_distribution<double> w(-1.2 * omega_edge, 1.2 * omega_edge);
   int inside = 0;
-  for (int i = 0; i < 100000; ++i) {
+  for (int i = 0; i < kSweep; ++i) {
     const Vec<2> u(v(rng), w(rng));
     if (wheel.G(x, u) <= 0.0) {
       ++inside;
       ASSERT_LE(diamond.G(x, u), 0.0) << u.transpose();
     }
   }
-  EXPECT_GT(inside, 10000);
+  EXPECT_GT(inside, kSweep / 10);
   // Straight driving and turning on the spot: 2^(−1/p) of the true limit.
   const double factor = std::pow(2.0, -1.0 / 16.0);
   EXPECT_NEAR(factor, 0.958, 1e-3);
@@ -224,7 +227,7 @@ TEST(Intersection, InsideEveryMemberAndSmooth) {
   std::uniform_real_distribution<double> w(-7.0, 7.0);
   std::uniform_real_distribution<double> pos(-1.0, 3.0);
   int inside = 0;
-  for (int i = 0; i < 100000; ++i) {
+  for (int i = 0; i < kSweep; ++i) {
     const Vec<3> x(pos(rng), pos(rng), 0.0);
     const Vec<2> u(v(rng), w(rng));
     const double g = both.G(x, u);
@@ -238,7 +241,7 @@ TEST(Intersection, InsideEveryMemberAndSmooth) {
       ASSERT_LE(zone.G(x, u), 0.0);
     }
   }
-  EXPECT_GT(inside, 5000);
+  EXPECT_GT(inside, kSweep / 20);
   expect_gradient_matches_finite_differences(both, Vec<3>(0.7, 0.2, 0.0), rng, 2.0);
   EXPECT_FALSE(HasClosedFormMinimizer<decltype(both)>);
   EXPECT_FALSE((Intersection<EllipseConstraint<3>, EllipseConstraint<3>>::make(

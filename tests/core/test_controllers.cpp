@@ -8,6 +8,7 @@
 #include <random>
 
 #include "tclf/core/all.hpp"
+#include "test_scale.hpp"
 #include "test_systems.hpp"
 
 namespace tclf {
@@ -19,7 +20,7 @@ using testing::make_reference;
 using testing::random_interior;
 using testing::random_unit;
 
-constexpr int kCases = 20000;
+const int kCases = test::scaled(20000, 200);
 
 // Random state at a random distance from the reference, from 1e-4 up to 1e4 (far outside W).
 template <int K>

@@ -7,12 +7,13 @@
 
 #include "alloc_counter.hpp"
 #include "tclf/core/all.hpp"
+#include "test_scale.hpp"
 #include "test_systems.hpp"
 
 namespace tclf {
 namespace {
 
-constexpr int kSteps = 100000;
+const int kSteps = test::scaled(100000, 1000);
 
 template <class Ctrl>
 std::uint64_t allocations_during_steps(const Ctrl& controller, double* sink) {
@@ -20,7 +21,7 @@ std::uint64_t allocations_during_steps(const Ctrl& controller, double* sink) {
   test::AllocationCounter counter;
   double total = 0.0;
   for (int k = 0; k < kSteps; ++k) {
-    const double t = 1e-3 * k;
+    const double t = (100.0 / kSteps) * k;  // the same 100 s sweep at any kSteps
     Reference<2, 2> ref;
     ref.x_d = 0.5 * Vec<2>(std::cos(t), std::sin(t));
     ref.x_d_dot = 0.5 * Vec<2>(-std::sin(t), std::cos(t));

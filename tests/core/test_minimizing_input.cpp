@@ -10,6 +10,7 @@
 #include <random>
 
 #include "tclf/core/all.hpp"
+#include "test_scale.hpp"
 #include "test_systems.hpp"
 
 namespace tclf {
@@ -19,7 +20,7 @@ using testing::radial_boundary;
 using testing::random_interior;
 using testing::random_unit;
 
-constexpr int kCases = 10000;
+const int kCases = test::scaled(10000, 100);
 
 // Boundary point of U(x) in direction θ from the interior point u0 (admissible end).
 template <class C>
@@ -242,6 +243,42 @@ TEST(MinimizingInput, OneIterationIsStillAdmissible) {
     not_converged += one.status == SolverStatus::max_iterations ? 1 : 0;
   }
   EXPECT_GT(not_converged, 0);  // the bound really was hit
+}
+
+// The warm start is only a starting point: from the previous minimiser the solve takes at most
+// one Newton step, and from a stale or foreign point (accepted because ĉ matches) the result is
+// still the minimiser, admissible.
+TEST(MinimizingInput, WarmStartIsUsedAndCannotSpoilTheResult) {
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const auto limits = Intersection<AsymmetricSpeedConstraint<3>, WheelSpeedConstraint<3>>::make(
+                          20.0, AsymmetricSpeedConstraint<3>::make(1.6, 0.4, 3.0).value(),
+                          WheelSpeedConstraint<3>::make(wheelchair(), 16.0).value())
+                          .value();
+  const Vec<3> x = Vec<3>::Zero();
+  int cold_iterations = 0;
+  for (int i = 0; i < kCases; ++i) {
+    const Vec<2> u_r = random_interior(limits, x, rng, 0.99);
+    const Vec<2> c = random_unit<2>(rng);
+    SolverWarmStart<2> warm;
+    const auto cold = minimizing_input(limits, x, u_r, c, {}, &warm);
+    ASSERT_EQ(cold.status, SolverStatus::converged) << "case " << i;
+    ASSERT_TRUE(warm.valid);
+    cold_iterations += cold.iterations;
+    // Same problem again: starts at the minimiser.
+    const auto again = minimizing_input(limits, x, u_r, c, {}, &warm);
+    ASSERT_LE(again.iterations, 1) << "case " << i;
+    ASSERT_LE(std::abs(c.dot(again.k_bar) - c.dot(cold.k_bar)), 1e-12) << "case " << i;
+    // A foreign point with a matching ĉ: accepted as the start, must not matter.
+    warm.u_star = Vec<2>(3.0 * unit(rng), 6.0 * unit(rng));
+    warm.c_unit = c;
+    warm.valid = true;
+    const auto foreign = minimizing_input(limits, x, u_r, c, {}, &warm);
+    ASSERT_LE(limits.G(x, Vec<2>(u_r + foreign.k_bar)), 0.0) << "case " << i;
+    const double descent = -c.dot(cold.k_bar);
+    ASSERT_LE(std::abs(c.dot(foreign.k_bar) + descent), 1e-9 * descent) << "case " << i;
+  }
+  EXPECT_GT(cold_iterations, kCases);  // so "at most one" above is the warm start's doing
 }
 
 TEST(MinimizingInput, ZeroGradientGivesZero) {

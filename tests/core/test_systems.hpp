@@ -55,6 +55,9 @@ struct Ellipsoid3 {
   [[nodiscard]] Vec<3> grad_u(const Vec<3>& /*x*/, const Vec<3>& u) const {
     return 2.0 * (u - center).cwiseQuotient(semi_axes.cwiseProduct(semi_axes));
   }
+  [[nodiscard]] Mat<3, 3> hessian_u(const Vec<3>& /*x*/, const Vec<3>& /*u*/) const {
+    return Vec<3>(2.0 * semi_axes.cwiseProduct(semi_axes).cwiseInverse()).asDiagonal();
+  }
 };
 
 template <int K>

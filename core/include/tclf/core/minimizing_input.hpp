@@ -5,11 +5,18 @@
 //   c + λ ∇G(u) = 0,  G(u) = 0,  λ > 0      (c = L_g̃V).
 //
 // minimizing_input() uses the constraint's closed form when it has one (minimize_linear), else
-// minimizing_input_generic(): Newton's method on the KKT system, started from the boundary point
-// on the ray u_r − t c, each Newton point re-projected radially onto the boundary (from u_r, which
-// is interior by Assumption 2 / Lemma 1 (H2')), with the objective c·u as merit function. The
-// number of iterations, line-search steps and boundary searches is bounded, so is the worst-case
-// time.
+// minimizing_input_generic(), in two phases that share one iteration budget (max_iterations):
+//  1. Newton's method on the KKT system with the constraint's analytic Hessian (required: no
+//     finite differences in the control cycle), from a warm start (the previous cycle's
+//     minimiser, when ĉ has barely turned), the constraint's minimizer_start() (e.g. the best
+//     member closed form of an Intersection) or the boundary point on the ray u_r − t ĉ. At most
+//     newton_iterations steps; it is accepted only when the KKT conditions hold at its end
+//     (λ > 0, residual <= kkt_tolerance, −1e-13 <= G <= 1e-15), which for a convex problem proves
+//     optimality wherever the start came from.
+//  2. Otherwise the safeguarded method with the remaining iterations: Newton points re-projected
+//     radially onto the boundary (from u_r, interior by Assumption 2 / Lemma 1 (H2')), with the
+//     objective c·u as merit function and at most max_boundary_searches boundary searches.
+// Every loop is bounded, so is the worst-case time (see SolverOptions).
 //
 // Whatever happens (closed form or not, converged or not), the result satisfies
 // G(x, u_r + k̄) <= 0 exactly as computed in double: a last bisection along the ray from ũ = 0
@@ -36,14 +43,47 @@ enum class SolverStatus : std::uint8_t {
 
 [[nodiscard]] std::string_view to_string(SolverStatus status);
 
-// Worst case per call: max_iterations × 2 directions × line_search_steps boundary searches of at
-// most ray_iterations + 64 evaluations of G. Typical: 3–12 iterations, one search each.
+// Worst case per call, in evaluations of the constraint:
+//   phase 1: min(newton_iterations, max_iterations) + 1 jets (G, ∇G, ∇²G) and one (M+1)² solve
+//            each; no boundary search unless neither a warm start nor minimizer_start() exists;
+//   phase 2: at most max_boundary_searches searches of at most 64 + ray_iterations G each, plus
+//            one ∇G per search and one jet per iteration;
+//   finally: at most 66 G (admissibility) and one ∇G (the reported residual).
+// Typical on the wheelchair set: phase 1 only, 2–5 jets. solver_worst_case_evaluations() gives
+// the bound as numbers (the README's WCET note, tools/bench).
 struct SolverOptions {
-  int max_iterations = 30;         // Newton iterations on the KKT system
-  double kkt_tolerance = 1e-12;    // on ‖ĉ + λ∇G(u)‖ with ĉ = c/‖c‖
-  int line_search_steps = 16;      // step halvings per direction and iteration
-  int ray_iterations = 80;         // root-finding steps per boundary search
-  double fd_relative_step = 1e-5;  // Hessian by central differences of grad_u
+  int max_iterations = 30;           // Newton iterations on the KKT system, both phases together
+  double kkt_tolerance = 1e-12;      // on ‖ĉ + λ∇G(u)‖ with ĉ = c/‖c‖
+  int newton_iterations = 8;         // phase 1 (plain Newton) share of max_iterations
+  int line_search_steps = 16;        // phase 2: step halvings per direction and iteration
+  int ray_iterations = 80;           // root-finding steps per boundary search
+  int max_boundary_searches = 48;    // phase 2: boundary searches per call, all iterations together
+  double warm_start_min_cos = 0.95;  // warm start only if ĉ·ĉ_previous >= this (≈ 18°)
+};
+
+// Upper bounds on the work of one generic solve under these options.
+struct SolverWorstCase {
+  long jets;           // joint G, ∇G, ∇²G evaluations
+  long G_evaluations;  // G alone (boundary searches, admissibility)
+  long gradients;      // ∇G alone
+};
+[[nodiscard]] constexpr SolverWorstCase solver_worst_case_evaluations(const SolverOptions& o) {
+  const long iterations = o.max_iterations > 0 ? o.max_iterations : 0;
+  // + the phase-1 cold start (constraints without minimizer_start) and phase 2's two starts
+  const long searches = (o.max_boundary_searches > 0 ? o.max_boundary_searches : 0) + 3;
+  const long per_search = 64 + 2 + (o.ray_iterations > 0 ? o.ray_iterations : 0);
+  // + 2 anchor checks, admissibility (u_r check, 2 shrinks, 64 bisections, the first check)
+  return {iterations + 1, searches * per_search + 2 + 68, searches + 1};
+}
+
+// The previous cycle's minimiser, for the warm start of phase 1. A controller keeps one; the
+// solver reads it only as a starting point (the result is certified by the KKT conditions or
+// comes from phase 2), so a stale or foreign value costs time, never correctness.
+template <int M>
+struct SolverWarmStart {
+  Vec<M> u_star = Vec<M>::Zero();  // argmin c·u of the last converged solve
+  Vec<M> c_unit = Vec<M>::Zero();  // its ĉ
+  bool valid = false;
 };
 
 template <int M>
@@ -124,27 +164,6 @@ template <ConvexConstraint C>
   return {u_lo, t_lo, true};
 }
 
-template <ConvexConstraint C>
-[[nodiscard]] Mat<C::M, C::M> hessian_u(const C& con, const Vec<C::N>& x, const Vec<C::M>& u,
-                                        double scale, double relative_step) {
-  if constexpr (HasAnalyticHessian<C>) {
-    (void)scale;
-    (void)relative_step;
-    return con.hessian_u(x, u);
-  } else {
-    Mat<C::M, C::M> h;
-    for (int j = 0; j < C::M; ++j) {
-      const double step = relative_step * std::max(scale, std::abs(u(j)));
-      Vec<C::M> up = u;
-      Vec<C::M> down = u;
-      up(j) += step;
-      down(j) -= step;
-      h.col(j) = (con.grad_u(x, up) - con.grad_u(x, down)) / (up(j) - down(j));
-    }
-    return 0.5 * (h + h.transpose());
-  }
-}
-
 // ‖ĉ + λ∇G‖ with the least-squares multiplier, clipped to λ >= 0 (41).
 template <ConvexConstraint C>
 [[nodiscard]] double kkt_residual(const C& con, const Vec<C::N>& x, const Vec<C::M>& u,
@@ -172,6 +191,17 @@ template <ConvexConstraint C>
   auto candidate = [&](double s) -> Vec<C::M> {
     return from_u_r ? Vec<C::M>(s * k_bar) : Vec<C::M>(s * u_end - u_r);
   };
+  if (from_u_r) {
+    // A Newton point sits on the boundary to rounding: shrinking k̄ by a few ulps usually
+    // suffices (∇G·k̄ > 0 there by convexity, as G(u_r) < 0), before the full bisection.
+    double shrink = 4.0 * std::numeric_limits<double>::epsilon();
+    for (int i = 0; i < 2; ++i, shrink *= 16.0) {
+      const Vec<C::M> k = (1.0 - shrink) * k_bar;
+      if (satisfies(con, x, Vec<C::M>(u_r + k))) {
+        return k;
+      }
+    }
+  }
   Vec<C::M> best = candidate(0.0);  // ũ = 0, or u_r + (−u_r) = 0 exactly
   double lo = 0.0;
   double hi = 1.0;
@@ -196,54 +226,116 @@ template <int M>
   return !LgV.allFinite() || (LgV.array() == 0.0).all();
 }
 
-}  // namespace detail
+template <int M>
+struct PhaseResult {
+  Vec<M> u;
+  double residual;
+  int iterations;
+  bool converged;
+  double G = 0.0;  // phase 1: G and ∇G at u
+  Vec<M> grad = Vec<M>::Zero();
+};
 
-// The generic KKT solver, usable for any constraint (also ones with a closed form, for checking).
+// Phase 1: Newton on [ĉ + λ∇G; G] = 0 with λ the least-squares multiplier at each iterate,
+// [λ∇²G ∇G; ∇Gᵀ 0] [du; dλ] = −[ĉ + λ∇G; G], the step capped at the distance to the anchor.
+// Converged only with λ > 0, residual <= tolerance and −1e-13 <= G <= 1e-15 (inside by at
+// most 1e-13, or outside by rounding only) at the last point: the KKT
+// conditions (40)–(41), sufficient for the convex problem.
 template <ConvexConstraint C>
-[[nodiscard]] MinimizingInput<C::M> minimizing_input_generic(const C& con, const Vec<C::N>& x,
-                                                             const Vec<C::M>& u_r,
-                                                             const Vec<C::M>& LgV,
-                                                             const SolverOptions& options = {}) {
+[[nodiscard]] PhaseResult<C::M> newton_phase(const C& con, const Vec<C::N>& x,
+                                             const Vec<C::M>& anchor, const Vec<C::M>& c,
+                                             Vec<C::M> u, int max_steps, double tolerance) {
   constexpr int M = C::M;
-  MinimizingInput<M> out;
-  if (detail::is_zero_or_bad(LgV)) {
-    out.kkt_residual = LgV.allFinite() ? 0.0 : std::numeric_limits<double>::infinity();
-    return out;  // Definition 3: k̄ = 0 where L_g̃V = 0
+  PhaseResult<M> out{u, std::numeric_limits<double>::infinity(), 0, false};
+  for (int step = 0;; ++step) {
+    const ConstraintJet<M> jet = jet_u(con, x, u);
+    const double gg = jet.grad.squaredNorm();
+    if (!std::isfinite(jet.G) || !(gg > 0.0) || !std::isfinite(gg) || !jet.hess.allFinite()) {
+      return out;
+    }
+    const double lambda = -c.dot(jet.grad) / gg;
+    if (!(lambda > 0.0)) {
+      return out;  // ∇G along +ĉ: the far side of U, a maximiser's neighbourhood
+    }
+    const Vec<M> r = c + lambda * jet.grad;
+    const double residual = r.norm();
+    out = {u, residual, step, false, jet.G, jet.grad};
+    if (residual <= tolerance && jet.G >= -1e-13 && jet.G <= 1e-15) {
+      out.converged = true;
+      return out;
+    }
+    if (step >= max_steps) {
+      return out;
+    }
+    Mat<M + 1, M + 1> kkt;
+    kkt.template topLeftCorner<M, M>() = lambda * jet.hess;
+    kkt.template topRightCorner<M, 1>() = jet.grad;
+    kkt.template bottomLeftCorner<1, M>() = jet.grad.transpose();
+    kkt(M, M) = 0.0;
+    Vec<M + 1> rhs;
+    rhs.template head<M>() = -r;
+    rhs(M) = -jet.G;
+    // Fixed-size inverse (closed-form cofactors for M + 1 <= 4): a singular KKT matrix (a flat
+    // face, λ∇²G singular along it) gives a non-finite step and ends phase 1.
+    const Vec<M + 1> sol = kkt.inverse() * rhs;
+    Vec<M> du = sol.template head<M>();
+    if (!du.allFinite()) {
+      return out;
+    }
+    const double max_step = (u - anchor).norm();
+    const double du_norm = du.norm();
+    if (du_norm > max_step && max_step > 0.0) {
+      du *= max_step / du_norm;  // trust region: never further than the anchor is
+    }
+    u += du;
   }
-  const Vec<M> c = detail::unit_direction(LgV);  // same minimiser, scale-free residual
-  out.status = SolverStatus::max_iterations;
+}
 
-  Vec<M> anchor;
-  if (static_cast<double>(con.G(x, u_r)) < 0.0) {
-    anchor = u_r;  // ũ = 0, interior by Lemma 1 (H2')
-  } else if (static_cast<double>(con.G(x, Vec<M>::Zero())) < 0.0) {
-    anchor = Vec<M>::Zero();  // Assumption 2 fails; u = 0 is interior by (H2)
-  } else {
-    out.k_bar = -u_r;  // no interior point known: command u = 0 (stop)
-    out.kkt_residual = std::numeric_limits<double>::infinity();
-    return out;
-  }
-
-  // Start: the boundary point on the ray anchor − t ĉ, the optimum if U were a ball around it.
-  auto start = detail::boundary_on_ray(con, x, anchor, Vec<M>(-c), 1.0, options.ray_iterations);
+// Phase 2: the safeguarded method (boundary-projected Newton with line search), from the
+// boundary point on the ray anchor − t ĉ, or from hint (phase 1's last point) projected onto the
+// boundary when that is better; at most max_iterations iterations and
+// options.max_boundary_searches boundary searches.
+template <ConvexConstraint C>
+[[nodiscard]] PhaseResult<C::M> safeguarded_phase(const C& con, const Vec<C::N>& x,
+                                                  const Vec<C::M>& anchor, const Vec<C::M>& c,
+                                                  const Vec<C::M>& hint, int max_iterations,
+                                                  const SolverOptions& options) {
+  constexpr int M = C::M;
+  auto start = boundary_on_ray(con, x, anchor, Vec<M>(-c), 1.0, options.ray_iterations);
   Vec<M> u = start.u;
-  const double scale = std::max(start.t, std::numeric_limits<double>::min());
   double lambda = 0.0;
   Vec<M> grad;
-  double residual = detail::kkt_residual(con, x, u, c, lambda, grad);
-
+  double residual = kkt_residual(con, x, u, c, lambda, grad);
+  const Vec<M> hint_ray = hint - anchor;
+  const double hint_length = hint_ray.norm();
+  if (hint.allFinite() && hint_length > 0.0 && std::isfinite(hint_length)) {
+    const auto projected = boundary_on_ray(con, x, anchor, Vec<M>(hint_ray / hint_length),
+                                           hint_length, options.ray_iterations);
+    double hint_lambda = 0.0;
+    Vec<M> hint_grad;
+    const double hint_residual = kkt_residual(con, x, projected.u, c, hint_lambda, hint_grad);
+    if (projected.bounded && hint_lambda > 0.0 && c.dot(projected.u) < c.dot(u)) {
+      start = projected;
+      u = projected.u;
+      lambda = hint_lambda;
+      grad = hint_grad;
+      residual = hint_residual;
+    }
+  }
+  int searches_left = options.max_boundary_searches;
   int iteration = 0;
-  while (start.bounded && residual > options.kkt_tolerance && iteration < options.max_iterations) {
+  while (start.bounded && residual > options.kkt_tolerance && iteration < max_iterations &&
+         searches_left > 0) {
     ++iteration;
     // Newton step on [ĉ + λ∇G; G] = 0: [λH ∇G; ∇Gᵀ 0] [du; dλ] = −[ĉ + λ∇G; G].
+    const ConstraintJet<M> jet = jet_u(con, x, u);
     Mat<M + 1, M + 1> kkt = Mat<M + 1, M + 1>::Zero();
-    kkt.template topLeftCorner<M, M>() =
-        lambda * detail::hessian_u(con, x, u, scale, options.fd_relative_step);
+    kkt.template topLeftCorner<M, M>() = lambda * jet.hess;
     kkt.template topRightCorner<M, 1>() = grad;
     kkt.template bottomLeftCorner<1, M>() = grad.transpose();
     Vec<M + 1> rhs;
     rhs.template head<M>() = -(c + lambda * grad);
-    rhs(M) = -static_cast<double>(con.G(x, u));
+    rhs(M) = -jet.G;
     // No rank cut-off: on nearly flat parts of the boundary (large p-norms, log-sum-exp faces)
     // λH is tiny along the face and the Newton step must be long, not truncated to zero.
     Eigen::FullPivLU<Mat<M + 1, M + 1>> lu(kkt);
@@ -275,18 +367,19 @@ template <ConvexConstraint C>
     for (int attempt = 0; attempt < 2 && !accepted; ++attempt) {
       const Vec<M> direction = attempt == 0 ? du : tangential;
       double alpha = 1.0;
-      for (int ls = 0; ls < options.line_search_steps && !accepted; ++ls, alpha *= 0.5) {
+      for (int ls = 0; ls < options.line_search_steps && !accepted && searches_left > 0;
+           ++ls, alpha *= 0.5) {
         const Vec<M> ray = u + alpha * direction - anchor;
         const double length = ray.norm();
         if (!(length > 0.0) || !std::isfinite(length)) {
           continue;
         }
-        const auto trial = detail::boundary_on_ray(con, x, anchor, Vec<M>(ray / length), length,
-                                                   options.ray_iterations);
+        --searches_left;
+        const auto trial =
+            boundary_on_ray(con, x, anchor, Vec<M>(ray / length), length, options.ray_iterations);
         double trial_lambda = 0.0;
         Vec<M> trial_grad;
-        const double trial_residual =
-            detail::kkt_residual(con, x, trial.u, c, trial_lambda, trial_grad);
+        const double trial_residual = kkt_residual(con, x, trial.u, c, trial_lambda, trial_grad);
         const double trial_merit = c.dot(trial.u);
         if (trial.bounded && trial_lambda > 0.0 &&
             (trial_merit < merit || (trial_merit <= merit + noise && trial_residual < residual))) {
@@ -302,21 +395,109 @@ template <ConvexConstraint C>
       break;  // no progress at rounding level: u is as good as double resolves
     }
   }
+  return {u, residual, iteration, residual <= options.kkt_tolerance, 0.0, grad};
+}
 
-  out.iterations = iteration;
-  out.kkt_residual = residual;
-  out.status =
-      residual <= options.kkt_tolerance ? SolverStatus::converged : SolverStatus::max_iterations;
-  out.k_bar = detail::admissible_k_bar(con, x, u_r, Vec<M>(u - u_r));
+}  // namespace detail
+
+// The generic KKT solver, usable for any constraint with an analytic Hessian (also ones with a
+// closed form, for checking). warm (optional) is read as phase 1's start when ĉ has turned by
+// less than options.warm_start_min_cos allows, and updated after a converged solve.
+template <ConvexConstraint C>
+[[nodiscard]] MinimizingInput<C::M> minimizing_input_generic(
+    const C& con, const Vec<C::N>& x, const Vec<C::M>& u_r, const Vec<C::M>& LgV,
+    const SolverOptions& options = {}, SolverWarmStart<C::M>* warm = nullptr) {
+  static_assert(HasAnalyticHessian<C>,
+                "the generic minimizing-input solver needs the constraint's analytic hessian_u "
+                "(no finite differences in the control cycle)");
+  constexpr int M = C::M;
+  MinimizingInput<M> out;
+  if (detail::is_zero_or_bad(LgV)) {
+    out.kkt_residual = LgV.allFinite() ? 0.0 : std::numeric_limits<double>::infinity();
+    return out;  // Definition 3: k̄ = 0 where L_g̃V = 0
+  }
+  const Vec<M> c = detail::unit_direction(LgV);  // same minimiser, scale-free residual
+  out.status = SolverStatus::max_iterations;
+
+  Vec<M> anchor;
+  if (static_cast<double>(con.G(x, u_r)) < 0.0) {
+    anchor = u_r;  // ũ = 0, interior by Lemma 1 (H2')
+  } else if (static_cast<double>(con.G(x, Vec<M>::Zero())) < 0.0) {
+    anchor = Vec<M>::Zero();  // Assumption 2 fails; u = 0 is interior by (H2)
+  } else {
+    out.k_bar = -u_r;  // no interior point known: command u = 0 (stop)
+    out.kkt_residual = std::numeric_limits<double>::infinity();
+    if (warm != nullptr) {
+      warm->valid = false;
+    }
+    return out;
+  }
+  const int budget = std::max(0, options.max_iterations);
+
+  // Phase 1 start: warm, else the constraint's own guess, else the boundary on the ray −ĉ.
+  Vec<M> start;
+  if (warm != nullptr && warm->valid && warm->u_star.allFinite() &&
+      warm->c_unit.dot(c) >= options.warm_start_min_cos) {
+    start = warm->u_star;
+  } else if constexpr (HasMinimizerStart<C>) {
+    start = con.minimizer_start(x, c);
+  } else {
+    start = detail::boundary_on_ray(con, x, anchor, Vec<M>(-c), 1.0, options.ray_iterations).u;
+  }
+  if (!start.allFinite()) {
+    start = anchor;
+  }
+  const int phase1_steps = std::min(budget, std::max(0, options.newton_iterations));
+  detail::PhaseResult<M> result =
+      detail::newton_phase(con, x, anchor, c, start, phase1_steps, options.kkt_tolerance);
+  int iterations = result.iterations;
+  if (result.converged && result.G > 0.0) {
+    // Newton's last point can sit a hair outside (G <= 1e-15): one radial Newton step from
+    // the outside towards u_r, doubled to land inside (G is convex along the ray, so the plain
+    // step stops short of the boundary), instead of admissible_k_bar's bisection.
+    const Vec<M> k = result.u - u_r;
+    const double slope = result.grad.dot(k);  // d/ds G(u_r + s k) at s = 1, > 0 by convexity
+    if (slope > 0.0) {
+      result.u = u_r + (1.0 - 2.0 * result.G / slope) * k;
+    }
+  }
+  if (!result.converged) {
+    // Phase 2 with what is left of the budget (with none left it still supplies its start, a
+    // boundary point on the ray −ĉ: admissible and a descent direction, Lemma 6).
+    result = detail::safeguarded_phase(con, x, anchor, c, result.u, budget - phase1_steps, options);
+    iterations = phase1_steps + result.iterations;
+  }
+
+  const Vec<M> k_solved = result.u - u_r;
+  out.k_bar = detail::admissible_k_bar(con, x, u_r, k_solved);
+  const Vec<M> u_out = u_r + out.k_bar;
+  if (result.converged && (u_out.array() == result.u.array()).all()) {
+    out.kkt_residual = result.residual;  // computed at this very point
+  } else {
+    double lambda = 0.0;
+    Vec<M> grad;
+    out.kkt_residual = detail::kkt_residual(con, x, u_out, c, lambda, grad);
+  }
+  out.iterations = iterations;
+  out.status = out.kkt_residual <= options.kkt_tolerance ? SolverStatus::converged
+                                                         : SolverStatus::max_iterations;
+  if (warm != nullptr) {
+    warm->valid = out.status == SolverStatus::converged;
+    warm->u_star = u_out;
+    warm->c_unit = c;
+  }
   return out;
 }
 
-// Definition 3 (54): the closed form when the constraint has one, else the generic solver.
+// Definition 3 (54): the closed form when the constraint has one, else the generic solver
+// (warm: see minimizing_input_generic; unused by closed forms).
 template <ConvexConstraint C>
 [[nodiscard]] MinimizingInput<C::M> minimizing_input(const C& con, const Vec<C::N>& x,
                                                      const Vec<C::M>& u_r, const Vec<C::M>& LgV,
-                                                     const SolverOptions& options = {}) {
+                                                     const SolverOptions& options = {},
+                                                     SolverWarmStart<C::M>* warm = nullptr) {
   if constexpr (HasClosedFormMinimizer<C>) {
+    (void)warm;
     MinimizingInput<C::M> out;
     if (detail::is_zero_or_bad(LgV)) {
       out.kkt_residual = LgV.allFinite() ? 0.0 : std::numeric_limits<double>::infinity();
@@ -331,7 +512,7 @@ template <ConvexConstraint C>
                                             detail::unit_direction(LgV), lambda, grad);
     return out;
   } else {
-    return minimizing_input_generic(con, x, u_r, LgV, options);
+    return minimizing_input_generic(con, x, u_r, LgV, options, warm);
   }
 }
 

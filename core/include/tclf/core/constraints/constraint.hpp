@@ -5,7 +5,11 @@
 //
 // Optional members, detected with concepts:
 //   Vec<M> minimize_linear(x, c)   closed-form argmin over u in U(x) of c·u (c != 0)
-//   Mat<M,M> hessian_u(x, u)        analytic ∂²G/∂u² (else the solver uses finite differences)
+//   Mat<M,M> hessian_u(x, u)        analytic ∂²G/∂u²; the generic KKT solver requires it (no
+//                                   finite differences in the control cycle)
+//   ConstraintJet<M> jet_u(x, u)    G, ∂G/∂u and ∂²G/∂u² in one pass (shares the powers and
+//                                   exponentials; else the solver calls the three above)
+//   Vec<M> minimizer_start(x, c)    a cheap point near argmin c·u to start the solver from
 #include <cmath>
 #include <concepts>
 
@@ -33,6 +37,37 @@ concept HasAnalyticHessian = ConvexConstraint<C> &&
     requires(const C& c, const Vec<C::N>& x, const Vec<C::M>& u) {
   { c.hessian_u(x, u) } -> std::same_as<Mat<C::M, C::M>>;
 };
+
+// G, ∂G/∂u and ∂²G/∂u² at one point.
+template <int M>
+struct ConstraintJet {
+  double G = 0.0;
+  Vec<M> grad = Vec<M>::Zero();
+  Mat<M, M> hess = Mat<M, M>::Zero();
+};
+
+template <class C>
+concept HasJet = HasAnalyticHessian<C> &&
+    requires(const C& c, const Vec<C::N>& x, const Vec<C::M>& u) {
+  { c.jet_u(x, u) } -> std::same_as<ConstraintJet<C::M>>;
+};
+
+template <class C>
+concept HasMinimizerStart = ConvexConstraint<C> &&
+    requires(const C& c, const Vec<C::N>& x, const Vec<C::M>& dir) {
+  { c.minimizer_start(x, dir) } -> std::same_as<Vec<C::M>>;
+};
+
+// The jet of any constraint with an analytic Hessian.
+template <class C>
+requires HasAnalyticHessian<C>
+[[nodiscard]] ConstraintJet<C::M> jet_u(const C& c, const Vec<C::N>& x, const Vec<C::M>& u) {
+  if constexpr (HasJet<C>) {
+    return c.jet_u(x, u);
+  } else {
+    return {static_cast<double>(c.G(x, u)), c.grad_u(x, u), c.hessian_u(x, u)};
+  }
+}
 
 // True when u is in U(x). NaN counts as outside.
 template <ConvexConstraint C>

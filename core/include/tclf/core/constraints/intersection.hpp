@@ -12,12 +12,23 @@
 // "fraction of its limit − 1" (all constraints in this folder are) — or κ means different margins
 // for different members. (H2) needs max_i G_i(x, 0) < −log(k)/κ: choose κ large enough, e.g.
 // κ >= 20 loses at most 3.5 % of a limit for two members.
+//
+// Derivatives (analytic, for the KKT solver), with w = softmax(κ G_i) and ḡ = Σ w_i ∇G_i:
+//   ∇G = ḡ,   ∇²G = Σ w_i ∇²G_i + κ (Σ w_i ∇G_i ∇G_iᵀ − ḡ ḡᵀ)
+// (the second term is κ times the weighted covariance of the member gradients: positive
+// semidefinite, so ∇²G inherits the members' convexity).
+//
+// No closed-form minimiser of c·u: the smooth boundary between two members is the level set of
+// a log-sum-exp, not a conic. minimizer_start() gives the solver the best member closed form
+// (a point on the exact intersection's boundary when one member is active, the usual case), and
+// a few safeguarded Newton steps with the analytic Hessian finish (minimizing_input.hpp).
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <expected>
 #include <limits>
 #include <tuple>
+#include <type_traits>
 #include <utility>
 
 #include "tclf/core/constraints/constraint.hpp"
@@ -95,6 +106,78 @@ struct Intersection {
         },
         members);
     return grad;
+  }
+
+  // ∇²G (see the header comment). Only when every member has an analytic Hessian.
+  [[nodiscard]] Mat<M, M> hessian_u(const Vec<N>& x, const Vec<M>& u) const
+      requires(HasAnalyticHessian<First> && (HasAnalyticHessian<Rest> && ...)) {
+    return jet_u(x, u).hess;
+  }
+
+  [[nodiscard]] ConstraintJet<M> jet_u(const Vec<N>& x, const Vec<M>& u) const
+      requires(HasAnalyticHessian<First> && (HasAnalyticHessian<Rest> && ...)) {
+    const std::array<ConstraintJet<M>, count> jets = std::apply(
+        [&](const auto&... member) {
+          return std::array<ConstraintJet<M>, count>{tclf::jet_u(member, x, u)...};
+        },
+        members);
+    ConstraintJet<M> out;
+    double top = -std::numeric_limits<double>::infinity();
+    for (const auto& jet : jets) {
+      if (std::isnan(jet.G)) {
+        out.G = jet.G;
+        return out;
+      }
+      top = jet.G > top ? jet.G : top;
+    }
+    if (!std::isfinite(top)) {
+      out.G = top;
+      return out;
+    }
+    std::array<double, count> weights{};
+    double sum = 0.0;
+    for (std::size_t i = 0; i < count; ++i) {
+      weights[i] = std::exp(kappa * (jets[i].G - top));
+      sum += weights[i];
+    }
+    out.G = top + std::log(sum) / kappa;
+    Mat<M, M> second_moment = Mat<M, M>::Zero();
+    for (std::size_t i = 0; i < count; ++i) {
+      const double w = weights[i] / sum;
+      out.grad += w * jets[i].grad;
+      out.hess += w * jets[i].hess;
+      second_moment += w * jets[i].grad * jets[i].grad.transpose();
+    }
+    out.hess += kappa * (second_moment - out.grad * out.grad.transpose());
+    return out;
+  }
+
+  // Start for the solver: of the members' closed-form minimisers, the one that violates the
+  // other members least (max_j G_j smallest). When it lies in every member set it is the exact
+  // intersection's minimiser, and the smooth one is within log(k)/κ of it; otherwise the answer
+  // is near a corner and Newton starts from the nearer face. (Choosing by the lower bound c·u
+  // instead can pick a far face centre of the p-norm, outside the speed ellipse.)
+  [[nodiscard]] Vec<M> minimizer_start(const Vec<N>& x, const Vec<M>& c) const
+      requires(HasClosedFormMinimizer<First> && (HasClosedFormMinimizer<Rest> && ...)) {
+    const std::array<Vec<M>, count> candidates = std::apply(
+        [&](const auto&... member) {
+          return std::array<Vec<M>, count>{member.minimize_linear(x, c)...};
+        },
+        members);
+    std::size_t best = 0;
+    double best_violation = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < count; ++i) {
+      const auto values = member_values(x, candidates[i]);
+      double violation = -std::numeric_limits<double>::infinity();
+      for (std::size_t j = 0; j < count; ++j) {
+        violation = j != i && values[j] > violation ? values[j] : violation;
+      }
+      if (violation < best_violation) {
+        best_violation = violation;
+        best = i;
+      }
+    }
+    return candidates[best];
   }
 
  private:

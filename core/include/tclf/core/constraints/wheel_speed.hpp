@@ -14,8 +14,11 @@
 // ‖·‖_p has a kink at z = 0 only (gradient set to 0 there); that point is interior and never on
 // the boundary where the minimising input lives.
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <expected>
+#include <limits>
 
 #include "tclf/core/constraints/constraint.hpp"
 #include "tclf/core/constraints/ellipse.hpp"
@@ -89,8 +92,19 @@ struct WheelSpeedConstraint {
     if (!(m > 0.0) || !std::isfinite(m)) {
       return m;  // 0, inf or NaN
     }
-    const double sum = std::pow(std::abs(z(0)) / m, p) + std::pow(std::abs(z(1)) / m, p);
-    return m * std::pow(sum, 1.0 / p);
+    const double sum = power(std::abs(z(0)) / m, p) + power(std::abs(z(1)) / m, p);
+    return m * root(sum);
+  }
+  // sum^(1/p) for sum in [1, 2]: repeated square roots when p is a power of two (p = 16 by
+  // default: four correctly rounded square roots cost a fraction of one std::pow).
+  [[nodiscard]] double root(double sum) const {
+    double exponent = p;
+    double value = sum;
+    while (exponent >= 2.0 && exponent == 2.0 * std::floor(0.5 * exponent)) {
+      value = std::sqrt(value);
+      exponent *= 0.5;
+    }
+    return exponent == 1.0 ? value : std::pow(value, 1.0 / exponent);
   }
 
   [[nodiscard]] double G(const Vec<N>& /*x*/, const Vec<2>& u) const {
@@ -106,20 +120,36 @@ struct WheelSpeedConstraint {
   }
 
   // ∂²‖z‖_p/∂z_i∂z_j = (p − 1)/‖z‖_p (δ_ij (|z_i|/‖z‖_p)^(p−2) − g_i g_j), then Aᵀ H A / s².
-  [[nodiscard]] Mat<2, 2> hessian_u(const Vec<N>& /*x*/, const Vec<2>& u) const {
+  [[nodiscard]] Mat<2, 2> hessian_u(const Vec<N>& x, const Vec<2>& u) const {
+    return jet_u(x, u).hess;
+  }
+
+  // G, gradient and Hessian sharing ‖z‖_p and the powers |z_i|/‖z‖_p (one std::pow in all for
+  // integer p, the usual case).
+  [[nodiscard]] ConstraintJet<2> jet_u(const Vec<N>& /*x*/, const Vec<2>& u) const {
     const Vec<2> z = geometry.normalized_wheel_speeds(u);
     const double n = p_norm(z);
+    ConstraintJet<2> jet;
+    jet.G = n - 1.0;
     if (!(n > 0.0) || !std::isfinite(n)) {
-      return Mat<2, 2>::Zero();
+      return jet;  // the kink at z = 0 (interior) or a non-finite u: gradient and Hessian 0
     }
-    const Vec<2> g = grad_z(z);
-    Mat<2, 2> hz = -g * g.transpose();
+    Vec<2> g;
+    Mat<2, 2> hz;
     for (int i = 0; i < 2; ++i) {
-      hz(i, i) += std::pow(std::abs(z(i)) / n, p - 2.0);
+      const double r = std::abs(z(i)) / n;  // in [0, 1]
+      const double r_pm2 = power(r, p - 2.0);
+      g(i) = std::copysign(r_pm2 * r, z(i));
+      hz(i, i) = r_pm2;
     }
+    hz(0, 1) = 0.0;
+    hz(1, 0) = 0.0;
+    hz -= g * g.transpose();
     hz *= (p - 1.0) / n;
     const Mat<2, 2> a = a_over_s();
-    return a.transpose() * hz * a;
+    jet.grad = a.transpose() * g;
+    jet.hess = a.transpose() * hz * a;
+    return jet;
   }
 
   // argmin c·u: with u = s A⁻¹ z, c·u = s d·z, d = A⁻ᵀc, and argmin_{‖z‖_p<=1} d·z is
@@ -131,12 +161,23 @@ struct WheelSpeedConstraint {
     if (!(m > 0.0) || !std::isfinite(m)) {
       return Vec<2>::Zero();
     }
-    d /= m;
+    d /= m;  // max |d_i| = 1
+    // In logarithms, l_i = log |d_i| <= 0: ‖d‖_q^q = Σ exp(q l_i) in [1, 2] and
+    // |z_i| = exp((q − 1)(l_i − log ‖d‖_q)); one log and two exp fewer than with std::pow.
     const double q = p / (p - 1.0);
-    const double dq = std::pow(std::pow(std::abs(d(0)), q) + std::pow(std::abs(d(1)), q), 1.0 / q);
+    std::array<double, 2> log_d{};
+    double sum = 0.0;
+    for (int i = 0; i < 2; ++i) {
+      const double a = std::abs(d(i));
+      log_d[static_cast<std::size_t>(i)] =
+          a == 1.0 ? 0.0 : (a > 0.0 ? std::log(a) : -std::numeric_limits<double>::infinity());
+      sum += a == 1.0 ? 1.0 : std::exp(q * log_d[static_cast<std::size_t>(i)]);
+    }
+    const double log_dq = std::log(sum) / q;
     Vec<2> z;
     for (int i = 0; i < 2; ++i) {
-      z(i) = -std::copysign(std::pow(std::abs(d(i)) / dq, q - 1.0), d(i));
+      z(i) =
+          -std::copysign(std::exp((q - 1.0) * (log_d[static_cast<std::size_t>(i)] - log_dq)), d(i));
     }
     const double s = geometry.rim_speed_max_mps();
     return Vec<2>(s * 0.5 * (z(0) + z(1)), s * (z(0) - z(1)) / b);
@@ -150,9 +191,27 @@ struct WheelSpeedConstraint {
     }
     Vec<2> g;
     for (int i = 0; i < 2; ++i) {
-      g(i) = std::copysign(std::pow(std::abs(z(i)) / n, p - 1.0), z(i));
+      g(i) = std::copysign(power(std::abs(z(i)) / n, p - 1.0), z(i));
     }
     return g;
+  }
+  // base^exponent for base >= 0: repeated squaring when the exponent is a whole number (p = 16
+  // by default; std::pow costs several times more and these run many times per solve).
+  [[nodiscard]] static double power(double base, double exponent) {
+    if (exponent >= 0.0 && exponent <= 64.0 && exponent == std::floor(exponent)) {
+      auto e = static_cast<unsigned>(exponent);
+      double result = 1.0;
+      double square = base;
+      while (e != 0u) {
+        if ((e & 1u) != 0u) {
+          result *= square;
+        }
+        square *= square;
+        e >>= 1u;
+      }
+      return result;
+    }
+    return std::pow(base, exponent);
   }
   [[nodiscard]] Mat<2, 2> a_over_s() const {
     const double s = geometry.rim_speed_max_mps();

@@ -14,6 +14,9 @@ namespace tclf {
 struct ProposedParams {
   double c_gain = 1.0;     // C(L_g̃V) = c_gain ‖L_g̃V‖² (the paper: c_gain = 1)
   SolverOptions solver{};  // used only when the constraint has no closed form
+  // Start the generic solver from the previous cycle's minimiser (only a starting point: the
+  // solver certifies its result by the KKT conditions or falls back, see minimizing_input.hpp).
+  bool warm_start = true;
 };
 
 template <TrackingClf V, ConvexConstraint C>
@@ -42,8 +45,9 @@ class ProposedController {
     out.diag.omega1 = values.omega1;
     out.diag.LgV_norm = values.LgV.norm();
 
-    const MinimizingInput<M> k = minimizing_input(constraint_, x, ref.u_r, values.LgV,
-                                                  params_.solver);  // (54)
+    const MinimizingInput<M> k =
+        minimizing_input(constraint_, x, ref.u_r, values.LgV, params_.solver,
+                         params_.warm_start ? &warm_ : nullptr);  // (54)
     out.diag.solver_status = k.status;
     out.diag.solver_iterations = k.iterations;
     out.diag.kkt_residual = k.kkt_residual;
@@ -77,6 +81,10 @@ class ProposedController {
   V tclf_;
   C constraint_;
   ProposedParams params_;
+  // Solver state carried from cycle to cycle: a cache that changes the time compute() takes,
+  // not (beyond kkt_tolerance) its result, hence mutable in a const compute(). One controller
+  // object per control thread (as the firmware and every tool use it).
+  mutable SolverWarmStart<M> warm_{};
 };
 
 }  // namespace tclf
