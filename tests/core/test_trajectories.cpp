@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -141,18 +142,51 @@ TEST(WaypointSpline, PassesThroughWaypointsAndIsC2) {
     EXPECT_LT((left.x_d_dot - right.x_d_dot).norm(), 1e-7) << "knot " << i;  // includes u2r
     EXPECT_LT((left.x_d_ddot.head<2>() - right.x_d_ddot.head<2>()).norm(), 1e-7) << "knot " << i;
   }
-  // Natural end conditions: zero acceleration at both ends.
+  // End conditions p̈ = 0 at both ends.
   EXPECT_LT(spline->reference(0.0).x_d_ddot.head<2>().norm(), 1e-12);
   EXPECT_LT(spline->reference(12.0).x_d_ddot.head<2>().norm(), 1e-12);
+}
+
+// Assumption 1 wants u_r C¹: u̇_r (and ẍ3d = u̇2r) must not jump at the knots, nor where the
+// spline hands over to its straight continuations. u̇_r holds p⃛, which a cubic spline makes
+// piecewise constant: there it jumps by up to 1.4 (rad/s²) at kLoop's knots.
+TEST(WaypointSpline, ReferenceInputIsC1AcrossTheKnotsAndEnds) {
+  const std::array<tclf::Waypoint, 6> uneven{{{0.0, 0.0, 0.0},
+                                              {0.7, 0.6, 0.1},
+                                              {2.9, 2.0, 1.5},
+                                              {3.6, 2.2, 2.2},
+                                              {6.5, 0.5, 3.0},
+                                              {7.0, 0.0, 3.1}}};
+  for (const auto& waypoints :
+       {std::span<const tclf::Waypoint>(kLoop), std::span<const tclf::Waypoint>(uneven)}) {
+    const auto spline = tclf::WaypointSplineTrajectory::make(waypoints);
+    ASSERT_TRUE(spline.has_value()) << spline.error().message();
+    constexpr double kEps = 1e-9;
+    double largest_jump = 0.0;
+    for (const tclf::Waypoint& w : waypoints) {
+      const Reference<3, 2> left = spline->reference(w.t_s - kEps);
+      const Reference<3, 2> right = spline->reference(w.t_s + kEps);
+      const double jump = (left.u_r_dot - right.u_r_dot).norm();
+      largest_jump = std::max(largest_jump, jump);
+      EXPECT_LT(jump, 1e-6) << "u_r_dot jumps at t = " << w.t_s;
+      EXPECT_LT(std::abs(left.x_d_ddot(2) - right.x_d_ddot(2)), 1e-6) << "t = " << w.t_s;
+    }
+    // The same at the sample level a controller sees: a 1 ms step changes u̇_r by O(1 ms).
+    for (const tclf::Waypoint& w : waypoints) {
+      const Reference<3, 2> before = spline->reference(w.t_s - 5e-4);
+      const Reference<3, 2> after = spline->reference(w.t_s + 5e-4);
+      EXPECT_LT((before.u_r_dot - after.u_r_dot).norm(), 0.02) << "t = " << w.t_s;
+    }
+    EXPECT_LT(largest_jump, 1e-6);
+  }
 }
 
 TEST(WaypointSpline, DerivativesFlatnessAndUnwrappedHeading) {
   const auto spline = tclf::WaypointSplineTrajectory::make(kLoop);
   ASSERT_TRUE(spline.has_value()) << spline.error().message();
-  for (double t = 0.05; t < 12.0; t += 0.1) {
-    if (std::abs(std::remainder(t, 2.0)) < 1e-3) {
-      continue;  // u̇_r jumps at the knots (piecewise-constant third derivative)
-    }
+  // The knots included (u_r is C² there); the ends are only C¹ in u_r (p⁗ drops to 0 on the
+  // straight continuation), where a central difference is O(δ) off.
+  for (double t = 0.1; t < 11.95; t += 0.1) {
     expect_derivatives_match(*spline, t, 1e-6);
     expect_flat(spline->reference(t), t);
   }

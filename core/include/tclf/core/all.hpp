@@ -8,6 +8,7 @@
 #include "tclf/core/constraints/speed_scheduled.hpp"
 #include "tclf/core/constraints/wheel_speed.hpp"
 #include "tclf/core/controllers/controller.hpp"
+#include "tclf/core/controllers/lag_predictor.hpp"
 #include "tclf/core/controllers/norm_constrained.hpp"
 #include "tclf/core/controllers/proposed.hpp"
 #include "tclf/core/controllers/scaled_sontag.hpp"

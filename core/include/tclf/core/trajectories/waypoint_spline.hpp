@@ -1,9 +1,10 @@
 #pragma once
-// Timed waypoints (t_i, x_i, y_i) joined by a natural cubic spline in x(t) and y(t): C² in
-// position, so u_r = (speed, θ̇) is continuous. u̇_r and ẍ3d contain the third derivative, which
-// is piecewise constant: they jump at the waypoints (Assumption 1 wants u_r C¹; a quintic would
-// give that). Storage is fixed (kMaxWaypoints, std::array inside the object); build it once at
-// load time with make(), never in the loop.
+// Timed waypoints (t_i, x_i, y_i) joined by an interpolating quintic spline in x(t) and y(t),
+// C⁴ at the waypoints, with p̈ = p⃛ = 0 at both ends. u_r = (speed, θ̇) needs ṗ, p̈ and u̇_r
+// needs p⃛ (flatness.hpp), so u_r is C¹ everywhere, also at the knots and into the straight
+// continuations past the ends, as Assumption 1 asks (a cubic spline's p⃛ jumps at every knot).
+// Storage is fixed (kMaxWaypoints, std::array inside the object); build it once at load time with
+// make(), never in the loop.
 #include <array>
 #include <cstddef>
 #include <expected>
@@ -34,18 +35,20 @@ class WaypointSplineTrajectory {
       std::span<const Waypoint> waypoints);
 
   // Inside [0, duration_s()] the spline; outside, the straight line through the end point at the
-  // end velocity (the natural end conditions make this C² at the ends).
+  // end velocity (p̈ = p⃛ = 0 at the ends makes this C³ there).
   [[nodiscard]] Reference<3, 2> reference(double t_s) const;
   [[nodiscard]] double duration_s() const { return times_s_[count_ - 1]; }
   [[nodiscard]] std::size_t size() const { return count_; }
   [[nodiscard]] Waypoint waypoint(std::size_t i) const { return {times_s_[i], x_[i].a, y_[i].a}; }
 
  private:
-  struct Cubic {  // a + b τ + c τ² + d τ³, τ = t − t_i
+  struct Quintic {  // a + b τ + c τ² + d τ³ + e τ⁴ + f τ⁵, τ = t − t_i
     double a = 0.0;
     double b = 0.0;
     double c = 0.0;
     double d = 0.0;
+    double e = 0.0;
+    double f = 0.0;
   };
 
   WaypointSplineTrajectory() = default;
@@ -54,8 +57,8 @@ class WaypointSplineTrajectory {
 
   std::size_t count_ = 0;
   std::array<double, kMaxWaypoints> times_s_{};
-  std::array<Cubic, kMaxWaypoints> x_{};  // entry count_ − 1 holds only the end value
-  std::array<Cubic, kMaxWaypoints> y_{};
+  std::array<Quintic, kMaxWaypoints> x_{};  // entry count_ − 1 holds only the end value
+  std::array<Quintic, kMaxWaypoints> y_{};
   std::array<double, kMaxWaypoints> heading_rad_{};  // unwrapped heading at each waypoint
 };
 static_assert(Trajectory<WaypointSplineTrajectory, 3, 2>);
