@@ -1,11 +1,14 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <string>
 #include <string_view>
 #include <variant>
 
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/config.hpp"
+#include "tclf/firmware/config_schema.hpp"
 
 namespace tclf::firmware {
 namespace {
@@ -250,6 +253,134 @@ TEST(Build, WheelSpeedsRoundTrip) {
   EXPECT_NEAR(u(0), 1.0, 1e-12);
   EXPECT_NEAR(u(1), 0.5, 1e-12);
   EXPECT_GT(w.right_radps, w.left_radps);
+}
+
+// Issue 9, defect 4: a config built in code gets the parser's range checks.
+std::string validation_error(const FirmwareConfig& config) {
+  const auto valid = validate_config(config);
+  EXPECT_FALSE(valid.has_value());
+  return valid ? std::string() : std::string(valid.error().message());
+}
+
+TEST(ValidateConfig, CodeBuiltZeroPeriodIsRejected) {
+  FirmwareConfig config;
+  config.loop.period_ms = 0;  // run()'s catch-up loop would never end
+  EXPECT_EQ(validation_error(config), "loop.period_ms = 0 is outside [1, 100]");
+  config.loop.period_ms = -5;
+  EXPECT_EQ(validation_error(config), "loop.period_ms = -5 is outside [1, 100]");
+}
+
+TEST(ValidateConfig, CodeBuiltZeroAccelerationLimitIsRejected) {
+  FirmwareConfig config;
+  config.limits.accel_mps2 = 0.0;  // infinite ramp time, cast to int64
+  EXPECT_EQ(validation_error(config), "limits.accel_mps2 = 0 is outside [0.05, 50]");
+  config = FirmwareConfig{};
+  config.limits.yaw_accel_radps2 = 0.0;
+  EXPECT_EQ(validation_error(config), "limits.yaw_accel_radps2 = 0 is outside [0.05, 100]");
+}
+
+TEST(ValidateConfig, CodeBuiltNotANumberIsRejected) {
+  FirmwareConfig config;
+  config.controller.c_gain = std::nan("");
+  EXPECT_NE(validation_error(config).find("controller.c_gain = nan"), std::string::npos);
+}
+
+// Every number and integer row: just outside its range, in code and in a file, gives the same
+// message (one set of ranges, one wording).
+TEST(ValidateConfig, EveryRowRejectsTheSameValuesWithTheSameMessageAsTheParser) {
+  int rows = 0;
+  for (const ConfigKey& row : config_schema()) {
+    if (row.type != KeyType::number && row.type != KeyType::integer) continue;
+    for (const double bad : {row.min - 1.0, row.max + 1.0}) {
+      FirmwareConfig config;
+      char text[160];
+      if (row.type == KeyType::number) {
+        *row.number_at(config) = bad;
+        std::snprintf(text, sizeof text, "[%s]\n%s = %.17g\n", row.section, row.key, bad);
+      } else {
+        *row.integer_at(config) = static_cast<std::int32_t>(bad);
+        std::snprintf(text, sizeof text, "[%s]\n%s = %lld\n", row.section, row.key,
+                      static_cast<long long>(bad));
+      }
+      const std::string in_code = validation_error(config);
+      EXPECT_EQ(in_code, error_of(text)) << row.section << "." << row.key;
+      EXPECT_NE(in_code.find(std::string(row.section) + "." + row.key), std::string::npos);
+      EXPECT_NE(in_code.find("is outside ["), std::string::npos) << in_code;
+    }
+    ++rows;
+  }
+  EXPECT_GE(rows, 40);
+}
+
+TEST(ValidateConfig, DefaultsAreInsideEveryRange) {
+  EXPECT_TRUE(validate_config(FirmwareConfig{}).has_value());
+}
+
+TEST(ValidateConfig, BadInterfaceNameAndInitialPoseInCodeAreRejected) {
+  FirmwareConfig config;
+  config.can.interface.fill('x');  // no NUL: too long
+  EXPECT_NE(validation_error(config).find("can.interface must be 1 to 15"), std::string::npos);
+  config = FirmwareConfig{};
+  config.trajectory.initial_pose[2] = INFINITY;
+  EXPECT_NE(validation_error(config).find("trajectory.initial_pose[2] = inf"), std::string::npos);
+}
+
+TEST(Config, E2eWindowRuleKeysAreReadAndChecked) {
+  auto config = parse_config(with("e2e_max_bad_in_row = 5",
+                                  "e2e_max_bad_in_row = 5\ne2e_window_bad = 4\n"
+                                  "e2e_window_frames = 12"));
+  ASSERT_TRUE(config.has_value()) << config.error().message();
+  EXPECT_EQ(config->safety.e2e_window_bad, 4);
+  EXPECT_EQ(config->safety.e2e_window_frames, 12);
+  EXPECT_NE(error_of(with("e2e_max_bad_in_row = 5", "e2e_window_bad = 8\ne2e_window_frames = 4"))
+                .find("safety.e2e_window_bad = 8 is more than safety.e2e_window_frames = 4"),
+            std::string::npos);
+  EXPECT_EQ(error_of(with("e2e_max_bad_in_row = 5", "e2e_window_frames = 65")),
+            "safety.e2e_window_frames = 65 is outside [2, 64]");
+}
+
+TEST(Config, SolverIterationBudgetIsReadAndChecked) {
+  auto config = parse_config(with("c_gain = 1.0", "c_gain = 1.0\nsolver_max_iterations = 12"));
+  ASSERT_TRUE(config.has_value()) << config.error().message();
+  EXPECT_EQ(config->controller.solver_max_iterations, 12);
+  EXPECT_EQ(proposed_params_of(config->controller).solver.max_iterations, 12);
+  EXPECT_EQ(error_of(with("c_gain = 1.0", "solver_max_iterations = 0")),
+            "controller.solver_max_iterations = 0 is outside [1, 200]");
+}
+
+TEST(Config, UncertifiedRegionMustNotClaimAnAlpha) {
+  EXPECT_TRUE(parse_config(with("e2e_max_bad_in_row = 5", "region = \"uncertified\"")).has_value());
+  EXPECT_NE(error_of(with("e2e_max_bad_in_row = 5", "region = \"uncertified\"\nalpha_max = 0.2"))
+                .find("W unknown"),
+            std::string::npos);
+}
+
+TEST(Config, MalformedCertificateIsRejected) {
+  const std::string error =
+      error_of(with("e2e_max_bad_in_row = 5", "certificate = { chair = \"12\" }"));
+  EXPECT_NE(error.find("safety.certificate.chair = \"12\""), std::string::npos) << error;
+  EXPECT_NE(error.find("tools/estimate-region --certify"), std::string::npos) << error;
+}
+
+TEST(Schema, EveryRowHasAFieldDocAndKnownSection) {
+  for (const ConfigKey& row : config_schema()) {
+    EXPECT_NE(std::string_view(row.doc), "") << row.key;
+    EXPECT_EQ(find_config_key(row.section, row.key), &row) << row.key << " is listed twice";
+    switch (row.type) {
+      case KeyType::number:
+        EXPECT_NE(row.number_at, nullptr) << row.key;
+        break;
+      case KeyType::integer:
+        EXPECT_NE(row.integer_at, nullptr) << row.key;
+        break;
+      case KeyType::choice:
+        EXPECT_NE(row.choice_at, nullptr) << row.key;
+        EXPECT_FALSE(row.choices.empty()) << row.key;
+        break;
+      default:
+        break;
+    }
+  }
 }
 
 }  // namespace

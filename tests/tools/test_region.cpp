@@ -1,9 +1,12 @@
 // The certified region W: the Remark 11 bound V <= V̄, the α_max estimate on a coarse grid with a
-// short validation, and the program writing region.json.
+// short validation, the program writing region.json, and every deployed config carrying the
+// alpha_max and certificate that tools/estimate-region computes for it now.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <random>
@@ -11,6 +14,8 @@
 #include <string>
 
 #include "tclf/bench/scenarios.hpp"
+#include "tclf/firmware/certificate.hpp"
+#include "tclf/firmware/config.hpp"
 #include "tclf/region/region.hpp"
 
 namespace {
@@ -85,8 +90,8 @@ std::string slurp(const std::string& path) {
 
 TEST(RegionProgram, QuickRunWritesRegionJson) {
   const std::string dir = ::testing::TempDir() + "tclf_region_quick";
-  const std::string cmd =
-      std::string(TCLF_ESTIMATE_REGION_EXE) + " --scenario paper --quick --out " + dir;
+  const std::string cmd = std::string(TCLF_ESTIMATE_REGION_EXE) +
+                          " --config " TCLF_DEPLOY_DIR "/paper.toml --quick --out " + dir;
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const std::string json = slurp(dir + "/region.json");
   for (const char* key :
@@ -95,6 +100,88 @@ TEST(RegionProgram, QuickRunWritesRegionJson) {
     EXPECT_NE(json.find(key), std::string::npos) << key;
   }
   EXPECT_FALSE(slurp(dir + "/slices.csv").empty());
+}
+
+// The program's standard output (and exit status) for a command.
+std::string output_of(const std::string& command, int& status) {
+  std::string out;
+  std::FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return out;
+  char buffer[512];
+  while (std::fgets(buffer, sizeof buffer, pipe) != nullptr) out += buffer;
+  status = pclose(pipe);
+  return out;
+}
+
+// Issue 10, section 1: every config under firmware/deploy/ is re-certified here, with the options
+// its certificate names, and must carry exactly the alpha_max that comes out and a certificate
+// that matches its inputs.
+TEST(DeployedCertificates, EveryDeployedConfigCarriesTheAlphaMaxItsInputsGiveNow) {
+  int certified = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(TCLF_DEPLOY_DIR)) {
+    if (entry.path().extension() != ".toml") continue;
+    const std::string path = entry.path().string();
+    auto config = firmware::load_config(path.c_str());
+    ASSERT_TRUE(config.has_value()) << config.error().message();
+    if (config->safety.region == firmware::RegionMode::uncertified) continue;
+    const auto check = firmware::check_region_certificate(*config, path.c_str());
+    EXPECT_TRUE(check.has_value()) << path << ": " << check.error().message();
+    int status = -1;
+    const std::string out =
+        output_of(std::string(TCLF_ESTIMATE_REGION_EXE) + " --config " + path + " --alpha-only " +
+                      config->safety.certificate.options.data(),
+                  status);
+    ASSERT_EQ(status, 0) << out;
+    char carried[64];
+    std::snprintf(carried, sizeof carried, "alpha_max = %.6g\n", config->safety.alpha_max);
+    EXPECT_NE(out.find(carried), std::string::npos)
+        << path << " carries " << carried << "but tools/estimate-region computes:\n"
+        << out;
+    ++certified;
+  }
+  EXPECT_GE(certified, 2);
+}
+
+// The tool reads the lemniscate the firmware runs (angular_rate_radps, heading_rad), not a
+// period_s of its own: sup|u1r| of the deployed eight at 0.2 rad/s, a = 2 m is a·Ω·√2 = 0.566 m/s.
+TEST(RegionProgram, ReadsTheTrajectoryTheFirmwareRuns) {
+  int status = -1;
+  const std::string out =
+      output_of(std::string(TCLF_ESTIMATE_REGION_EXE) + " --config " TCLF_DEPLOY_DIR
+                                                        "/wheelchair.toml "
+                                                        "--alpha-only --grid 5 --t-samples 2",
+                status);
+  ASSERT_EQ(status, 0) << out;
+  EXPECT_NE(out.find("sup|u1r| = 0.565686 m/s"), std::string::npos) << out;
+}
+
+TEST(RegionProgram, CertifyWritesACertificateTheFirmwareAccepts) {
+  const std::string dir = ::testing::TempDir() + "tclf_region_certify";
+  std::filesystem::create_directories(dir);
+  const std::string copy = dir + "/paper.toml";
+  std::filesystem::copy_file(TCLF_DEPLOY_DIR "/paper.toml", copy,
+                             std::filesystem::copy_options::overwrite_existing);
+  // Change the trajectory: the carried certificate goes stale ...
+  std::string text = slurp(copy);
+  const std::string from = "radius_m = 2.0";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), "radius_m = 2.5");
+  std::ofstream(copy) << text;
+  auto stale = firmware::load_config(copy.c_str());
+  ASSERT_TRUE(stale.has_value()) << stale.error().message();
+  ASSERT_FALSE(firmware::check_region_certificate(*stale, copy.c_str()).has_value());
+  // ... and --certify makes it current again, keeping the comments.
+  int status = -1;
+  const std::string out = output_of(std::string(TCLF_ESTIMATE_REGION_EXE) + " --config " + copy +
+                                        " --out " + dir + "/out --quick --certify",
+                                    status);
+  ASSERT_EQ(status, 0) << out;
+  auto fresh = firmware::load_config(copy.c_str());
+  ASSERT_TRUE(fresh.has_value()) << fresh.error().message();
+  const auto check = firmware::check_region_certificate(*fresh, copy.c_str());
+  EXPECT_TRUE(check.has_value()) << check.error().message();
+  EXPECT_STREQ(fresh->safety.certificate.options.data(), "--quick");
+  EXPECT_NE(slurp(copy).find("# The paper's scenario"), std::string::npos);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 # The simulated wheelchair. tclf_wheelchair_model is the plant alone (no bus, no OS);
-# tclf_robot_sim adds the CAN adapter (RobotSimNode) and the [sim] config table;
+# tclf_robot_sim adds the CAN adapter (RobotSimNode) and the [sim] config table (the shared
+# tables are read through the firmware's schema, tclf_config);
 # tclf-robot-sim runs it in real time on SocketCAN.
 add_library(tclf_wheelchair_model STATIC src/wheelchair_model.cpp)
 target_include_directories(tclf_wheelchair_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -7,7 +8,7 @@ tclf_add_common_flags(tclf_wheelchair_model)
 
 add_library(tclf_robot_sim STATIC src/robot_sim_node.cpp src/sim_config.cpp)
 target_link_libraries(tclf_robot_sim PUBLIC tclf_wheelchair_model tclf_protocol tclf_hal tclf_core
-                                     PRIVATE tclf_toml)
+                                     PRIVATE tclf_config tclf_toml)
 tclf_add_common_flags(tclf_robot_sim)
 
 add_executable(tclf_robot_sim_tool src/main.cpp)

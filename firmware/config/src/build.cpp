@@ -92,6 +92,20 @@ std::expected<ConstraintVariant, tclf::Error> make_constraint(const FirmwareConf
   return std::unexpected(Error::make(ErrorCode::invalid_argument, "unknown constraint model"));
 }
 
+UnicycleTclf::Params tclf_params_of(const ControllerConfig& config) {
+  UnicycleTclf::Params params;
+  params.q_pos = config.q_pos;
+  params.q_head = config.q_head;
+  return params;
+}
+
+ProposedParams proposed_params_of(const ControllerConfig& config) {
+  ProposedParams params;
+  params.c_gain = config.c_gain;
+  params.solver.max_iterations = config.solver_max_iterations;
+  return params;
+}
+
 Reference<3, 2> reference_at(const TrajectoryVariant& trajectory, double t_s) {
   return std::visit([t_s](const auto& traj) { return traj.reference(t_s); }, trajectory);
 }

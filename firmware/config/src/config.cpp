@@ -2,6 +2,7 @@
 
 #include <toml++/toml.h>
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -11,50 +12,22 @@
 
 #include "tclf/core/trajectories/validate.hpp"
 #include "tclf/firmware/build.hpp"
+#include "tclf/firmware/config_schema.hpp"
 
 namespace tclf::firmware {
 
-const char* to_string(ConstraintModel model) {
-  switch (model) {
-    case ConstraintModel::ball:
-      return "ball";
-    case ConstraintModel::ellipse:
-      return "ellipse";
-    case ConstraintModel::asymmetric:
-      return "asymmetric";
-    case ConstraintModel::wheel_speed:
-      return "wheel_speed";
-    case ConstraintModel::wheelchair:
-      return "wheelchair";
-  }
-  return "unknown";
+namespace {
+template <class Enum, std::size_t K>
+const char* name_of(Enum value, const std::array<const char*, K>& names) {
+  const auto index = static_cast<std::size_t>(value);
+  return index < K ? names[index] : "unknown";
 }
+}  // namespace
 
-const char* to_string(ControllerType type) {
-  switch (type) {
-    case ControllerType::proposed:
-      return "proposed";
-    case ControllerType::norm_constrained:
-      return "norm_constrained";
-    case ControllerType::scaled_sontag:
-      return "scaled_sontag";
-  }
-  return "unknown";
-}
-
-const char* to_string(TrajectoryType type) {
-  switch (type) {
-    case TrajectoryType::circle:
-      return "circle";
-    case TrajectoryType::lemniscate:
-      return "lemniscate";
-    case TrajectoryType::line:
-      return "line";
-    case TrajectoryType::waypoints:
-      return "waypoints";
-  }
-  return "unknown";
-}
+const char* to_string(ConstraintModel model) { return name_of(model, kConstraintModelNames); }
+const char* to_string(ControllerType type) { return name_of(type, kControllerTypeNames); }
+const char* to_string(TrajectoryType type) { return name_of(type, kTrajectoryTypeNames); }
+const char* to_string(RegionMode mode) { return name_of(mode, kRegionModeNames); }
 
 namespace {
 
@@ -62,220 +35,284 @@ constexpr double kPi = std::numbers::pi;
 
 using Unexpected = std::unexpected<tclf::Error>;
 
-Unexpected out_of_range(const char* section, const char* key, double value, double lo, double hi) {
-  return Unexpected(Error::make(ErrorCode::invalid_argument, "%s.%s = %g is outside [%g, %g]",
-                                section, key, value, lo, hi));
+const char* type_name(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::table:
+      return "table";
+    case toml::node_type::array:
+      return "array";
+    case toml::node_type::string:
+      return "string";
+    case toml::node_type::integer:
+      return "integer";
+    case toml::node_type::floating_point:
+      return "floating-point number";
+    case toml::node_type::boolean:
+      return "boolean";
+    default:
+      return "date/time";
+  }
 }
 
-// Reads the keys of one table, remembering the first error. finish() rejects keys nobody read.
-class Section {
- public:
-  Section(const toml::table* table, const char* name) : table_(table), name_(name) {}
-
-  [[nodiscard]] const toml::node* get(const char* key) {
-    known_[known_count_++ % known_.size()] = key;
-    return table_ != nullptr ? table_->get(key) : nullptr;
+// The range checks, shared by the parser (before it stores a value) and validate_config.
+std::expected<void, Error> check_number(const ConfigKey& row, const char* what, double value) {
+  if (!std::isfinite(value) || value < row.min || value > row.max) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument, "%s.%s = %g is outside [%g, %g]",
+                                  row.section, what, value, row.min, row.max));
   }
+  return {};
+}
 
-  void number(const char* key, double& out, double lo, double hi) {
-    const toml::node* node = get(key);
-    if (node == nullptr || error_) return;
-    const std::optional<double> value = node->is_number() ? node->value<double>() : std::nullopt;
-    if (!value) {
-      fail(Error::make(ErrorCode::parse, "%s.%s must be a number (got a %s)", name_, key,
-                       type_name(*node)));
-      return;
-    }
-    if (!std::isfinite(*value) || *value < lo || *value > hi) {
-      fail(out_of_range(name_, key, *value, lo, hi).error());
-      return;
-    }
-    out = *value;
+std::expected<void, Error> check_integer(const ConfigKey& row, std::int64_t value) {
+  const auto lo = static_cast<long long>(row.min);
+  const auto hi = static_cast<long long>(row.max);
+  if (value < lo || value > hi) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                  "%s.%s = %lld is outside [%lld, %lld]", row.section, row.key,
+                                  static_cast<long long>(value), lo, hi));
   }
+  return {};
+}
 
-  void integer(const char* key, std::int32_t& out, std::int64_t lo, std::int64_t hi) {
-    const toml::node* node = get(key);
-    if (node == nullptr || error_) return;
-    if (!node->is_integer()) {
-      fail(Error::make(ErrorCode::parse, "%s.%s must be an integer (got a %s)", name_, key,
-                       type_name(*node)));
-      return;
-    }
-    const std::int64_t value = node->as_integer()->get();
-    if (value < lo || value > hi) {
-      fail(Error::make(ErrorCode::invalid_argument, "%s.%s = %lld is outside [%lld, %lld]", name_,
-                       key, static_cast<long long>(value), static_cast<long long>(lo),
-                       static_cast<long long>(hi)));
-      return;
-    }
-    out = static_cast<std::int32_t>(value);
+std::string allowed_choices(const ConfigKey& row) {
+  std::string allowed;
+  for (const char* name : row.choices) {
+    allowed += allowed.empty() ? "\"" : ", \"";
+    allowed += name;
+    allowed += '"';
   }
+  return allowed;
+}
 
-  // A string from a fixed list; returns the index or leaves out unchanged.
-  template <class Enum, std::size_t K>
-  void choice(const char* key, Enum& out, const std::array<Enum, K>& options) {
-    const toml::node* node = get(key);
-    if (node == nullptr || error_) return;
-    const std::optional<std::string_view> text =
-        node->is_string() ? node->value<std::string_view>() : std::nullopt;
-    std::string allowed;
-    for (const Enum option : options) {
-      if (text && *text == to_string(option)) {
-        out = option;
-        return;
+template <std::size_t K>
+std::expected<void, Error> check_numbers(const ConfigKey& row, const char* what,
+                                         const std::array<double, K>& values) {
+  for (std::size_t i = 0; i < K; ++i) {
+    char item[48];
+    std::snprintf(item, sizeof item, "%s[%zu]", what, i);
+    if (auto valid = check_number(row, item, values[i]); !valid) return valid;
+  }
+  return {};
+}
+
+std::expected<void, Error> check_row(const ConfigKey& row, const FirmwareConfig& c) {
+  switch (row.type) {
+    case KeyType::number:
+      return check_number(row, row.key, row.number_in(c));
+    case KeyType::integer:
+      return check_integer(row, row.integer_in(c));
+    case KeyType::choice:
+      if (row.choice_in(c) >= row.choices.size()) {
+        return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                      "%s.%s = enumerator %d is not one of %s", row.section,
+                                      row.key, row.choice_in(c), allowed_choices(row).c_str()));
       }
-      allowed += allowed.empty() ? "" : ", ";
-      allowed += '"';
-      allowed += to_string(option);
-      allowed += '"';
+      return {};
+    case KeyType::text: {
+      const auto& text = *row.text_at(const_cast<FirmwareConfig&>(c));
+      const std::size_t length = strnlen(text.data(), text.size());
+      if (length == 0 || length >= text.size()) {
+        return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                      "%s.%s must be 1 to %zu characters (IFNAMSIZ)", row.section,
+                                      row.key, text.size() - 1));
+      }
+      return {};
     }
-    const std::string shown = text ? std::string(*text) : std::string("a ") + type_name(*node);
-    fail(Error::make(ErrorCode::invalid_argument, "%s.%s = \"%s\" is not one of %s", name_, key,
-                     shown.c_str(), allowed.c_str()));
+    case KeyType::triple:
+      return check_numbers(row, row.key, *row.triple_at(const_cast<FirmwareConfig&>(c)));
+    case KeyType::waypoints: {
+      const TrajectoryConfig& t = c.trajectory;
+      if (t.waypoint_count > kMaxWaypoints) {
+        return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                      "trajectory.waypoints has %zu points; at most %zu",
+                                      t.waypoint_count, kMaxWaypoints));
+      }
+      for (std::size_t i = 0; i < t.waypoint_count; ++i) {
+        char what[32];
+        std::snprintf(what, sizeof what, "waypoints[%zu]", i);
+        if (auto valid = check_numbers(row, what, t.waypoints[i]); !valid) return valid;
+      }
+      return {};
+    }
+    case KeyType::certificate:
+      return {};
+  }
+  return {};
+}
+
+// Reads one TOML value into the field of its row, with the row's type and range.
+class Reader {
+ public:
+  explicit Reader(FirmwareConfig& config) : config_(config) {}
+
+  std::expected<void, Error> read(const ConfigKey& row, const toml::node& node) {
+    switch (row.type) {
+      case KeyType::number: {
+        const std::optional<double> value = node.is_number() ? node.value<double>() : std::nullopt;
+        if (!value) return wrong_type(row, "a number", node);
+        if (auto valid = check_number(row, row.key, *value); !valid) return valid;
+        *row.number_at(config_) = *value;
+        return {};
+      }
+      case KeyType::integer: {
+        if (!node.is_integer()) return wrong_type(row, "an integer", node);
+        const std::int64_t value = node.as_integer()->get();
+        if (auto valid = check_integer(row, value); !valid) return valid;
+        *row.integer_at(config_) = static_cast<std::int32_t>(value);
+        return {};
+      }
+      case KeyType::choice: {
+        const std::optional<std::string_view> text =
+            node.is_string() ? node.value<std::string_view>() : std::nullopt;
+        for (std::size_t i = 0; text && i < row.choices.size(); ++i) {
+          if (*text == row.choices[i]) {
+            *row.choice_at(config_) = static_cast<std::uint8_t>(i);
+            return {};
+          }
+        }
+        const std::string shown = text ? std::string(*text) : std::string("a ") + type_name(node);
+        return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                      "%s.%s = \"%s\" is not one of %s", row.section, row.key,
+                                      shown.c_str(), allowed_choices(row).c_str()));
+      }
+      case KeyType::text: {
+        if (!node.is_string()) return wrong_type(row, "a string", node);
+        const std::string_view text = *node.value<std::string_view>();
+        auto& out = *row.text_at(config_);
+        if (text.empty() || text.size() >= out.size()) {
+          return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                        "%s.%s = \"%.*s\" must be 1 to %zu characters (IFNAMSIZ)",
+                                        row.section, row.key, static_cast<int>(text.size()),
+                                        text.data(), out.size() - 1));
+        }
+        out.fill('\0');
+        std::memcpy(out.data(), text.data(), text.size());
+        return {};
+      }
+      case KeyType::triple:
+        return numbers(row, node, row.key, *row.triple_at(config_));
+      case KeyType::waypoints:
+        return waypoints(row, node);
+      case KeyType::certificate:
+        return certificate(row, node);
+    }
+    return {};
   }
 
-  void string(const char* key, std::array<char, 16>& out) {
-    const toml::node* node = get(key);
-    if (node == nullptr || error_) return;
-    if (!node->is_string()) {
-      fail(Error::make(ErrorCode::parse, "%s.%s must be a string", name_, key));
-      return;
-    }
-    const std::string_view text = *node->value<std::string_view>();
-    if (text.empty() || text.size() >= out.size()) {
-      fail(Error::make(ErrorCode::invalid_argument,
-                       "%s.%s = \"%.*s\" must be 1 to %zu characters (IFNAMSIZ)", name_, key,
-                       static_cast<int>(text.size()), text.data(), out.size() - 1));
-      return;
-    }
-    out.fill('\0');
-    std::memcpy(out.data(), text.data(), text.size());
+ private:
+  static Unexpected wrong_type(const ConfigKey& row, const char* wanted, const toml::node& node) {
+    return Unexpected(Error::make(ErrorCode::parse, "%s.%s must be %s (got a %s)", row.section,
+                                  row.key, wanted, type_name(node)));
   }
 
-  // A fixed-length array of numbers, each in [lo, hi].
+  // A fixed-length array of numbers, each in the row's range.
   template <std::size_t K>
-  bool numbers(const toml::node& node, const char* what, std::array<double, K>& out, double lo,
-               double hi) {
+  static std::expected<void, Error> numbers(const ConfigKey& row, const toml::node& node,
+                                            const char* what, std::array<double, K>& out) {
     const toml::array* array = node.as_array();
     if (array == nullptr || array->size() != K) {
-      fail(Error::make(ErrorCode::parse, "%s.%s must be an array of %zu numbers", name_, what, K));
-      return false;
+      return Unexpected(Error::make(ErrorCode::parse, "%s.%s must be an array of %zu numbers",
+                                    row.section, what, K));
     }
+    std::array<double, K> values{};
     for (std::size_t i = 0; i < K; ++i) {
       const toml::node* item = array->get(i);
       const std::optional<double> value =
           (item != nullptr && item->is_number()) ? item->value<double>() : std::nullopt;
       if (!value) {
-        fail(Error::make(ErrorCode::parse, "%s.%s[%zu] must be a number", name_, what, i));
-        return false;
+        return Unexpected(
+            Error::make(ErrorCode::parse, "%s.%s[%zu] must be a number", row.section, what, i));
       }
-      if (!std::isfinite(*value) || *value < lo || *value > hi) {
-        fail(Error::make(ErrorCode::invalid_argument, "%s.%s[%zu] = %g is outside [%g, %g]", name_,
-                         what, i, *value, lo, hi));
-        return false;
-      }
-      out[i] = *value;
+      values[i] = *value;
     }
-    return true;
+    if (auto valid = check_numbers(row, what, values); !valid) return valid;
+    out = values;
+    return {};
   }
 
-  // After all reads: any key that was not read is unknown.
-  void finish() {
-    if (table_ == nullptr || error_) return;
-    for (const auto& [key, node] : *table_) {
-      bool known = false;
-      for (std::size_t i = 0; i < known_count_ && i < known_.size(); ++i) {
-        known = known || key.str() == known_[i];
+  std::expected<void, Error> waypoints(const ConfigKey& row, const toml::node& node) {
+    const toml::array* array = node.as_array();
+    if (array == nullptr || array->size() < 2 || array->size() > kMaxWaypoints) {
+      return Unexpected(Error::make(ErrorCode::parse,
+                                    "trajectory.waypoints must be an array of 2 to %zu "
+                                    "[t_s, x_m, y_m] arrays",
+                                    kMaxWaypoints));
+    }
+    TrajectoryConfig& t = config_.trajectory;
+    for (std::size_t i = 0; i < array->size(); ++i) {
+      char what[32];
+      std::snprintf(what, sizeof what, "waypoints[%zu]", i);
+      if (auto r = numbers(row, *array->get(i), what, t.waypoints[i]); !r) return r;
+    }
+    t.waypoint_count = array->size();
+    return {};
+  }
+
+  // { chair = "0x...", limits = "0x...", ..., options = "--grid 21 ..." }: 16 hex digits each.
+  std::expected<void, Error> certificate(const ConfigKey& row, const toml::node& node) {
+    const toml::table* table = node.as_table();
+    if (table == nullptr) return wrong_type(row, "an inline table", node);
+    RegionCertificate& cert = config_.safety.certificate;
+    std::array<bool, kCertifiedSections.size()> seen{};
+    for (const auto& [key, value] : *table) {
+      const std::optional<std::string_view> text = value.value<std::string_view>();
+      if (!text) {
+        return Unexpected(Error::make(ErrorCode::parse, "safety.certificate.%.*s must be a string",
+                                      static_cast<int>(key.str().size()), key.str().data()));
       }
-      if (!known) {
-        std::string list;
-        for (std::size_t i = 0; i < known_count_ && i < known_.size(); ++i) {
-          list += (i == 0 ? "" : ", ");
-          list += known_[i];
+      if (key.str() == "options") {
+        if (text->size() >= cert.options.size()) {
+          return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                        "safety.certificate.options is longer than %zu characters",
+                                        cert.options.size() - 1));
         }
-        fail(Error::make(ErrorCode::parse, "unknown key %s.%.*s (line %u); known keys: %s", name_,
-                         static_cast<int>(key.str().size()), key.str().data(),
-                         node.source().begin.line, list.c_str()));
-        return;
+        cert.options.fill('\0');
+        std::memcpy(cert.options.data(), text->data(), text->size());
+        continue;
+      }
+      std::size_t index = kCertifiedSections.size();
+      for (std::size_t i = 0; i < kCertifiedSections.size(); ++i) {
+        if (key.str() == kCertifiedSections[i]) index = i;
+      }
+      std::uint64_t fingerprint = 0;
+      const char* end = text->data() + text->size();
+      const bool hex = text->size() == 18 && text->starts_with("0x") &&
+                       std::from_chars(text->data() + 2, end, fingerprint, 16).ptr == end;
+      if (index == kCertifiedSections.size() || !hex) {
+        return Unexpected(Error::make(
+            ErrorCode::parse,
+            "safety.certificate.%.*s = \"%.*s\": the certificate has one \"0x\" + 16 hex digit "
+            "fingerprint per section (chair, limits, constraint, controller, trajectory, safety) "
+            "and options; it is written by tools/estimate-region --certify",
+            static_cast<int>(key.str().size()), key.str().data(), static_cast<int>(text->size()),
+            text->data()));
+      }
+      cert.fingerprint[index] = fingerprint;
+      seen[index] = true;
+    }
+    for (std::size_t i = 0; i < seen.size(); ++i) {
+      if (!seen[i]) {
+        return Unexpected(Error::make(ErrorCode::parse,
+                                      "safety.certificate has no fingerprint for [%s]; re-certify "
+                                      "with tools/estimate-region --certify",
+                                      kCertifiedSections[i]));
       }
     }
+    cert.present = true;
+    return {};
   }
 
-  void fail(const Error& error) {
-    if (!error_) error_ = error;
-  }
-  [[nodiscard]] const std::optional<Error>& error() const { return error_; }
-  [[nodiscard]] const char* name() const { return name_; }
-
-  static const char* type_name(const toml::node& node) {
-    switch (node.type()) {
-      case toml::node_type::table:
-        return "table";
-      case toml::node_type::array:
-        return "array";
-      case toml::node_type::string:
-        return "string";
-      case toml::node_type::integer:
-        return "integer";
-      case toml::node_type::floating_point:
-        return "floating-point number";
-      case toml::node_type::boolean:
-        return "boolean";
-      default:
-        return "date/time";
-    }
-  }
-
- private:
-  const toml::table* table_;
-  const char* name_;
-  std::array<const char*, 24> known_{};
-  std::size_t known_count_ = 0;
-  std::optional<Error> error_;
+  FirmwareConfig& config_;
 };
 
-std::optional<Error> read_trajectory(Section& s, TrajectoryConfig& t) {
-  s.choice("type", t.type,
-           std::array{TrajectoryType::circle, TrajectoryType::lemniscate, TrajectoryType::line,
-                      TrajectoryType::waypoints});
-  s.number("radius_m", t.radius_m, 0.2, 50.0);
-  s.number("angular_rate_radps", t.angular_rate_radps, 0.01, 3.0);
-  s.number("size_m", t.size_m, 0.2, 50.0);
-  s.number("speed_mps", t.speed_mps, 0.05, 10.0);
-  s.number("heading_rad", t.heading_rad, -kPi, kPi);
-  s.number("duration_s", t.duration_s, 0.1, 3600.0);
-  if (const toml::node* pose = s.get("initial_pose"); pose != nullptr && !s.error()) {
-    std::array<double, 3> values{};
-    if (s.numbers(*pose, "initial_pose", values, -1000.0, 1000.0)) {
-      t.initial_pose = values;
-    }
+std::string known_keys(std::string_view section) {
+  std::string list;
+  for (const ConfigKey& row : config_schema()) {
+    if (section != row.section) continue;
+    list += list.empty() ? "" : ", ";
+    list += row.key;
   }
-  if (const toml::node* points = s.get("waypoints"); points != nullptr && !s.error()) {
-    const toml::array* array = points->as_array();
-    if (array == nullptr || array->size() < 2 || array->size() > kMaxWaypoints) {
-      s.fail(Error::make(ErrorCode::parse,
-                         "trajectory.waypoints must be an array of 2 to %zu [t_s, x_m, y_m] "
-                         "arrays",
-                         kMaxWaypoints));
-    } else {
-      t.waypoint_count = array->size();
-      for (std::size_t i = 0; i < array->size() && !s.error(); ++i) {
-        std::array<double, 3> point{};
-        char what[32];
-        std::snprintf(what, sizeof what, "waypoints[%zu]", i);
-        const toml::node* item = array->get(i);
-        if (item != nullptr && s.numbers(*item, what, point, -1000.0, 3600.0)) {
-          t.waypoints[i] = point;
-        }
-      }
-    }
-  }
-  if (!s.error() && t.type == TrajectoryType::waypoints && t.waypoint_count < 2) {
-    s.fail(Error::make(ErrorCode::invalid_argument,
-                       "trajectory.type = \"waypoints\" needs trajectory.waypoints = "
-                       "[[t_s, x_m, y_m], ...] with at least 2 points"));
-  }
-  return s.error();
+  return list;
 }
 
 }  // namespace
@@ -301,119 +338,43 @@ std::expected<FirmwareConfig, tclf::Error> parse_config(std::string_view toml_te
                                   err.description().data()));
   }
   const toml::table& root = parsed.table();
-  static constexpr std::array<const char*, 10> kSections = {
-      "chair", "limits", "constraint", "controller", "trajectory",
-      "loop",  "can",    "timeouts",   "safety",     "sim"};
+  std::string sections;
+  for (const char* name : config_sections()) {
+    sections += sections.empty() ? "" : ", ";
+    sections += name;
+  }
   for (const auto& [key, node] : root) {
     bool known = false;
-    for (const char* name : kSections) known = known || key.str() == name;
+    for (const char* name : config_sections()) known = known || key.str() == name;
     if (!known) {
-      return Unexpected(Error::make(
-          ErrorCode::parse,
-          "unknown top-level key or table [%.*s] (line %u); known: chair, limits, constraint, "
-          "controller, trajectory, loop, can, timeouts, safety, sim",
-          static_cast<int>(key.str().size()), key.str().data(), node.source().begin.line));
+      return Unexpected(Error::make(ErrorCode::parse,
+                                    "unknown top-level key or table [%.*s] (line %u); known: %s",
+                                    static_cast<int>(key.str().size()), key.str().data(),
+                                    node.source().begin.line, sections.c_str()));
     }
     if (!node.is_table()) {
       return Unexpected(Error::make(ErrorCode::parse, "[%.*s] must be a table",
                                     static_cast<int>(key.str().size()), key.str().data()));
     }
   }
-  auto table = [&root](const char* name) { return root.get_as<toml::table>(name); };
 
   FirmwareConfig config;
-  {
-    Section s(table("chair"), "chair");
-    s.number("wheel_radius_m", config.chair.wheel_radius_m, 0.05, 0.5);
-    s.number("track_m", config.chair.track_m, 0.2, 1.5);
-    s.integer("encoder_ticks_per_rev", config.chair.encoder_ticks_per_rev, 16, 1 << 20);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
+  Reader reader(config);
+  for (const char* section : config_sections()) {
+    const toml::table* table = root.get_as<toml::table>(section);
+    // [sim] belongs to the simulator (tools/robot_sim reads it): not read here.
+    if (table == nullptr || std::string_view(section) == "sim") continue;
+    for (const auto& [key, node] : *table) {
+      const ConfigKey* row = find_config_key(section, key.str());
+      if (row == nullptr) {
+        return Unexpected(Error::make(ErrorCode::parse,
+                                      "unknown key %s.%.*s (line %u); known keys: %s", section,
+                                      static_cast<int>(key.str().size()), key.str().data(),
+                                      node.source().begin.line, known_keys(section).c_str()));
+      }
+      if (auto read = reader.read(*row, node); !read) return Unexpected(read.error());
+    }
   }
-  {
-    LimitsConfig& l = config.limits;
-    Section s(table("limits"), "limits");
-    s.number("forward_speed_mps", l.forward_speed_mps, 0.1, 3.0);
-    s.number("reverse_speed_mps", l.reverse_speed_mps, 0.05, 3.0);
-    s.number("wheel_speed_radps", l.wheel_speed_radps, 1.0, 32.0);
-    s.number("yaw_rate_radps", l.yaw_rate_radps, 0.1, 6.0);
-    s.number("accel_mps2", l.accel_mps2, 0.05, 50.0);
-    s.number("yaw_accel_radps2", l.yaw_accel_radps2, 0.05, 100.0);
-    s.number("jerk_mps3", l.jerk_mps3, 0.0, 1000.0);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
-  }
-  {
-    ConstraintConfig& c = config.constraint;
-    Section s(table("constraint"), "constraint");
-    s.choice(
-        "model", c.model,
-        std::array{ConstraintModel::ball, ConstraintModel::ellipse, ConstraintModel::asymmetric,
-                   ConstraintModel::wheel_speed, ConstraintModel::wheelchair});
-    s.number("ball_radius", c.ball_radius, 0.05, 10.0);
-    s.number("ellipse_speed_mps", c.ellipse_speed_mps, 0.05, 10.0);
-    s.number("ellipse_yaw_rate_radps", c.ellipse_yaw_rate_radps, 0.05, 10.0);
-    s.number("p_norm", c.p_norm, 2.0, 64.0);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
-  }
-  {
-    ControllerConfig& c = config.controller;
-    Section s(table("controller"), "controller");
-    s.choice("type", c.type,
-             std::array{ControllerType::proposed, ControllerType::norm_constrained,
-                        ControllerType::scaled_sontag});
-    s.number("c_gain", c.c_gain, 1e-6, 1000.0);
-    s.number("q_pos", c.q_pos, 1e-6, 100.0);
-    s.number("q_head", c.q_head, 1e-6, 100.0);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
-  }
-  {
-    Section s(table("trajectory"), "trajectory");
-    read_trajectory(s, config.trajectory);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
-  }
-  {
-    LoopConfig& l = config.loop;
-    Section s(table("loop"), "loop");
-    s.integer("period_ms", l.period_ms, 1, 100);
-    s.integer("rt_priority", l.rt_priority, 1, 99);
-    s.integer("cpu", l.cpu, -1, 1023);
-    s.integer("status_period_ms", l.status_period_ms, 1, 10000);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
-  }
-  {
-    Section s(table("can"), "can");
-    s.string("interface", config.can.interface);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
-  }
-  {
-    TimeoutConfig& t = config.timeouts;
-    Section s(table("timeouts"), "timeouts");
-    s.integer("odometry_ms", t.odometry_ms, 1, 1000);
-    s.integer("odometry_fault_ms", t.odometry_fault_ms, 1, 10000);
-    s.integer("drive_status_ms", t.drive_status_ms, 1, 10000);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
-  }
-  {
-    SafetyConfig& f = config.safety;
-    Section s(table("safety"), "safety");
-    s.integer("e2e_max_bad_in_row", f.e2e_max_bad_in_row, 1, 14);
-    s.integer("overruns_to_fault", f.overruns_to_fault, 1, 100000);
-    s.number("max_error_norm", f.max_error_norm, 0.01, 100.0);
-    s.number("alpha_max", f.alpha_max, 0.0, 1e6);
-    s.number("reverse_heading_rad", f.reverse_heading_rad, 1.6, 3.1);
-    s.integer("reverse_hold_ms", f.reverse_hold_ms, 0, 60000);
-    s.finish();
-    if (s.error()) return Unexpected(*s.error());
-  }
-  // [sim] belongs to the simulator: not read here.
-
   if (auto valid = validate_config(config); !valid) {
     return Unexpected(valid.error());
   }
@@ -421,6 +382,10 @@ std::expected<FirmwareConfig, tclf::Error> parse_config(std::string_view toml_te
 }
 
 std::expected<void, tclf::Error> validate_config(const FirmwareConfig& config) {
+  // Every key against its row: a config built in code gets the parser's checks and messages.
+  for (const ConfigKey& row : config_schema()) {
+    if (auto valid = check_row(row, config); !valid) return valid;
+  }
   const LoopConfig& loop = config.loop;
   const TimeoutConfig& t = config.timeouts;
   // Cross-key rules, each naming both keys.
@@ -458,7 +423,23 @@ std::expected<void, tclf::Error> validate_config(const FirmwareConfig& config) {
   }
   if (config.trajectory.type == TrajectoryType::waypoints && config.trajectory.waypoint_count < 2) {
     return Unexpected(Error::make(ErrorCode::invalid_argument,
-                                  "trajectory.type = \"waypoints\" needs at least 2 waypoints"));
+                                  "trajectory.type = \"waypoints\" needs trajectory.waypoints = "
+                                  "[[t_s, x_m, y_m], ...] with at least 2 points"));
+  }
+  const SafetyConfig& safety = config.safety;
+  if (safety.e2e_window_bad > safety.e2e_window_frames) {
+    return Unexpected(
+        Error::make(ErrorCode::invalid_argument,
+                    "safety.e2e_window_bad = %d is more than safety.e2e_window_frames "
+                    "= %d: the window rule could never trip",
+                    safety.e2e_window_bad, safety.e2e_window_frames));
+  }
+  if (safety.region == RegionMode::uncertified && safety.alpha_max != 0.0) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                  "safety.region = \"uncertified\" runs with W unknown, but "
+                                  "safety.alpha_max = %g claims one: set alpha_max = 0 or certify "
+                                  "with tools/estimate-region --certify",
+                                  safety.alpha_max));
   }
 
   if (config.controller.type == ControllerType::norm_constrained &&
@@ -494,7 +475,7 @@ std::expected<void, tclf::Error> validate_config(const FirmwareConfig& config) {
                                   assumption2.error().text.data()));
   }
   // The TCLF is local in the heading error: a start facing backwards converges to reverse
-  // tracking (NOTES.md). Refuse it at load time.
+  // tracking (V (87) and Q vanish at e = (0, 0, ±π)). Refuse it at load time.
   const Reference<3, 2> start = reference_at(*trajectory, 0.0);
   const double e3 = std::remainder(config.trajectory.initial_pose[2] - start.x_d(2), 2.0 * kPi);
   if (std::abs(e3) >= config.safety.reverse_heading_rad) {

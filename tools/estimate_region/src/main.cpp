@@ -1,122 +1,73 @@
-// tclf-estimate-region: α_max of Definition 4 for the configured scenario, slice data for the
-// plots, and a closed-loop validation. See include/tclf/region/region.hpp for the maths.
-//   tclf-estimate-region (--config FILE.toml | --scenario paper|wheelchair) --out DIR
-//                        [--grid N] [--t-samples K] [--runs R] [--sim-s T] [--quick]
-#define TOML_EXCEPTIONS 0
-#include <toml++/toml.h>
-
+// tclf-estimate-region: α_max of Definition 4 for a firmware config, slice data for the plots, a
+// closed-loop validation, and the certificate of W. See include/tclf/region/region.hpp for the
+// maths. The config is read through the firmware's schema (tclf::firmware::load_config), and the
+// trajectory, U, Q and C are the objects the controller builds from it.
+//   tclf-estimate-region --config FILE.toml --out DIR [--grid N] [--t-samples K] [--runs R]
+//                        [--sim-s T] [--quick] [--certify | --alpha-only | --check]
+//   --certify     also write alpha_max and the certificate into FILE's [safety] table
+//   --alpha-only  only the two grid scans: print alpha_max (what --certify would write)
+//   --check       only compare the certificate in FILE with the config (exit 1 if stale)
+#include <cinttypes>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
-#include "tclf/bench/scenarios.hpp"
+#include "tclf/firmware/build.hpp"
+#include "tclf/firmware/certificate.hpp"
+#include "tclf/firmware/config.hpp"
 #include "tclf/region/region.hpp"
 
 namespace {
 
 using namespace tclf;
-using namespace tclf::bench;
 using namespace tclf::region;
+namespace fw = tclf::firmware;
+
+enum class Mode { estimate, certify, alpha_only, check };
 
 struct Options {
   std::string config;
-  std::string scenario = "paper";
-  std::string out = "region-out";
+  std::string out;
   GridOptions grid{};
   ValidationOptions validation{};
+  Mode mode = Mode::estimate;
+  std::string grid_options;  // the options that shape alpha_max, as given (for the certificate)
 };
 
-struct Setup {
-  bool circle = true;
-  CircleTrajectory::Params circle_params{};
-  LemniscateTrajectory::Params lemniscate_params{};
-  bool ball = true;
-  double beta = 6.0;
-  WheelchairLimits limits{};
-  UnicycleTclf::Params q{};
-  ProposedParams params{};
-  std::string source;
+struct Estimate {
+  double alpha_max = 0.0;
+  int inside_failures = 0;
 };
 
-bool read_config(const std::string& path, Setup& s) {
-  toml::parse_result parsed = toml::parse_file(path);
-  if (!parsed) {
-    std::fprintf(stderr, "tclf-estimate-region: %s: %.*s\n", path.c_str(),
-                 static_cast<int>(parsed.error().description().size()),
-                 parsed.error().description().data());
-    return false;
+// alpha_max as written into the file: 6 significant digits, rounded down (never above the
+// estimate).
+double rounded_down(double alpha) {
+  if (!(alpha > 0.0)) return 0.0;
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", alpha);
+  double value = std::strtod(text, nullptr);
+  if (value > alpha) {
+    const double step = std::pow(10.0, std::floor(std::log10(alpha)) - 5.0);
+    std::snprintf(text, sizeof text, "%.6g", value - step);
+    value = std::strtod(text, nullptr);
   }
-  const toml::table& t = parsed.table();
-  const std::string model = t["constraint"]["model"].value_or(std::string("ball"));
-  if (model == "ball") {
-    s.ball = true;
-    s.beta = t["constraint"]["ball_radius"].value_or(6.0);
-  } else if (model == "wheelchair") {
-    s.ball = false;
-    s.limits.forward_speed_mps = t["limits"]["forward_speed_mps"].value_or(1.667);
-    s.limits.reverse_speed_mps = t["limits"]["reverse_speed_mps"].value_or(0.556);
-    s.limits.yaw_rate_radps = t["limits"]["yaw_rate_radps"].value_or(1.5);
-    s.limits.wheel_speed_radps = t["limits"]["wheel_speed_radps"].value_or(12.6);
-    s.limits.wheel_radius_m = t["chair"]["wheel_radius_m"].value_or(0.1325);
-    s.limits.track_m = t["chair"]["track_m"].value_or(0.496);
-    s.limits.p_norm = t["constraint"]["p_norm"].value_or(16.0);
-  } else {
-    std::fprintf(stderr,
-                 "tclf-estimate-region: %s: [constraint] model = \"%s\"; this tool handles "
-                 "\"ball\" and \"wheelchair\"\n",
-                 path.c_str(), model.c_str());
-    return false;
-  }
-  s.params.c_gain = t["controller"]["c_gain"].value_or(1.0);
-  s.q.q_pos = t["controller"]["q_pos"].value_or(0.25);
-  s.q.q_head = t["controller"]["q_head"].value_or(0.0625);
-  const std::string type = t["trajectory"]["type"].value_or(std::string("circle"));
-  if (type == "circle") {
-    s.circle = true;
-    s.circle_params.radius_m = t["trajectory"]["radius_m"].value_or(2.0);
-    s.circle_params.omega_radps =
-        t["trajectory"]["angular_rate_radps"].value_or(std::numbers::pi / 4);
-  } else if (type == "lemniscate") {
-    s.circle = false;
-    const double period = t["trajectory"]["period_s"].value_or(40.0);
-    s.lemniscate_params.amplitude_m = t["trajectory"]["size_m"].value_or(2.0);
-    s.lemniscate_params.omega_radps = 2.0 * std::numbers::pi / period;
-    s.lemniscate_params.duration_s = period;
-  } else {
-    std::fprintf(stderr,
-                 "tclf-estimate-region: %s: [trajectory] type = \"%s\"; W needs a periodic "
-                 "reference: use \"circle\" or \"lemniscate\"\n",
-                 path.c_str(), type.c_str());
-    return false;
-  }
-  s.source = path;
-  return true;
-}
-
-Setup scenario_setup(const std::string& name) {
-  Setup s;
-  s.source = "scenario " + name;
-  if (name == "wheelchair") {
-    const WheelchairScenario w;
-    s.circle = false;
-    s.lemniscate_params = w.trajectory.params();
-    s.ball = false;
-    s.limits = w.limits;
-  }
-  return s;
+  return value;
 }
 
 template <class Trajectory, class C>
-int run(const Trajectory& trajectory, const C& constraint, const Setup& setup, double period_s,
-        const Options& opt) {
-  const RegionProblem<Trajectory, C> problem(trajectory, constraint, UnicycleTclf(setup.q),
-                                             setup.params, period_s);
-  std::filesystem::create_directories(opt.out);
+Estimate run(const Trajectory& trajectory, const C& constraint, const fw::FirmwareConfig& config,
+             double period_s, const Options& opt) {
+  const RegionProblem<Trajectory, C> problem(trajectory, constraint,
+                                             UnicycleTclf(fw::tclf_params_of(config.controller)),
+                                             fw::proposed_params_of(config.controller), period_s);
   const double cap = problem.cap();
   std::printf("tclf-estimate-region: %s, sup|u1r| = %.6g m/s, c1 = %.6g, c2 = %.6g\n",
-              setup.source.c_str(), problem.u1r_sup(), problem.c1(), problem.c2());
+              opt.config.c_str(), problem.u1r_sup(), problem.c1(), problem.c2());
 
   // Coarse grid, then the grid at half the spacing: the change estimates the sampling error.
   const GridResult coarse = problem.scan(opt.grid, cap);
@@ -137,6 +88,8 @@ int run(const Trajectory& trajectory, const C& constraint, const Setup& setup, d
               fine_grid.t_points, fine.alpha, static_cast<long long>(fine.violating),
               static_cast<long long>(fine.evaluated));
   std::printf("  alpha_max = %.6g (safety margin from the grid change %.3g)\n", alpha_max, change);
+  if (opt.mode == Mode::alpha_only) return {alpha_max, 0};
+  std::filesystem::create_directories(opt.out);
 
   // Slices for the plots: (e1, e2) at e3 = 0 and (e1, e3) at e2 = 0; a point violates if F >= 0
   // at any of the t samples.
@@ -144,7 +97,7 @@ int run(const Trajectory& trajectory, const C& constraint, const Setup& setup, d
   std::FILE* sf = std::fopen(slice_path.c_str(), "w");
   if (sf == nullptr) {
     std::fprintf(stderr, "tclf-estimate-region: cannot write %s\n", slice_path.c_str());
-    return 1;
+    std::exit(1);
   }
   std::fprintf(sf, "slice,a,b,v_bar,violated\n");
   const int ns = opt.grid.e_points < 21 ? 41 : 121;
@@ -181,7 +134,7 @@ int run(const Trajectory& trajectory, const C& constraint, const Setup& setup, d
   std::FILE* f = std::fopen(json_path.c_str(), "w");
   if (f == nullptr) {
     std::fprintf(stderr, "tclf-estimate-region: cannot write %s\n", json_path.c_str());
-    return 1;
+    std::exit(1);
   }
   std::fprintf(f, "{\n  \"alpha_max\": %.9g,\n", alpha_max);
   std::fprintf(f,
@@ -207,78 +160,230 @@ int run(const Trajectory& trajectory, const C& constraint, const Setup& setup, d
                "\"F\": %.9g},\n"
                "    \"safety\": \"alpha_max = min(0.95 alpha_fine, alpha_fine - 2 |alpha_coarse - "
                "alpha_fine|)\"}\n}\n",
-               setup.source.c_str(), problem.u1r_sup(), problem.c1(), problem.c2(),
-               opt.grid.e_points, opt.grid.t_points, coarse.alpha,
-               static_cast<long long>(coarse.evaluated), static_cast<long long>(coarse.violating),
-               fine_grid.e_points, fine_grid.t_points, fine.alpha,
-               static_cast<long long>(fine.evaluated), static_cast<long long>(fine.violating),
-               alpha_fine, change, fine.worst.t, fine.worst.e(0), fine.worst.e(1), fine.worst.e(2),
-               fine.worst.v_bar, fine.worst.F);
+               opt.config.c_str(), problem.u1r_sup(), problem.c1(), problem.c2(), opt.grid.e_points,
+               opt.grid.t_points, coarse.alpha, static_cast<long long>(coarse.evaluated),
+               static_cast<long long>(coarse.violating), fine_grid.e_points, fine_grid.t_points,
+               fine.alpha, static_cast<long long>(fine.evaluated),
+               static_cast<long long>(fine.violating), alpha_fine, change, fine.worst.t,
+               fine.worst.e(0), fine.worst.e(1), fine.worst.e(2), fine.worst.v_bar, fine.worst.F);
   std::fclose(f);
   std::printf("  wrote %s and %s\n", json_path.c_str(), slice_path.c_str());
-  std::printf("Paste into the firmware config:\n[safety]\nalpha_max = %.6g\n", alpha_max);
-  return v.inside_failures == 0 ? 0 : 3;
+  return {alpha_max, v.inside_failures};
+}
+
+// Sets `key = value` inside [safety] of the TOML text (replacing the key's line, or adding it after
+// the line of `after`, else after the last line of the table), keeping every comment and every
+// other line as it is.
+std::string with_safety_key(const std::string& text, const std::string& key,
+                            const std::string& value, const std::string& after = "") {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  const auto starts = [](const std::string& line, const std::string& word) {
+    return line.rfind(word, 0) == 0 &&
+           line.find_first_not_of(' ', word.size()) != std::string::npos &&
+           line[line.find_first_not_of(' ', word.size())] == '=';
+  };
+  std::size_t begin = lines.size();
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    if (lines[i].rfind("[safety]", 0) == 0) begin = i;
+  }
+  const std::string entry = key + " = " + value;
+  if (begin == lines.size()) {
+    lines.push_back("");
+    lines.push_back("[safety]");
+    lines.push_back(entry);
+  } else {
+    std::size_t end = begin + 1;
+    std::size_t last = begin;  // last key line of [safety]
+    bool done = false;
+    for (; end < lines.size() && lines[end].rfind('[', 0) != 0; ++end) {
+      if (starts(lines[end], key)) {
+        lines[end] = entry;
+        done = true;
+        break;
+      }
+      if (!lines[end].empty() && lines[end][0] != '#') last = end;
+    }
+    for (std::size_t i = begin + 1; !done && !after.empty() && i < end; ++i) {
+      if (starts(lines[i], after)) last = i;
+    }
+    if (!done) lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(last + 1), entry);
+  }
+  std::string out;
+  for (const std::string& line : lines) out += line + "\n";
+  return out;
+}
+
+bool read_file(const std::string& path, std::string& text) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::stringstream ss;
+  ss << in.rdbuf();
+  text = ss.str();
+  return true;
+}
+
+// Writes alpha_max, then the certificate computed from the file as re-read (so the fingerprint
+// is that of the value the firmware will parse), then checks the result as the firmware does.
+int certify(const Options& opt, double alpha_max) {
+  std::string text;
+  if (!read_file(opt.config, text)) {
+    std::fprintf(stderr, "tclf-estimate-region: cannot read %s\n", opt.config.c_str());
+    return 1;
+  }
+  char alpha_text[32];
+  std::snprintf(alpha_text, sizeof alpha_text, "%.6g", rounded_down(alpha_max));
+  text = with_safety_key(text, "region", "\"certified\"");
+  text = with_safety_key(text, "alpha_max", alpha_text, "region");
+  auto parsed = fw::parse_config(text);
+  if (!parsed) {
+    std::fprintf(stderr, "tclf-estimate-region: %s: %s\n", opt.config.c_str(),
+                 parsed.error().text.data());
+    return 1;
+  }
+  char line[512];
+  fw::format_certificate_line(*parsed, opt.grid_options, line, sizeof line);
+  text = with_safety_key(text, "certificate",
+                         std::string(line).substr(std::strlen("certificate = ")), "alpha_max");
+  auto final_config = fw::parse_config(text);
+  if (!final_config) {
+    std::fprintf(stderr, "tclf-estimate-region: %s\n", final_config.error().text.data());
+    return 1;
+  }
+  if (auto ok = fw::check_region_certificate(*final_config, opt.config.c_str()); !ok) {
+    std::fprintf(stderr, "tclf-estimate-region: %s\n", ok.error().text.data());
+    return 1;
+  }
+  std::ofstream(opt.config, std::ios::binary | std::ios::trunc) << text;
+  std::printf("  certified %s: alpha_max = %s\n  %s\n", opt.config.c_str(), alpha_text, line);
+  return 0;
+}
+
+int check(const fw::FirmwareConfig& config, const Options& opt) {
+  if (auto ok = fw::check_region_certificate(config, opt.config.c_str()); !ok) {
+    std::fprintf(stderr, "tclf-estimate-region: %s: %s\n", opt.config.c_str(),
+                 ok.error().text.data());
+    return 1;
+  }
+  std::printf("tclf-estimate-region: %s: the certificate matches (region = \"%s\")\n",
+              opt.config.c_str(), fw::to_string(config.safety.region));
+  return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Options opt;
+  const auto usage = [&] {
+    std::fprintf(stderr,
+                 "usage: %s --config FILE --out DIR [--grid N] [--t-samples K] [--runs R] "
+                 "[--sim-s T] [--quick] [--certify | --alpha-only | --check]\n",
+                 argv[0]);
+    return 2;
+  };
   for (int i = 1; i < argc; ++i) {
     const auto arg = [&](const char* name) {
       return std::strcmp(argv[i], name) == 0 && i + 1 < argc;
     };
+    const auto keep = [&](const char* name, const char* value) {
+      opt.grid_options += (opt.grid_options.empty() ? "" : " ") + std::string(name) + " " + value;
+    };
     if (arg("--config")) {
       opt.config = argv[++i];
-    } else if (arg("--scenario")) {
-      opt.scenario = argv[++i];
     } else if (arg("--out")) {
       opt.out = argv[++i];
     } else if (arg("--grid")) {
       opt.grid.e_points = std::atoi(argv[++i]);
+      keep("--grid", argv[i]);
     } else if (arg("--t-samples")) {
       opt.grid.t_points = std::atoi(argv[++i]);
+      keep("--t-samples", argv[i]);
     } else if (arg("--runs")) {
       opt.validation.inside_runs = opt.validation.outside_runs = std::atoi(argv[++i]);
+      keep("--runs", argv[i]);
     } else if (arg("--sim-s")) {
       opt.validation.sim_s = std::atof(argv[++i]);
+      keep("--sim-s", argv[i]);
     } else if (std::strcmp(argv[i], "--quick") == 0) {
       opt.grid = {11, 4};
       opt.validation.inside_runs = opt.validation.outside_runs = 8;
       opt.validation.sim_s = 5.0;
       opt.validation.converged_error = 0.5;
+      opt.grid_options += (opt.grid_options.empty() ? "" : " ") + std::string("--quick");
+    } else if (std::strcmp(argv[i], "--certify") == 0) {
+      opt.mode = Mode::certify;
+    } else if (std::strcmp(argv[i], "--alpha-only") == 0) {
+      opt.mode = Mode::alpha_only;
+    } else if (std::strcmp(argv[i], "--check") == 0) {
+      opt.mode = Mode::check;
     } else {
-      std::fprintf(stderr,
-                   "usage: %s (--config FILE | --scenario paper|wheelchair) --out DIR [--grid N] "
-                   "[--t-samples K] [--runs R] [--sim-s T] [--quick]\n",
-                   argv[0]);
-      return 2;
+      return usage();
     }
+  }
+  if (opt.config.empty()) return usage();
+  if (opt.out.empty() && (opt.mode == Mode::estimate || opt.mode == Mode::certify)) {
+    return usage();
   }
   if (opt.grid.e_points < 3 || opt.grid.t_points < 1) {
     std::fprintf(stderr, "tclf-estimate-region: --grid must be >= 3 and --t-samples >= 1\n");
     return 2;
   }
-  Setup setup;
-  if (!opt.config.empty()) {
-    if (!read_config(opt.config, setup)) return 2;
-  } else if (opt.scenario == "paper" || opt.scenario == "wheelchair") {
-    setup = scenario_setup(opt.scenario);
-  } else {
-    std::fprintf(stderr, "tclf-estimate-region: --scenario %s: use paper or wheelchair\n",
-                 opt.scenario.c_str());
+  // The same reading as the firmware's: the schema's ranges, the cross-key rules, Assumption 2.
+  auto config = fw::load_config(opt.config.c_str());
+  if (!config) {
+    std::fprintf(stderr, "tclf-estimate-region: %s\n", config.error().text.data());
     return 2;
   }
-  auto with_trajectory = [&](const auto& constraint) {
-    if (setup.circle) {
-      const CircleTrajectory tr(setup.circle_params);
-      return run(tr, constraint, setup,
-                 2.0 * std::numbers::pi / std::abs(setup.circle_params.omega_radps), opt);
-    }
-    const LemniscateTrajectory tr(setup.lemniscate_params);
-    return run(tr, constraint, setup,
-               2.0 * std::numbers::pi / std::abs(setup.lemniscate_params.omega_radps), opt);
-  };
-  if (setup.ball) return with_trajectory(PaperConstraint{setup.beta});
-  return with_trajectory(make_wheelchair_constraint(setup.limits));
+  if (opt.mode == Mode::check) return check(*config, opt);
+  if (config->controller.type != fw::ControllerType::proposed) {
+    std::fprintf(stderr,
+                 "tclf-estimate-region: %s: controller.type = \"%s\"; W is certified for the "
+                 "minimizing input k̄ of the proposed controller (62) only\n",
+                 opt.config.c_str(), fw::to_string(config->controller.type));
+    return 2;
+  }
+  const fw::TrajectoryType type = config->trajectory.type;
+  if (type != fw::TrajectoryType::circle && type != fw::TrajectoryType::lemniscate) {
+    std::fprintf(stderr,
+                 "tclf-estimate-region: %s: trajectory.type = \"%s\"; W needs a periodic "
+                 "reference: use \"circle\" or \"lemniscate\"\n",
+                 opt.config.c_str(), fw::to_string(type));
+    return 2;
+  }
+  auto trajectory = fw::make_trajectory(config->trajectory);
+  auto constraint = fw::make_constraint(*config);
+  if (!trajectory || !constraint) {
+    std::fprintf(stderr, "tclf-estimate-region: %s: cannot build the trajectory or U\n",
+                 opt.config.c_str());
+    return 2;
+  }
+  // One period of the reference: 2π / angular_rate for both the circle (99) and the lemniscate.
+  const double period_s = 2.0 * std::numbers::pi / config->trajectory.angular_rate_radps;
+  const Estimate estimate = std::visit(
+      [&](const auto& tr, const auto& u) -> Estimate {
+        using T = std::decay_t<decltype(tr)>;
+        if constexpr (std::is_same_v<T, CircleTrajectory> ||
+                      std::is_same_v<T, LemniscateTrajectory>) {
+          return run(tr, u, *config, period_s, opt);
+        } else {
+          return {};
+        }
+      },
+      *trajectory, *constraint);
+  if (opt.mode == Mode::alpha_only) {
+    std::printf("alpha_max = %.6g\n", rounded_down(estimate.alpha_max));
+    return 0;
+  }
+  if (estimate.inside_failures != 0) {
+    std::fprintf(stderr, "tclf-estimate-region: %d runs from inside W failed: not certified\n",
+                 estimate.inside_failures);
+    return 3;
+  }
+  if (opt.mode == Mode::certify) return certify(opt, estimate.alpha_max);
+  std::printf(
+      "To certify %s with this: add --certify (writes [safety] alpha_max and "
+      "certificate)\n",
+      opt.config.c_str());
+  return 0;
 }

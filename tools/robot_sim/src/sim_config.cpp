@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <string>
 
+#include "tclf/firmware/config.hpp"
+
 namespace tclf::robot_sim {
 
 const char* to_string(FaultKind kind) {
@@ -50,9 +52,14 @@ std::expected<void, Error> read_number(const toml::table& table, const char* sec
   const toml::node* node = table.get(key);
   if (node == nullptr) return {};
   const std::optional<double> value = node->value<double>();
-  if (!value || !std::isfinite(*value) || *value < lo || *value > hi) {
-    return std::unexpected(Error::make(
-        ErrorCode::invalid_argument, "[%s] %s must be a number in [%g, %g]", section, key, lo, hi));
+  if (!value) {
+    return std::unexpected(Error::make(ErrorCode::invalid_argument,
+                                       "%s.%s must be a number in [%g, %g]", section, key, lo, hi));
+  }
+  if (!std::isfinite(*value) || *value < lo || *value > hi) {
+    return std::unexpected(Error::make(ErrorCode::invalid_argument,
+                                       "%s.%s = %g is outside [%g, %g]", section, key, *value, lo,
+                                       hi));
   }
   out = *value;
   return {};
@@ -159,46 +166,26 @@ std::expected<FaultEvent, Error> parse_fault(std::string_view spec) {
 }
 
 std::expected<SimConfig, Error> parse_sim_config(std::string_view toml_text) {
+  // The tables shared with the controller go through the firmware's schema: the same ranges, the
+  // same messages, and a config the controller would refuse is refused here too.
+  auto shared = firmware::parse_config(toml_text);
+  if (!shared) return std::unexpected(shared.error());
   toml::parse_result parsed = toml::parse(toml_text);
   if (!parsed) {
-    const toml::parse_error& err = parsed.error();
-    return std::unexpected(Error::make(ErrorCode::parse, "config line %u column %u: %.*s",
-                                       static_cast<unsigned>(err.source().begin.line),
-                                       static_cast<unsigned>(err.source().begin.column),
-                                       static_cast<int>(err.description().size()),
-                                       err.description().data()));
+    return std::unexpected(Error::make(ErrorCode::parse, "config: %.*s",
+                                       static_cast<int>(parsed.error().description().size()),
+                                       parsed.error().description().data()));
   }
   const toml::table& root = parsed.table();
   SimConfig config;
   WheelchairParams& m = config.model;
-
-  if (const toml::table* chair = root["chair"].as_table()) {
-    if (auto r = read_number(*chair, "chair", "wheel_radius_m", 0.01, 2.0, m.wheel_radius_m); !r) {
-      return std::unexpected(r.error());
-    }
-    if (auto r = read_number(*chair, "chair", "track_m", 0.05, 5.0, m.track_m); !r) {
-      return std::unexpected(r.error());
-    }
-    double ticks = m.encoder_ticks_per_rev;
-    if (auto r = read_number(*chair, "chair", "encoder_ticks_per_rev", 1.0, 1e7, ticks); !r) {
-      return std::unexpected(r.error());
-    }
-    m.encoder_ticks_per_rev = static_cast<std::uint32_t>(ticks);
-  }
-  if (const toml::table* limits = root["limits"].as_table()) {
-    // The drive's own clamp defaults to the configured per-wheel limit.
-    if (auto r = read_number(*limits, "limits", "wheel_speed_radps", 0.1, 100.0,
-                             m.max_wheel_speed_radps);
-        !r) {
-      return std::unexpected(r.error());
-    }
-  }
-  if (const toml::table* trajectory = root["trajectory"].as_table()) {
-    if (auto r = read_pose(*trajectory, "trajectory", "initial_pose", config.initial_pose_true);
-        !r) {
-      return std::unexpected(r.error());
-    }
-  }
+  m.wheel_radius_m = shared->chair.wheel_radius_m;
+  m.track_m = shared->chair.track_m;
+  m.encoder_ticks_per_rev = static_cast<std::uint32_t>(shared->chair.encoder_ticks_per_rev);
+  // The drive's own clamp defaults to the configured per-wheel limit.
+  m.max_wheel_speed_radps = shared->limits.wheel_speed_radps;
+  const std::array<double, 3>& pose = shared->trajectory.initial_pose;
+  config.initial_pose_true = {pose[0], pose[1], pose[2]};
 
   const toml::table* sim = root["sim"].as_table();
   if (sim == nullptr) return config;

@@ -8,7 +8,9 @@
 #include "tclf/core/constraints/ellipse.hpp"
 #include "tclf/core/constraints/intersection.hpp"
 #include "tclf/core/constraints/wheel_speed.hpp"
+#include "tclf/core/controllers/proposed.hpp"
 #include "tclf/core/error.hpp"
+#include "tclf/core/robots/unicycle.hpp"
 #include "tclf/core/trajectories/circle.hpp"
 #include "tclf/core/trajectories/lemniscate.hpp"
 #include "tclf/core/trajectories/straight_line.hpp"
@@ -33,6 +35,10 @@ inline constexpr double kWheelchairKappa = 20.0;
 
 std::expected<TrajectoryVariant, tclf::Error> make_trajectory(const TrajectoryConfig& config);
 std::expected<ConstraintVariant, tclf::Error> make_constraint(const FirmwareConfig& config);
+// Q of the TCLF (87) and the parameters of (62) the config gives: the controller and
+// tools/estimate-region both take them from here.
+UnicycleTclf::Params tclf_params_of(const ControllerConfig& config);
+ProposedParams proposed_params_of(const ControllerConfig& config);
 
 // Reference at t (dispatch over the variant).
 Reference<3, 2> reference_at(const TrajectoryVariant& trajectory, double t_s);

@@ -1,7 +1,10 @@
 #pragma once
-// Firmware configuration: one TOML file serves the controller and the simulator. Every key the
-// controller knows is validated (name, value and allowed range in the message); unknown keys are
-// rejected; only the [sim] table is ignored. Parsing happens at start-up only (it allocates).
+// Firmware configuration: one TOML file serves the controller, the simulator, the SIL, the region
+// estimate and the benchmarks. Every key is a row of the schema table (config_schema.hpp: type,
+// unit, range, doc); the parser and validate_config both check against it (name, value and
+// allowed range in the message); unknown keys are rejected; only the [sim] table is left to the
+// simulator. Defaults are the member initializers below. Parsing happens at start-up only (it
+// allocates).
 #include <array>
 #include <cstdint>
 #include <expected>
@@ -30,10 +33,23 @@ struct LimitsConfig {
 enum class ConstraintModel : std::uint8_t { ball, ellipse, asymmetric, wheel_speed, wheelchair };
 enum class ControllerType : std::uint8_t { proposed, norm_constrained, scaled_sontag };
 enum class TrajectoryType : std::uint8_t { circle, lemniscate, line, waypoints };
+// certified: start only with a certificate of W (tools/estimate-region) that matches the config;
+// uncertified: run with W reported as unknown (alpha_max must be 0).
+enum class RegionMode : std::uint8_t { certified, uncertified };
+
+// The names of the enumerators, in enumerator order (the schema's allowed values).
+inline constexpr std::array<const char*, 5> kConstraintModelNames{"ball", "ellipse", "asymmetric",
+                                                                  "wheel_speed", "wheelchair"};
+inline constexpr std::array<const char*, 3> kControllerTypeNames{"proposed", "norm_constrained",
+                                                                 "scaled_sontag"};
+inline constexpr std::array<const char*, 4> kTrajectoryTypeNames{"circle", "lemniscate", "line",
+                                                                 "waypoints"};
+inline constexpr std::array<const char*, 2> kRegionModeNames{"certified", "uncertified"};
 
 const char* to_string(ConstraintModel model);
 const char* to_string(ControllerType type);
 const char* to_string(TrajectoryType type);
+const char* to_string(RegionMode mode);
 
 struct ConstraintConfig {
   ConstraintModel model = ConstraintModel::wheelchair;
@@ -48,6 +64,11 @@ struct ControllerConfig {
   double c_gain = 1.0;  // C(L_g̃V) = c_gain ‖L_g̃V‖² in (62)
   double q_pos = 0.25;  // Q(e) = q_pos (e1² + e2²) + q_head sin² e3
   double q_head = 0.0625;
+  std::int32_t solver_max_iterations = 30;  // Newton iterations of the minimizing-input solver
+  // Drive lag compensation (core controllers/lag_predictor.hpp): time constant of the drive's
+  // first-order speed response; the controller acts on the state predicted this far ahead.
+  // 0 = off.
+  double motor_lag_s = 0.0;
 };
 
 inline constexpr std::size_t kMaxWaypoints = 32;
@@ -89,13 +110,30 @@ struct TimeoutConfig {
   std::int32_t drive_status_ms = 200;    // no drive status this long -> STOPPING then FAULT
 };
 
+// The sections whose values W depends on, each with its own fingerprint (certificate.hpp).
+inline constexpr std::array<const char*, 6> kCertifiedSections{
+    "chair", "limits", "constraint", "controller", "trajectory", "safety"};
+
+// What tools/estimate-region wrote into [safety] certificate: a 64-bit FNV-1a fingerprint of the
+// canonical text of each certified section, and the options it ran with (for the re-certify
+// command).
+struct RegionCertificate {
+  bool present = false;
+  std::array<std::uint64_t, kCertifiedSections.size()> fingerprint{};
+  std::array<char, 96> options{};
+};
+
 struct SafetyConfig {
   std::int32_t e2e_max_bad_in_row = 5;
+  std::int32_t e2e_window_bad = 5;      // N bad frames ...
+  std::int32_t e2e_window_frames = 20;  // ... out of the last M received frames of a stream
   std::int32_t overruns_to_fault = 20;
   double max_error_norm = 1.5;       // ‖e‖ beyond this: outside the certified region (reported)
   double alpha_max = 0.0;            // V > alpha_max: outside W (Definition 4); 0 = off
   double reverse_heading_rad = 2.6;  // |e3| above this for reverse_hold_ms: reverse tracking
   std::int32_t reverse_hold_ms = 1000;
+  RegionMode region = RegionMode::certified;
+  RegionCertificate certificate;
 };
 
 struct FirmwareConfig {
@@ -115,9 +153,9 @@ struct FirmwareConfig {
 std::expected<FirmwareConfig, tclf::Error> parse_config(std::string_view toml_text);
 std::expected<FirmwareConfig, tclf::Error> load_config(const char* path);
 
-// Range and consistency checks on an already filled config (parse_config calls it; tests and
-// the SIL can call it on a config built in code). Also builds the trajectory and constraint and
-// checks Assumption 2.
+// Every key against its schema row (the same ranges and messages as the parser), then the
+// cross-key rules; parse_config calls it, and so must anything that builds a config in code
+// (ControlLoop::create does). Also builds the trajectory and constraint and checks Assumption 2.
 std::expected<void, tclf::Error> validate_config(const FirmwareConfig& config);
 
 // Set the CAN interface name (e.g. from --can); rejects names that do not fit IFNAMSIZ.

@@ -1,14 +1,15 @@
 #pragma once
 // The two scenarios every method is compared on, built once here so the benchmark, the comparison
 // run and the region estimate use the same numbers.
-//   paper:      Sec. 6.3: circle (99) r = 2 m, ω = π/4 rad/s, ‖u‖ <= β = 6 (82), e(0) = (3, 2,
-//   π/3),
-//               20 s (see /work/shared/paper/NOTES.md).
-//   wheelchair: lemniscate of Gerono, a = 2 m, one lap in 40 s, WHILL Model CR class limits
-//               (firmware/config defaults): AsymmetricSpeedConstraint (1.667 m/s forward,
-//               0.556 m/s reverse, 1.5 rad/s) ∩ WheelSpeedConstraint (12.6 rad/s, r_w = 0.1325 m,
-//               track 0.496 m, p = 16), log-sum-exp κ = 20; e(0) = (0.6, −0.4, 0.5), 40 s.
+//   paper:      Sec. 6.3: circle (99) r = 2 m, ω = π/4 rad/s, ‖u‖ <= β = 6 (82),
+//               e(0) = (−3, −2, π/3), 20 s; the constants are tclf/paper/sec63.hpp's.
+//   wheelchair: firmware/deploy/wheelchair.toml, read through the firmware's config schema
+//               (tclf::firmware::load_config) and built by the firmware's own make_trajectory /
+//               make_constraint: the lemniscate, U = asymmetric speed limits ∩ wheel-speed p-norm
+//               (κ of build.hpp), Q and C of [controller], e(0) from [trajectory] initial_pose.
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <numbers>
 
 #include "tclf/bench/nmpc_problem.hpp"
@@ -21,6 +22,9 @@
 #include "tclf/core/robots/unicycle.hpp"
 #include "tclf/core/trajectories/circle.hpp"
 #include "tclf/core/trajectories/lemniscate.hpp"
+#include "tclf/firmware/build.hpp"
+#include "tclf/firmware/config.hpp"
+#include "tclf/paper/sec63.hpp"
 
 namespace tclf::bench {
 
@@ -94,27 +98,70 @@ template <ConvexConstraint C>
 }
 
 struct PaperScenario {
-  CircleTrajectory trajectory{};
-  PaperConstraint constraint{6.0};
+  CircleTrajectory trajectory{CircleTrajectory::Params{
+      paper::kCircleRadius_m, paper::kCircleOmega_radps, paper::kDuration_s}};
+  PaperConstraint constraint{paper::kBeta};
   UnicycleTclf tclf{};
-  ProposedParams params{};
-  Vec<3> e0{3.0, 2.0, std::numbers::pi / 3.0};
-  double duration_s = 20.0;
-  double period_s = 8.0;  // 2π/ω
-  double norm_beta = 6.0;
+  ProposedParams params{.c_gain = paper::kCGain};
+  Vec<3> e0{paper::kE0[0], paper::kE0[1], paper::kE0[2]};
+  double duration_s = paper::kDuration_s;
+  double period_s = paper::kCirclePeriod_s;  // 2π/ω
+  double norm_beta = paper::kBeta;
   [[nodiscard]] NmpcConstraint nmpc_constraint() const { return nmpc_ball(constraint.beta); }
 };
 
+// firmware/deploy/wheelchair.toml as the firmware reads it (once; a bad file ends the program with
+// the parser's message).
+inline const firmware::FirmwareConfig& deploy_wheelchair_config() {
+  static const firmware::FirmwareConfig config = [] {
+    auto loaded = firmware::load_config(TCLF_DEPLOY_DIR "/wheelchair.toml");
+    if (!loaded || loaded->trajectory.type != firmware::TrajectoryType::lemniscate ||
+        loaded->constraint.model != firmware::ConstraintModel::wheelchair) {
+      std::fprintf(stderr, "tclf bench: %s\n",
+                   loaded ? "firmware/deploy/wheelchair.toml: the wheelchair scenario needs "
+                            "trajectory.type = \"lemniscate\" and constraint.model = \"wheelchair\""
+                          : loaded.error().text.data());
+      std::abort();
+    }
+    return *loaded;
+  }();
+  return config;
+}
+
+[[nodiscard]] inline WheelchairLimits wheelchair_limits_of(const firmware::FirmwareConfig& c) {
+  WheelchairLimits limits;
+  limits.forward_speed_mps = c.limits.forward_speed_mps;
+  limits.reverse_speed_mps = c.limits.reverse_speed_mps;
+  limits.yaw_rate_radps = c.limits.yaw_rate_radps;
+  limits.wheel_speed_radps = c.limits.wheel_speed_radps;
+  limits.wheel_radius_m = c.chair.wheel_radius_m;
+  limits.track_m = c.chair.track_m;
+  limits.p_norm = c.constraint.p_norm;
+  limits.kappa = firmware::kWheelchairKappa;
+  return limits;
+}
+
+// e(0) = x(0) − x_d(0) for the configured start pose (heading wrapped).
+[[nodiscard]] inline Vec<3> initial_error_of(const firmware::FirmwareConfig& c) {
+  const auto trajectory = firmware::make_trajectory(c.trajectory);
+  const Vec<3> x_d = firmware::reference_at(*trajectory, 0.0).x_d;
+  const auto& pose = c.trajectory.initial_pose;
+  return {pose[0] - x_d(0), pose[1] - x_d(1),
+          std::remainder(pose[2] - x_d(2), 2.0 * std::numbers::pi)};
+}
+
 struct WheelchairScenario {
-  LemniscateTrajectory trajectory{
-      LemniscateTrajectory::Params{0.0, 0.0, 2.0, 2.0 * std::numbers::pi / 40.0, 0.0, 40.0}};
-  WheelchairLimits limits{};
-  WheelchairConstraint constraint = make_wheelchair_constraint();
-  UnicycleTclf tclf{};
-  ProposedParams params{};
-  Vec<3> e0{0.6, -0.4, 0.5};
-  double duration_s = 40.0;
-  double period_s = 40.0;
+  const firmware::FirmwareConfig& config = deploy_wheelchair_config();
+  LemniscateTrajectory trajectory =
+      std::get<LemniscateTrajectory>(*firmware::make_trajectory(config.trajectory));
+  WheelchairLimits limits = wheelchair_limits_of(config);
+  WheelchairConstraint constraint =
+      std::get<firmware::WheelchairU>(*firmware::make_constraint(config));
+  UnicycleTclf tclf{firmware::tclf_params_of(config.controller)};
+  ProposedParams params = firmware::proposed_params_of(config.controller);
+  Vec<3> e0 = initial_error_of(config);
+  double duration_s = config.trajectory.duration_s;
+  double period_s = 2.0 * std::numbers::pi / config.trajectory.angular_rate_radps;  // one lap
   [[nodiscard]] NmpcConstraint nmpc_constraint() const { return nmpc_wheelchair(limits); }
 };
 

@@ -1,6 +1,7 @@
 #pragma once
-// The simulator's settings: the [chair] table (shared with the controller), the chair's true start
-// pose, and the simulator-only [sim] table, which the controller ignores. Faults come from
+// The simulator's settings: the [chair] table (shared with the controller, read through the
+// firmware's config schema), the chair's true start pose, and the simulator-only [sim] table,
+// which the controller ignores. Faults come from
 // [sim].faults or from the command line (--fault kind@at_s[:duration_s[:value]]).
 #include <array>
 #include <cstddef>
@@ -46,7 +47,9 @@ struct SimConfig {
   std::size_t fault_count = 0;
 };
 
-// Reads [chair], [trajectory].initial_pose and [sim]; unknown keys inside [sim] are rejected.
+// Parses the whole file as the controller does (firmware::parse_config: every shared table, its
+// ranges and rules), takes [chair], [limits].wheel_speed_radps and [trajectory].initial_pose from
+// it, then reads [sim]; unknown keys inside [sim] are rejected.
 std::expected<SimConfig, tclf::Error> parse_sim_config(std::string_view toml_text);
 std::expected<SimConfig, tclf::Error> load_sim_config(const char* path);
 

@@ -1,0 +1,68 @@
+#pragma once
+// The configuration schema: one row per TOML key, with its type, unit, allowed range, whether W's
+// certificate covers it and a one-line doc. The parser, validate_config, the region certificate
+// and the README's configuration reference (tclf-config-doc) all read this table; defaults are
+// FirmwareConfig's member initializers, read through each row's field.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string_view>
+
+#include "tclf/firmware/config.hpp"
+
+namespace tclf::firmware {
+
+enum class KeyType : std::uint8_t {
+  number,       // finite double in [min, max]
+  integer,      // integer in [min, max]
+  choice,       // one of choices (stored as the enum's index)
+  text,         // 1 .. 15 characters (CAN interface name)
+  triple,       // [a, b, c], each in [min, max]
+  waypoints,    // 2 .. kMaxWaypoints [t_s, x_m, y_m], each in [min, max]
+  certificate,  // inline table written by tools/estimate-region
+};
+
+const char* to_string(KeyType type);
+
+struct ConfigKey {
+  const char* section;
+  const char* key;
+  KeyType type;
+  const char* unit;  // "" when dimensionless
+  double min;
+  double max;
+  bool region_input;  // part of W's certificate: tools/estimate-region reads it
+  const char* doc;
+  std::span<const char* const> choices{};
+  // Where the value lives (the one matching type; null for waypoints and certificate, whose
+  // fields are fixed).
+  double* (*number_at)(FirmwareConfig&) = nullptr;
+  std::int32_t* (*integer_at)(FirmwareConfig&) = nullptr;
+  std::uint8_t* (*choice_at)(FirmwareConfig&) = nullptr;
+  std::array<char, 16>* (*text_at)(FirmwareConfig&) = nullptr;
+  std::array<double, 3>* (*triple_at)(FirmwareConfig&) = nullptr;
+
+  [[nodiscard]] double number_in(const FirmwareConfig& c) const {
+    return *number_at(const_cast<FirmwareConfig&>(c));  // read only
+  }
+  [[nodiscard]] std::int32_t integer_in(const FirmwareConfig& c) const {
+    return *integer_at(const_cast<FirmwareConfig&>(c));
+  }
+  [[nodiscard]] std::uint8_t choice_in(const FirmwareConfig& c) const {
+    return *choice_at(const_cast<FirmwareConfig&>(c));
+  }
+};
+
+// The whole table, in section order, and the sections it names (plus "sim", which belongs to the
+// simulator).
+std::span<const ConfigKey> config_schema();
+std::span<const char* const> config_sections();
+const ConfigKey* find_config_key(std::string_view section, std::string_view key);
+
+// Renders a row's value in c into out (canonical: %.17g for numbers, names for choices);
+// returns the length written (truncated at size - 1).
+std::size_t format_value(const ConfigKey& row, const FirmwareConfig& c, char* out,
+                         std::size_t size);
+
+}  // namespace tclf::firmware

@@ -1,0 +1,285 @@
+#include "tclf/firmware/config_schema.hpp"
+
+#include <cstdio>
+#include <numbers>
+#include <type_traits>
+
+namespace tclf::firmware {
+
+const char* to_string(KeyType type) {
+  switch (type) {
+    case KeyType::number:
+      return "number";
+    case KeyType::integer:
+      return "integer";
+    case KeyType::choice:
+      return "string";
+    case KeyType::text:
+      return "string";
+    case KeyType::triple:
+      return "[3 numbers]";
+    case KeyType::waypoints:
+      return "[[t, x, y], ...]";
+    case KeyType::certificate:
+      return "table";
+  }
+  return "unknown";
+}
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr bool kW = true;  // W's certificate covers the key
+constexpr bool kNoW = false;
+
+// Row builders: S is the FirmwareConfig member (a section), M the member of that section; the
+// static_asserts keep a row's type and its field's type together.
+template <auto S, auto M>
+constexpr ConfigKey number(const char* section, const char* key, const char* unit, double lo,
+                           double hi, bool w, const char* doc) {
+  ConfigKey row{section, key, KeyType::number, unit, lo, hi, w, doc};
+  row.number_at = [](FirmwareConfig& c) {
+    static_assert(std::is_same_v<decltype(&(c.*S.*M)), double*>);
+    return &(c.*S.*M);
+  };
+  return row;
+}
+
+template <auto S, auto M>
+constexpr ConfigKey integer(const char* section, const char* key, const char* unit, double lo,
+                            double hi, bool w, const char* doc) {
+  ConfigKey row{section, key, KeyType::integer, unit, lo, hi, w, doc};
+  row.integer_at = [](FirmwareConfig& c) {
+    static_assert(std::is_same_v<decltype(&(c.*S.*M)), std::int32_t*>);
+    return &(c.*S.*M);
+  };
+  return row;
+}
+
+template <auto S, auto M, std::size_t K>
+constexpr ConfigKey choice(const char* section, const char* key,
+                           const std::array<const char*, K>& names, bool w, const char* doc) {
+  ConfigKey row{section, key, KeyType::choice, "", 0.0, static_cast<double>(K - 1), w, doc};
+  row.choices = names;
+  row.choice_at = [](FirmwareConfig& c) {
+    static_assert(sizeof(c.*S.*M) == 1 &&
+                  std::is_enum_v<std::remove_reference_t<decltype(c.*S.*M)>>);
+    return reinterpret_cast<std::uint8_t*>(&(c.*S.*M));  // an enum : std::uint8_t
+  };
+  return row;
+}
+
+using C = FirmwareConfig;
+
+// Ranges: what the hardware and the maths allow, not what a given chair uses. Cross-key rules
+// (timeouts against the period, speed against wheel speed, Assumption 2, ...) are in
+// validate_config.
+constexpr std::array kSchema{
+    // [chair]
+    number<&C::chair, &ChairConfig::wheel_radius_m>("chair", "wheel_radius_m", "m", 0.05, 0.5, kW,
+                                                    "Drive wheel radius"),
+    number<&C::chair, &ChairConfig::track_m>("chair", "track_m", "m", 0.2, 1.5, kW,
+                                             "Distance between the two wheel contact points"),
+    integer<&C::chair, &ChairConfig::encoder_ticks_per_rev>(
+        "chair", "encoder_ticks_per_rev", "ticks", 16, 1 << 20, kNoW,
+        "Encoder ticks per wheel revolution (the 16-bit bus counter wraps)"),
+    // [limits]
+    number<&C::limits, &LimitsConfig::forward_speed_mps>("limits", "forward_speed_mps", "m/s", 0.1,
+                                                         3.0, kW, "Largest forward speed v"),
+    number<&C::limits, &LimitsConfig::reverse_speed_mps>("limits", "reverse_speed_mps", "m/s", 0.05,
+                                                         3.0, kW,
+                                                         "Magnitude of the largest reverse speed"),
+    number<&C::limits, &LimitsConfig::wheel_speed_radps>(
+        "limits", "wheel_speed_radps", "rad/s", 1.0, 32.0, kW, "Largest speed of either wheel"),
+    number<&C::limits, &LimitsConfig::yaw_rate_radps>("limits", "yaw_rate_radps", "rad/s", 0.1, 6.0,
+                                                      kW, "Largest yaw rate ω"),
+    number<&C::limits, &LimitsConfig::accel_mps2>(
+        "limits", "accel_mps2", "m/s²", 0.05, 50.0, kNoW,
+        "Largest change of v per second (command ramp, STOPPING)"),
+    number<&C::limits, &LimitsConfig::yaw_accel_radps2>("limits", "yaw_accel_radps2", "rad/s²",
+                                                        0.05, 100.0, kNoW,
+                                                        "Largest change of ω per second"),
+    number<&C::limits, &LimitsConfig::jerk_mps3>("limits", "jerk_mps3", "m/s³", 0.0, 1000.0, kNoW,
+                                                 "Jerk limit of the command ramp; 0 = off"),
+    // [constraint]
+    choice<&C::constraint, &ConstraintConfig::model>(
+        "constraint", "model", kConstraintModelNames, kW,
+        "Input constraint U: wheelchair = asymmetric ∩ wheel_speed"),
+    number<&C::constraint, &ConstraintConfig::ball_radius>(
+        "constraint", "ball_radius", "", 0.05, 10.0, kW, "β of the ball ‖(v, ω)‖ ≤ β (85)"),
+    number<&C::constraint, &ConstraintConfig::ellipse_speed_mps>(
+        "constraint", "ellipse_speed_mps", "m/s", 0.05, 10.0, kW, "Ellipse semi-axis along v"),
+    number<&C::constraint, &ConstraintConfig::ellipse_yaw_rate_radps>(
+        "constraint", "ellipse_yaw_rate_radps", "rad/s", 0.05, 10.0, kW,
+        "Ellipse semi-axis along ω"),
+    number<&C::constraint, &ConstraintConfig::p_norm>(
+        "constraint", "p_norm", "", 2.0, 64.0, kW,
+        "p of the smoothed per-wheel box (p → ∞ is the box)"),
+    // [controller]
+    choice<&C::controller, &ControllerConfig::type>("controller", "type", kControllerTypeNames, kW,
+                                                    "Control law: proposed = (62)"),
+    number<&C::controller, &ControllerConfig::c_gain>("controller", "c_gain", "", 1e-6, 1000.0, kW,
+                                                      "C(L_g̃V) = c_gain ‖L_g̃V‖² in (62)"),
+    number<&C::controller, &ControllerConfig::q_pos>("controller", "q_pos", "", 1e-6, 100.0, kW,
+                                                     "Q(e) = q_pos (e1² + e2²) + q_head sin² e3"),
+    number<&C::controller, &ControllerConfig::q_head>("controller", "q_head", "", 1e-6, 100.0, kW,
+                                                      "Heading weight of Q(e)"),
+    integer<&C::controller, &ControllerConfig::solver_max_iterations>(
+        "controller", "solver_max_iterations", "", 1, 200, kW,
+        "Newton iterations of the minimizing-input solver per cycle; bounds the cycle's WCET"),
+    number<&C::controller, &ControllerConfig::motor_lag_s>(
+        "controller", "motor_lag_s", "s", 0.0, 0.5, kW,
+        "Drive lag τ: act on the state predicted τ ahead (lag_predictor.hpp); 0 = off"),
+    // [trajectory]
+    choice<&C::trajectory, &TrajectoryConfig::type>("trajectory", "type", kTrajectoryTypeNames, kW,
+                                                    "Reference trajectory"),
+    number<&C::trajectory, &TrajectoryConfig::radius_m>("trajectory", "radius_m", "m", 0.2, 50.0,
+                                                        kW, "circle: radius r (99)"),
+    number<&C::trajectory, &TrajectoryConfig::angular_rate_radps>(
+        "trajectory", "angular_rate_radps", "rad/s", 0.01, 3.0, kW,
+        "circle, lemniscate: angular rate (one lap = 2π / rate)"),
+    number<&C::trajectory, &TrajectoryConfig::size_m>("trajectory", "size_m", "m", 0.2, 50.0, kW,
+                                                      "lemniscate: amplitude"),
+    number<&C::trajectory, &TrajectoryConfig::speed_mps>("trajectory", "speed_mps", "m/s", 0.05,
+                                                         10.0, kW, "line: speed"),
+    number<&C::trajectory, &TrajectoryConfig::heading_rad>(
+        "trajectory", "heading_rad", "rad", -kPi, kPi, kW, "line: heading; lemniscate: rotation"),
+    number<&C::trajectory, &TrajectoryConfig::duration_s>(
+        "trajectory", "duration_s", "s", 0.1, 3600.0, kNoW, "Time until the reference ends"),
+    ConfigKey{"trajectory",
+              "initial_pose",
+              KeyType::triple,
+              "m, m, rad",
+              -1000.0,
+              1000.0,
+              kNoW,
+              "Chair pose [x, y, θ] in the trajectory frame at enable (odometry starts there)",
+              {},
+              nullptr,
+              nullptr,
+              nullptr,
+              nullptr,
+              [](FirmwareConfig& c) { return &c.trajectory.initial_pose; }},
+    ConfigKey{"trajectory", "waypoints", KeyType::waypoints, "s, m, m", -1000.0, 3600.0, kNoW,
+              "waypoints: 2 to 32 timed points joined by a C² cubic spline"},
+    // [loop]
+    integer<&C::loop, &LoopConfig::period_ms>("loop", "period_ms", "ms", 1, 100, kNoW,
+                                              "Control period"),
+    integer<&C::loop, &LoopConfig::rt_priority>("loop", "rt_priority", "", 1, 99, kNoW,
+                                                "SCHED_FIFO priority"),
+    integer<&C::loop, &LoopConfig::cpu>("loop", "cpu", "", -1, 1023, kNoW,
+                                        "CPU the loop is pinned to; -1 = any"),
+    integer<&C::loop, &LoopConfig::status_period_ms>("loop", "status_period_ms", "ms", 1, 10000,
+                                                     kNoW, "ControllerStatus period"),
+    // [can]
+    ConfigKey{"can",
+              "interface",
+              KeyType::text,
+              "",
+              1.0,
+              15.0,
+              kNoW,
+              "SocketCAN interface (--can overrides it)",
+              {},
+              nullptr,
+              nullptr,
+              nullptr,
+              [](FirmwareConfig& c) { return &c.can.interface; }},
+    // [timeouts]
+    integer<&C::timeouts, &TimeoutConfig::odometry_ms>(
+        "timeouts", "odometry_ms", "ms", 1, 1000, kNoW, "No valid odometry this long: STOPPING"),
+    integer<&C::timeouts, &TimeoutConfig::odometry_fault_ms>(
+        "timeouts", "odometry_fault_ms", "ms", 1, 10000, kNoW, "... this long: FAULT"),
+    integer<&C::timeouts, &TimeoutConfig::drive_status_ms>(
+        "timeouts", "drive_status_ms", "ms", 1, 10000, kNoW,
+        "No drive status this long: STOPPING, then FAULT"),
+    // [safety]
+    integer<&C::safety, &SafetyConfig::e2e_max_bad_in_row>(
+        "safety", "e2e_max_bad_in_row", "frames", 1, 14, kNoW,
+        "E2E errors in a row on one stream: fault"),
+    integer<&C::safety, &SafetyConfig::e2e_window_bad>(
+        "safety", "e2e_window_bad", "frames", 1, 16, kNoW,
+        "E2E window rule: this many bad frames ... (≤ e2e_window_frames)"),
+    integer<&C::safety, &SafetyConfig::e2e_window_frames>(
+        "safety", "e2e_window_frames", "frames", 2, 64, kNoW,
+        "... among the last this many frames of one stream: fault"),
+    integer<&C::safety, &SafetyConfig::overruns_to_fault>(
+        "safety", "overruns_to_fault", "", 1, 100000, kNoW, "Loop overruns in a row: fault"),
+    number<&C::safety, &SafetyConfig::max_error_norm>(
+        "safety", "max_error_norm", "", 0.01, 100.0, kNoW,
+        "‖e‖ above this: outside the certified region (reported)"),
+    choice<&C::safety, &SafetyConfig::region>(
+        "safety", "region", kRegionModeNames,
+        kNoW, "certified: start only with a matching certificate; uncertified: W unknown"),
+    number<&C::safety, &SafetyConfig::alpha_max>(
+        "safety", "alpha_max", "", 0.0, 1e6, kW,
+        "V > alpha_max: outside W (Definition 4, reported); written by tools/estimate-region"),
+    ConfigKey{"safety", "certificate", KeyType::certificate, "", 0.0, 0.0, kNoW,
+              "Fingerprints of the inputs of alpha_max; written by tools/estimate-region"},
+    number<&C::safety, &SafetyConfig::reverse_heading_rad>(
+        "safety", "reverse_heading_rad", "rad", 1.6, 3.1, kNoW,
+        "|e3| above this for reverse_hold_ms: reverse tracking (fault)"),
+    integer<&C::safety, &SafetyConfig::reverse_hold_ms>("safety", "reverse_hold_ms", "ms", 0, 60000,
+                                                        kNoW, "How long |e3| must stay above it"),
+};
+
+constexpr std::array<const char*, 10> kSections{"chair",      "limits", "constraint", "controller",
+                                                "trajectory", "loop",   "can",        "timeouts",
+                                                "safety",     "sim"};
+
+constexpr bool rows_are_sane() {
+  for (const ConfigKey& row : kSchema) {
+    if (!(row.min <= row.max)) return false;
+    bool known = false;
+    for (const char* s : kSections) known = known || std::string_view(s) == row.section;
+    if (!known) return false;
+  }
+  return true;
+}
+static_assert(rows_are_sane(), "every row needs min <= max and a known section");
+
+}  // namespace
+
+std::span<const ConfigKey> config_schema() { return kSchema; }
+std::span<const char* const> config_sections() { return kSections; }
+
+const ConfigKey* find_config_key(std::string_view section, std::string_view key) {
+  for (const ConfigKey& row : kSchema) {
+    if (section == row.section && key == row.key) return &row;
+  }
+  return nullptr;
+}
+
+std::size_t format_value(const ConfigKey& row, const FirmwareConfig& c, char* out,
+                         std::size_t size) {
+  int n = 0;
+  switch (row.type) {
+    case KeyType::number:
+      n = std::snprintf(out, size, "%.17g", row.number_in(c));
+      break;
+    case KeyType::integer:
+      n = std::snprintf(out, size, "%d", static_cast<int>(row.integer_in(c)));
+      break;
+    case KeyType::choice: {
+      const std::uint8_t index = row.choice_in(c);
+      n = std::snprintf(out, size, "%s", index < row.choices.size() ? row.choices[index] : "?");
+      break;
+    }
+    case KeyType::text:
+      n = std::snprintf(out, size, "%s", row.text_at(const_cast<FirmwareConfig&>(c))->data());
+      break;
+    case KeyType::triple: {
+      const auto& v = *row.triple_at(const_cast<FirmwareConfig&>(c));
+      n = std::snprintf(out, size, "[%.17g, %.17g, %.17g]", v[0], v[1], v[2]);
+      break;
+    }
+    case KeyType::waypoints:
+    case KeyType::certificate:
+      n = std::snprintf(out, size, "%s", "");
+      break;
+  }
+  if (n < 0) return 0;
+  return static_cast<std::size_t>(n) < size ? static_cast<std::size_t>(n) : size - 1;
+}
+
+}  // namespace tclf::firmware

@@ -1,0 +1,24 @@
+#!/bin/sh
+# check_stale_certificate.sh TCLF_CONTROLLER DEPLOYED.toml: tclf-controller refuses to start (exit
+# status 2, before it opens the bus) on a config whose trajectory changed after its certificate of
+# W was written, and says which section changed and how to re-certify.
+set -eu
+controller=$1
+deployed=$2
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+sed 's/^angular_rate_radps = .*/angular_rate_radps = 0.157/' "$deployed" >"$dir/stale.toml"
+! cmp -s "$deployed" "$dir/stale.toml" || { echo "sed changed nothing in $deployed" >&2; exit 1; }
+status=0
+"$controller" --config "$dir/stale.toml" --can tclfnone0 >"$dir/out" 2>&1 || status=$?
+cat "$dir/out"
+[ "$status" -eq 2 ] || { echo "FAIL: exit status $status, expected 2 (refused)" >&2; exit 1; }
+grep -q 'refusing to start: the certificate of W is stale: \[trajectory\] changed' "$dir/out" ||
+  { echo "FAIL: the message does not name [trajectory]" >&2; exit 1; }
+grep -q "tools/estimate-region --config $dir/stale.toml --out DIR --certify" "$dir/out" ||
+  { echo "FAIL: the message does not give the re-certify command" >&2; exit 1; }
+# The unchanged file gets past the check (it fails later, at the missing interface: status 3).
+status=0
+"$controller" --config "$deployed" --can tclfnone0 >"$dir/out" 2>&1 || status=$?
+[ "$status" -eq 3 ] || { cat "$dir/out"; echo "FAIL: deployed config: status $status, expected 3" >&2; exit 1; }
+echo "tclf-controller refuses a stale certificate and accepts the deployed one"
