@@ -1,5 +1,5 @@
 # tclf_loop: the control loop (drain, odometry, state machine, controller, limiter, send).
-add_library(tclf_loop STATIC src/control_loop.cpp src/histogram.cpp)
+add_library(tclf_loop STATIC src/control_loop.cpp src/histogram.cpp src/runner.cpp)
 add_library(tclf::loop ALIAS tclf_loop)
 target_include_directories(tclf_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tclf_loop PUBLIC tclf_config tclf_state_machine tclf_odometry tclf_telemetry

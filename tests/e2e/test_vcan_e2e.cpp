@@ -92,6 +92,7 @@ e2e_max_bad_in_row = 5
 overruns_to_fault = 1000
 max_error_norm = 1.5
 alpha_max = 0.0
+region = "uncertified"  # a test config: W is not certified for it (reported as unknown)
 reverse_heading_rad = 2.6
 reverse_hold_ms = 1000
 
@@ -331,12 +332,15 @@ class VcanEndToEnd : public ::testing::Test {
     return std::nullopt;
   }
 
-  // Enable, and again (up to 3 times) if the controller refused it: it refuses while odometry
-  // or drive status is stale, which a stall of the guest can cause for a moment.
+  // Enable (tclf-supervisor copies the challenge of the latest ControllerStatus into it), and
+  // again (up to 3 times) if the controller refused it: it refuses while odometry or drive
+  // status is stale, which a stall of the guest can cause for a moment, and when the challenge
+  // changed between the status read and the enable (exit status 3).
   std::optional<double> enable_until_tracking() {
     for (int attempt = 0; attempt < 3; ++attempt) {
       const double sent_at = realtime_s();
-      if (supervisor("enable") != 0) return std::nullopt;
+      const int rc = supervisor("enable");
+      if (rc != 0 && rc != 3) return std::nullopt;
       if (auto t = wait_for_state(ControllerState::tracking, sent_at - 0.2, 5.0)) return t;
     }
     return std::nullopt;

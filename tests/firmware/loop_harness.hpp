@@ -11,6 +11,7 @@
 #include <memory>
 #include <numbers>
 #include <optional>
+#include <random>
 
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/control_loop.hpp"
@@ -150,16 +151,33 @@ class DriveStub {
   protocol::AliveCounter status_counter_;
 };
 
+// A random 8-byte payload on `can_id` that fails decode (as almost every random payload does:
+// the CRC matches 1 in 256; those few are drawn again, so tests are deterministic).
+inline hal::CanFrame garbage_frame(std::uint32_t can_id, std::mt19937& rng) {
+  hal::CanFrame frame;
+  frame.id = can_id;
+  frame.dlc = 8;
+  do {
+    for (auto& byte : frame.data) byte = static_cast<std::uint8_t>(rng() & 0xFFU);
+  } while (protocol::decode_any(frame).has_value());
+  return frame;
+}
+
 class LoopHarness {
  public:
   explicit LoopHarness(const FirmwareConfig& config = test_config(), TelemetrySink* sink = nullptr)
       : config_(config), clock_(1'000 * kMs), bus_(clock_, hal::VirtualCanConfig{}) {
     controller_ep_ = *bus_.attach();
     drive_ep_ = *bus_.attach();
-    hal::VirtualCanEndpointConfig deaf;  // the supervisor never reads: accept nothing
+    hal::VirtualCanEndpointConfig status_only;  // the supervisor reads ControllerStatus only
+    status_only.filters[0] = {
+        protocol::message_info(protocol::MessageKind::controller_status).can_id, 0x7FF, false};
+    status_only.filter_count = 1;
+    supervisor_ep_ = *bus_.attach(status_only);
+    hal::VirtualCanEndpointConfig deaf;  // a second node that only sends (garbage, say)
     deaf.filters[0] = {0x7FF, 0x7FF, false};
     deaf.filter_count = 1;
-    supervisor_ep_ = *bus_.attach(deaf);
+    intruder_ep_ = *bus_.attach(deaf);
     drive_ = std::make_unique<DriveStub>(drive_ep_, config_);
     auto created = ControlLoop::create(config_, *controller_ep_, clock_, sink);
     EXPECT_TRUE(created.has_value()) << (created ? "" : created.error().message());
@@ -171,6 +189,7 @@ class LoopHarness {
     drive_->step(clock_.now_ns(), period);
     const CycleReport report = loop_->cycle();
     clock_.advance_ns(period);
+    read_status();
     return report;
   }
 
@@ -183,14 +202,46 @@ class LoopHarness {
     return false;
   }
 
+  // Sends a SupervisorCommand as tclf-supervisor does: enable and fault_reset carry the
+  // challenge of the last ControllerStatus on the bus (the handshake).
   void supervisor(protocol::SupervisorAction action) {
-    (void)supervisor_ep_->send(
-        protocol::encode(protocol::SupervisorCommand{action, 0}, supervisor_counter_.next()));
+    read_status();
+    supervisor_with_challenge(action, last_status_.challenge);
   }
+  // ... with a given challenge (a stale one, to test the refusal).
+  void supervisor_with_challenge(protocol::SupervisorAction action, std::uint16_t challenge) {
+    supervisor_frame(protocol::encode(protocol::SupervisorCommand{action, 0, challenge},
+                                      supervisor_counter_.next()));
+  }
+  // select_trajectory with any index (only 0 is configured).
+  void supervisor_select(std::uint8_t trajectory_index) {
+    supervisor_frame(
+        protocol::encode(protocol::SupervisorCommand{protocol::SupervisorAction::select_trajectory,
+                                                     trajectory_index, 0},
+                         supervisor_counter_.next()));
+  }
+  // A raw frame from the supervisor's node (a replay of a recorded one, say).
+  void supervisor_frame(const hal::CanFrame& frame) {
+    last_supervisor_frame_ = frame;
+    (void)supervisor_ep_->send(frame);
+  }
+  // The last frame supervisor*() sent, as a recording of the bus would hold it.
+  [[nodiscard]] const hal::CanFrame& last_supervisor_frame() const {
+    return last_supervisor_frame_;
+  }
+  // The last ControllerStatus seen on the bus, and how many arrived.
+  [[nodiscard]] const protocol::ControllerStatus& last_status() const { return last_status_; }
+  [[nodiscard]] std::uint64_t status_count() const { return status_count_; }
+
+  // A frame from another node on the bus; it reaches the controller before the drive's frames
+  // of the next tick(), in the same receive batch.
+  void inject(const hal::CanFrame& frame) { (void)intruder_ep_->send(frame); }
 
   // Power up with healthy drive traffic, then enable: returns once TRACKING.
   bool start_tracking() {
-    for (int i = 0; i < 5; ++i) tick();
+    // 120 ms: the E2E hysteresis needs good_to_clear (5) DriveStatus frames at 50 Hz.
+    const auto warm_up_ticks = static_cast<int>(120 * kMs / loop_->period_ns());
+    for (int i = 0; i < warm_up_ticks; ++i) tick();
     supervisor(protocol::SupervisorAction::enable);
     return tick_until([](const CycleReport& r) { return r.state == ControllerState::tracking; }, 3);
   }
@@ -208,8 +259,22 @@ class LoopHarness {
   hal::VirtualCanEndpoint* controller_ep_ = nullptr;
   hal::VirtualCanEndpoint* drive_ep_ = nullptr;
   hal::VirtualCanEndpoint* supervisor_ep_ = nullptr;
+  hal::VirtualCanEndpoint* intruder_ep_ = nullptr;
+  void read_status() {
+    hal::CanFrame frame;
+    while (supervisor_ep_->receive(frame, 0).ok()) {
+      if (auto st = protocol::decode_controller_status(frame)) {
+        last_status_ = st->msg;
+        ++status_count_;
+      }
+    }
+  }
+
   std::unique_ptr<DriveStub> drive_;
   protocol::AliveCounter supervisor_counter_;
+  hal::CanFrame last_supervisor_frame_{};
+  protocol::ControllerStatus last_status_{};
+  std::uint64_t status_count_ = 0;
   std::optional<ControlLoop> loop_;
 };
 

@@ -4,6 +4,8 @@
 
 #include <atomic>
 #include <cmath>
+#include <numbers>
+#include <random>
 
 #include "loop_harness.hpp"
 
@@ -411,6 +413,283 @@ TEST(Loop, OverrunsAreCountedAndFaultAfterTheConfiguredNumberInARow) {
   EXPECT_GE(loop->stats().overruns, 20u);
   EXPECT_EQ(loop->state(), ControllerState::fault);
   EXPECT_GE(loop->stats().compute.max_ns(), 12 * kMs);
+}
+
+// --- Stream health: every frame judged, N bad of the last M, latched ------------------------
+
+using protocol::MessageKind;
+using testing::garbage_frame;
+
+std::uint32_t can_id(MessageKind kind) { return protocol::message_info(kind).can_id; }
+
+// Cycles a ramp from the command `u` to zero takes at the configured deceleration limits.
+int ramp_cycles(const FirmwareConfig& config, const std::array<double, 2>& u) {
+  const double dt_s = static_cast<double>(config.loop.period_ms) * 1e-3;
+  return static_cast<int>(
+      std::ceil(std::max(std::abs(u[0]) / (config.limits.accel_mps2 * dt_s),
+                         std::abs(u[1]) / (config.limits.yaw_accel_radps2 * dt_s))));
+}
+
+// Tracks at speed, then, every cycle, `bad_per_cycle` random payloads on `id` reach the
+// controller in the same receive batch as the drive's valid frames (fewer than
+// e2e_max_bad_in_row in a row, and the batch ends on a valid frame). Returns the cycles from the
+// first garbage to a zero command (-1: never), and checks the ramp, the latch and the reset.
+int garbage_until_zero(LoopHarness& h, std::uint32_t id, int bad_per_cycle) {
+  std::mt19937 rng(20261216);
+  EXPECT_TRUE(h.start_tracking());
+  for (int i = 0; i < 150; ++i) h.tick();
+  const std::array<double, 2> u0 = h.loop().last_report().command;
+  EXPECT_GT(std::abs(u0[0]), 0.1);
+  int cycles_to_zero = -1;
+  for (int i = 0; i < 200 && cycles_to_zero < 0; ++i) {
+    for (int k = 0; k < bad_per_cycle; ++k) h.inject(garbage_frame(id, rng));
+    const CycleReport r = h.tick();
+    if (r.command[0] == 0.0 && r.command[1] == 0.0) cycles_to_zero = i + 1;
+  }
+  if (cycles_to_zero < 0) return -1;
+  // Within the deceleration ramp (the limiter's own test bounds each step; this bounds the
+  // whole stop): the rule trips within the first two batches, then the ramp runs.
+  EXPECT_LE(cycles_to_zero, 2 + ramp_cycles(h.config(), u0) + 1);
+  EXPECT_LE(h.drive().max_dv_mps, h.config().limits.accel_mps2 * 0.01 + 1e-3);
+  EXPECT_TRUE(h.tick_until(state_is(ControllerState::fault), 100)) << "no latched FAULT";
+  return cycles_to_zero;
+}
+
+// FAULT holds after the garbage stopped, an enable without reset is refused, reset → IDLE.
+void expect_latched_until_reset(LoopHarness& h, std::uint32_t reason, std::uint16_t bus_bit) {
+  for (int i = 0; i < 40; ++i) EXPECT_TRUE(is(h.tick(), ControllerState::fault));
+  EXPECT_NE(h.loop().last_report().reasons & reason, 0u);
+  EXPECT_NE(h.last_status().fault_bits & bus_bit, 0u) << "not on the bus";
+  h.supervisor(Action::enable);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(is(h.tick(), ControllerState::fault));
+  h.supervisor(Action::fault_reset);
+  EXPECT_TRUE(h.tick_until(state_is(ControllerState::idle), 3));
+  expect_commands_admissible(h);
+}
+
+TEST(Loop, GarbageInterleavedWithValidOdometryStopsWithinTheRampAndLatchesFault) {
+  LoopHarness h;
+  ASSERT_GT(garbage_until_zero(h, can_id(MessageKind::wheel_odometry), 4), 0)
+      << "4 random payloads before each valid WheelOdometry frame did not stop the chair";
+  const std::uint32_t reasons = h.loop().last_report().reasons;
+  EXPECT_NE(reasons & fault_bit::odometry_e2e, 0u);
+  EXPECT_EQ(reasons & fault_bit::odometry_timeout, 0u);  // the valid frames kept it fresh
+  expect_latched_until_reset(h, fault_bit::odometry_e2e, protocol::controller_fault::odometry_e2e);
+}
+
+TEST(Loop, GarbageInterleavedWithValidDriveStatusStopsAndLatchesFault) {
+  LoopHarness h;
+  ASSERT_GT(garbage_until_zero(h, can_id(MessageKind::drive_status), 2), 0);
+  EXPECT_NE(h.loop().last_report().reasons & fault_bit::drive_status_e2e, 0u);
+  expect_latched_until_reset(h, fault_bit::drive_status_e2e,
+                             protocol::controller_fault::drive_status_e2e);
+}
+
+TEST(Loop, GarbageInterleavedWithValidSupervisorCommandsStopsAndLatchesFault) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 150; ++i) h.tick();
+  const std::array<double, 2> u0 = h.loop().last_report().command;
+  std::mt19937 rng(7);
+  const std::uint32_t id = can_id(MessageKind::supervisor_command);
+  int cycles_to_zero = -1;
+  for (int i = 0; i < 100 && cycles_to_zero < 0; ++i) {
+    // garbage, garbage, a valid select_trajectory 0, garbage, garbage: never 5 bad in a row.
+    h.inject(garbage_frame(id, rng));
+    h.inject(garbage_frame(id, rng));
+    h.supervisor_select(0);
+    h.inject(garbage_frame(id, rng));
+    h.inject(garbage_frame(id, rng));
+    const CycleReport r = h.tick();
+    if (r.command[0] == 0.0 && r.command[1] == 0.0) cycles_to_zero = i + 1;
+  }
+  ASSERT_GT(cycles_to_zero, 0);
+  EXPECT_LE(cycles_to_zero, 2 + ramp_cycles(h.config(), u0) + 1);
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 100));
+  expect_latched_until_reset(h, fault_bit::supervisor_e2e,
+                             protocol::controller_fault::supervisor_e2e);
+}
+
+TEST(Loop, AFewBadFramesInAHealthyStreamDoNotStop) {
+  // Below both rules (4 in a row, 4 of 20): discarded, counted, tracking goes on.
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  std::mt19937 rng(3);
+  for (int k = 0; k < 4; ++k) h.inject(garbage_frame(can_id(MessageKind::wheel_odometry), rng));
+  for (int i = 0; i < 50; ++i) EXPECT_TRUE(is(h.tick(), ControllerState::tracking));
+}
+
+TEST(Loop, AWrongCrcFrameCountsOnceInTheStatusErrorCounter) {
+  LoopHarness h;
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 20; ++i) h.tick();
+  ASSERT_EQ(h.last_status().e2e_error_count, 0u);
+  h.drive().corrupt_odometry_crc = true;
+  h.tick();
+  h.drive().corrupt_odometry_crc = false;
+  for (int i = 0; i < 15; ++i) h.tick();  // a ControllerStatus (100 ms) goes out
+  EXPECT_EQ(h.loop().stats().e2e_wrong_crc, 1u);
+  EXPECT_EQ(h.last_status().e2e_error_count, 1u);
+}
+
+TEST(Loop, AnUnknownTrajectoryIndexLatchesTheTrajectoryFault) {
+  LoopHarness h;
+  for (int i = 0; i < 15; ++i) h.tick();
+  h.supervisor_select(7);  // only trajectory 0 is configured
+  ASSERT_TRUE(h.tick_until(state_is(ControllerState::fault), 3));
+  EXPECT_EQ(h.loop().last_report().reasons, fault_bit::trajectory);
+  expect_latched_until_reset(h, fault_bit::trajectory, protocol::controller_fault::trajectory);
+}
+
+// Every ControllerStatus fault bit, fired through the loop and read back from the bus.
+// Statuses travel as statuses: leaving the certified region is in status_bits, never a fault.
+struct BusFlags {
+  std::uint16_t faults = 0;
+  std::uint8_t statuses = 0;
+};
+
+BusFlags watch(LoopHarness& h, int ticks) {
+  BusFlags seen;
+  for (int i = 0; i < ticks; ++i) {
+    h.tick();
+    seen.faults |= h.last_status().fault_bits;
+    seen.statuses |= h.last_status().status_bits;
+  }
+  return seen;
+}
+
+// A CanBus for run(): every cycle takes 12 ms of a 10 ms period; it keeps the ControllerStatus
+// frames the loop sends.
+class SlowRecordingBus final : public hal::CanBus {
+ public:
+  explicit SlowRecordingBus(SlowClock& clock) : clock_(clock) {}
+  hal::IoResult send(const hal::CanFrame& frame) override {
+    if (auto st = protocol::decode_controller_status(frame)) faults |= st->msg.fault_bits;
+    return hal::IoResult::success();
+  }
+  hal::IoResult receive(hal::CanFrame&, hal::TimeNs) override {
+    return hal::IoResult::would_block();
+  }
+  void service(hal::TimeNs) override { clock_.burn(12 * kMs); }
+  [[nodiscard]] const hal::CanStats& stats() const override { return stats_; }
+  std::uint16_t faults = 0;
+
+ private:
+  SlowClock& clock_;
+  hal::CanStats stats_{};
+};
+
+TEST(Loop, EveryBusFaultBitFiresThroughTheLoopAndStatusesAreStatuses) {
+  namespace cf = protocol::controller_fault;
+  std::uint16_t fired = 0;
+  auto expect_fired = [&](std::uint16_t bit, const BusFlags& seen, const char* what) {
+    EXPECT_NE(seen.faults & bit, 0u) << what;
+    fired |= seen.faults;
+  };
+  std::mt19937 rng(1);
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    h.drive().send_odometry = false;
+    expect_fired(cf::odometry_timeout, watch(h, 60), "odometry_timeout");
+  }
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    for (int i = 0; i < 6; ++i) h.inject(garbage_frame(can_id(MessageKind::wheel_odometry), rng));
+    expect_fired(cf::odometry_e2e, watch(h, 200), "odometry_e2e");
+  }
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    h.drive().tick_jump = 100000;
+    expect_fired(cf::odometry_implausible, watch(h, 200), "odometry_implausible");
+  }
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    h.drive().send_status = false;
+    expect_fired(cf::drive_status_timeout, watch(h, 200), "drive_status_timeout");
+  }
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    for (int i = 0; i < 6; ++i) h.inject(garbage_frame(can_id(MessageKind::drive_status), rng));
+    expect_fired(cf::drive_status_e2e, watch(h, 200), "drive_status_e2e");
+  }
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    h.drive().report_fault = true;
+    expect_fired(cf::drive_fault, watch(h, 200), "drive_fault");
+  }
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    h.supervisor(Action::estop);
+    expect_fired(cf::estop, watch(h, 20), "estop");
+  }
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    h.controller_endpoint().set_bus_state(hal::BusState::bus_off);
+    watch(h, 5);  // nothing goes out while bus-off
+    h.controller_endpoint().set_bus_state(hal::BusState::error_active);
+    expect_fired(cf::can_bus, watch(h, 20), "can_bus");
+  }
+  {
+    LoopHarness h;
+    for (int i = 0; i < 15; ++i) h.tick();
+    for (int i = 0; i < 6; ++i) {
+      h.inject(garbage_frame(can_id(MessageKind::supervisor_command), rng));
+    }
+    expect_fired(cf::supervisor_e2e, watch(h, 20), "supervisor_e2e");
+  }
+  {
+    LoopHarness h;
+    for (int i = 0; i < 15; ++i) h.tick();
+    h.supervisor_select(3);
+    expect_fired(cf::trajectory, watch(h, 20), "trajectory");
+  }
+  {
+    LoopHarness h;
+    ASSERT_TRUE(h.start_tracking());
+    for (int i = 0; i < 100; ++i) h.tick();
+    h.drive().extra_yaw_radps = std::numbers::pi;  // turned round behind the controller's back
+    for (int i = 0; i < 100; ++i) h.tick();
+    h.drive().extra_yaw_radps = 0.0;
+    expect_fired(cf::reverse_tracking, watch(h, 600), "reverse_tracking");
+  }
+  {
+    std::atomic<bool> stop{false};
+    SlowClock clock(stop);
+    SlowRecordingBus bus(clock);
+    auto loop = ControlLoop::create(test_config(), bus, clock, nullptr);
+    ASSERT_TRUE(loop.has_value());
+    loop->run(stop);
+    EXPECT_NE(bus.faults & cf::loop_overrun, 0u) << "loop_overrun";
+    fired |= bus.faults;
+  }
+  {
+    // A status, not a fault: outside the certified region while tracking on.
+    FirmwareConfig config = test_config();
+    config.safety.max_error_norm = 0.1;  // the 0.2 m start offset is outside
+    LoopHarness h(config);
+    ASSERT_TRUE(h.start_tracking());
+    const BusFlags seen = watch(h, 30);
+    EXPECT_EQ(h.loop().state(), ControllerState::tracking);
+    EXPECT_NE(seen.statuses & protocol::controller_status_flag::outside_certified_region, 0u);
+    EXPECT_EQ(seen.faults, 0u) << "leaving W was published as a fault";
+  }
+  // Guards against software defects, unreachable from the bus or a valid config: a NaN in the
+  // state or the command, a command that fails G after shrinking to 0 (0 is interior, H2), and
+  // the codec's catch-all for undefined bits. The state machine and codec tests cover them.
+  constexpr std::uint16_t kDefensive = cf::nonfinite | cf::constraint_check | cf::other;
+  EXPECT_EQ(fired & kDefensive, 0u);
+  EXPECT_EQ(fired | kDefensive, cf::kDefinedMask)
+      << "a bus fault bit without a scenario here: 0x" << std::hex
+      << (cf::kDefinedMask & ~(fired | kDefensive));
 }
 
 TEST(DurationHistogram, QuantilesMaxAndMean) {

@@ -4,12 +4,16 @@
 
 #include "alloc_counter.hpp"
 #include "loop_harness.hpp"
+#include "test_scale.hpp"
 
 namespace tclf::firmware {
 namespace {
 
 using testing::LoopHarness;
 using Action = protocol::SupervisorAction;
+
+// 5,000 cycles still walk every state once (disable at 2000, e-stop at 3000, enable at 3200).
+const int kCycles = tclf::test::scaled(100'000, 5'000);
 
 TEST(LoopNoAllocation, HundredThousandCyclesAllocateNothing) {
   FirmwareConfig config = testing::test_config();
@@ -27,7 +31,7 @@ TEST(LoopNoAllocation, HundredThousandCyclesAllocateNothing) {
   }
   {
     tclf::test::AllocationCounter counter;
-    for (int i = 0; i < 100'000; ++i) {
+    for (int i = 0; i < kCycles; ++i) {
       // Walk the states: a disable/enable every 20 s, an e-stop + reset every 50 s.
       const int phase = i % 5000;
       if (phase == 2000) h.supervisor(Action::disable);
@@ -46,9 +50,9 @@ TEST(LoopNoAllocation, HundredThousandCyclesAllocateNothing) {
   if (!tclf::test::counts_malloc()) {
     GTEST_LOG_(INFO) << "malloc is not counted in this build (ASan): only operator new was";
   }
-  EXPECT_GT(tracking_cycles, 50'000u);
+  EXPECT_GT(tracking_cycles, static_cast<std::uint64_t>(kCycles) / 2);
   EXPECT_GT(fault_cycles, 0u);
-  EXPECT_EQ(records, 100'000u);
+  EXPECT_EQ(records, static_cast<std::uint64_t>(kCycles));
   EXPECT_LE(max_g, 0.0);
   EXPECT_LE(h.drive().max_g, 0.0);
 }

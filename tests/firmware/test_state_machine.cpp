@@ -11,10 +11,11 @@ constexpr TimeNs kMs = 1'000'000;
 StateMachineInputs healthy(TimeNs now_ns) {
   StateMachineInputs in;
   in.now_ns = now_ns;
-  in.odometry_ever_valid = true;
-  in.last_valid_odometry_ns = now_ns;
-  in.drive_status_ever_valid = true;
-  in.last_drive_status_ns = now_ns;
+  in.odometry_fresh = true;
+  in.odometry_lost = false;
+  in.odometry_healthy = true;
+  in.drive_status_fresh = true;
+  in.drive_status_healthy = true;
   in.drive_neutral = true;
   in.bus_ok = true;
   return in;
@@ -31,18 +32,47 @@ class StateMachineTest : public ::testing::Test {
   StateMachine sm{StateMachineConfig{}};
   TimeNs now = 1000 * kMs;
 
+  // Requests carry the current challenge, as after the supervisor's handshake.
   StateMachineOutput enable() {
     StateMachineInputs in = healthy(now);
     in.enable_request = true;
+    in.enable_challenge = sm.challenge();
     return sm.step(in);
   }
   StateMachineOutput tick(StateMachineInputs in) {
     now += 10 * kMs;
     in.now_ns = now;
+    if (in.enable_request) in.enable_challenge = sm.challenge();
+    if (in.fault_reset_request) in.fault_reset_challenge = sm.challenge();
     return sm.step(in);
   }
   StateMachineOutput tick() { return tick(healthy(now + 10 * kMs)); }
 };
+
+TEST_F(StateMachineTest, EnableAndResetNeedTheCurrentChallengeWhichEveryAttemptChanges) {
+  StateMachineConfig config;
+  config.challenge_seed = 0xC0DE;
+  StateMachine m{config};
+  StateMachineInputs in = healthy(now);
+  in.enable_request = true;
+  const std::uint16_t first = m.challenge();
+  in.enable_challenge = static_cast<std::uint16_t>(first + 1U);
+  EXPECT_EQ(m.step(in).enable_reject & fault_bit::stale_challenge, fault_bit::stale_challenge);
+  EXPECT_NE(m.challenge(), first);  // a refused attempt moves it on
+  in.enable_challenge = first;      // ... so the old value is no good either
+  EXPECT_EQ(m.step(in).state, ControllerState::idle);
+  in.enable_challenge = m.challenge();
+  EXPECT_EQ(m.step(in).state, ControllerState::tracking);
+  in = healthy(now);
+  in.estop_request = true;
+  ASSERT_EQ(m.step(in).state, ControllerState::fault);
+  in = healthy(now);
+  in.fault_reset_request = true;
+  in.fault_reset_challenge = static_cast<std::uint16_t>(m.challenge() ^ 1U);
+  EXPECT_EQ(m.step(in).state, ControllerState::fault);
+  in.fault_reset_challenge = m.challenge();
+  EXPECT_EQ(m.step(in).state, ControllerState::idle);
+}
 
 TEST_F(StateMachineTest, PowersUpIdleAndCommandsZero) {
   const auto out = sm.step(healthy(now));
@@ -61,7 +91,8 @@ TEST_F(StateMachineTest, ValidEnableWithFreshInputsStartsTracking) {
 TEST_F(StateMachineTest, EnableRefusedWithoutFreshOdometry) {
   StateMachineInputs in = healthy(now);
   in.enable_request = true;
-  in.last_valid_odometry_ns = now - 31 * kMs;
+  in.odometry_fresh = false;
+  in.odometry_healthy = false;
   const auto out = sm.step(in);
   EXPECT_EQ(out.state, ControllerState::idle);
   EXPECT_NE(out.enable_reject & fault_bit::odometry_timeout, 0u);
@@ -74,7 +105,8 @@ TEST_F(StateMachineTest, EnableRefusedWhenTheDriveReportsAFaultOrIsSilent) {
   EXPECT_EQ(sm.step(in).state, ControllerState::idle);
   in = healthy(now);
   in.enable_request = true;
-  in.drive_status_ever_valid = false;
+  in.drive_status_fresh = false;
+  in.drive_status_healthy = false;
   const auto out = sm.step(in);
   EXPECT_EQ(out.state, ControllerState::idle);
   EXPECT_NE(out.enable_reject & fault_bit::drive_status_timeout, 0u);
@@ -92,7 +124,7 @@ TEST_F(StateMachineTest, EnableRefusedWhenTheDriveIsNotNeutral) {
 TEST_F(StateMachineTest, OdometryTimeoutStopsThenReturnsToIdleIfItComesBack) {
   enable();
   StateMachineInputs in = healthy(now);
-  in.last_valid_odometry_ns = now - 25 * kMs;  // 35 ms old at the next tick
+  in.odometry_fresh = false;  // older than odometry_ms
   auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::stopping);
   EXPECT_NE(out.reasons & fault_bit::odometry_timeout, 0u);
@@ -105,12 +137,12 @@ TEST_F(StateMachineTest, OdometryTimeoutStopsThenReturnsToIdleIfItComesBack) {
 
 TEST_F(StateMachineTest, OdometryLostWhileStoppingLatchesFault) {
   enable();
-  const TimeNs last = now;
   StateMachineInputs in = healthy(now);
-  in.last_valid_odometry_ns = last;
-  for (int k = 0; k < 25; ++k) {
-    tick(in);
-  }
+  in.odometry_fresh = false;
+  tick(in);
+  EXPECT_EQ(sm.state(), ControllerState::stopping);
+  in.odometry_lost = true;  // older than odometry_fault_ms
+  tick(in);
   EXPECT_EQ(sm.state(), ControllerState::fault);
   EXPECT_NE(sm.reasons() & fault_bit::odometry_lost, 0u);
 }
@@ -118,7 +150,7 @@ TEST_F(StateMachineTest, OdometryLostWhileStoppingLatchesFault) {
 TEST_F(StateMachineTest, DriveStatusMissingStopsThenFaults) {
   enable();
   StateMachineInputs in = healthy(now);
-  in.last_drive_status_ns = now - 205 * kMs;
+  in.drive_status_fresh = false;
   EXPECT_EQ(tick(in).state, ControllerState::stopping);
   in.stopped = true;
   const auto out = tick(in);
@@ -137,16 +169,79 @@ TEST_F(StateMachineTest, DriveFaultStopsThenFaults) {
   EXPECT_EQ(tick(in).state, ControllerState::fault);
 }
 
-TEST_F(StateMachineTest, BadOdometryCountersStopButDoNotFault) {
+TEST_F(StateMachineTest, OdometryE2ETripRampsDownThenLatchesFaultUntilReset) {
   enable();
   StateMachineInputs in = healthy(now);
-  in.odometry_e2e_bad = true;
+  in.odometry_e2e_tripped = true;  // reported once, in the cycle the rule fired
   const auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::stopping);
+  EXPECT_TRUE(out.ramp_to_zero);
   EXPECT_NE(out.reasons & fault_bit::odometry_e2e, 0u);
   in = healthy(now);
+  EXPECT_EQ(tick(in).state, ControllerState::stopping);  // still ramping
   in.stopped = true;
-  EXPECT_EQ(tick(in).state, ControllerState::idle);
+  EXPECT_EQ(tick(in).state, ControllerState::fault);  // at rest: FAULT, not IDLE
+  in = healthy(now);
+  in.enable_request = true;
+  EXPECT_EQ(tick(in).state, ControllerState::fault);  // enable without reset: refused
+  EXPECT_NE(sm.reasons() & fault_bit::odometry_e2e, 0u);
+  in = healthy(now);
+  in.fault_reset_request = true;
+  in.fault_reset_challenge = sm.challenge();
+  in.odometry_e2e_tripped = true;  // the garbage goes on: no reset in a cycle that trips
+  EXPECT_EQ(tick(in).state, ControllerState::fault);
+  in = healthy(now);
+  in.fault_reset_request = true;
+  in.fault_reset_challenge = sm.challenge();
+  const auto cleared = tick(in);
+  EXPECT_EQ(cleared.state, ControllerState::idle);
+  EXPECT_TRUE(cleared.fault_cleared);
+}
+
+TEST_F(StateMachineTest, EveryStreamTripAndAnUnknownTrajectoryLatchFaultFromIdle) {
+  for (std::uint32_t bit : {fault_bit::odometry_e2e, fault_bit::drive_status_e2e,
+                            fault_bit::supervisor_e2e, fault_bit::trajectory}) {
+    StateMachine machine{StateMachineConfig{}};
+    StateMachineInputs in = healthy(now);
+    in.odometry_e2e_tripped = bit == fault_bit::odometry_e2e;
+    in.drive_status_e2e_tripped = bit == fault_bit::drive_status_e2e;
+    in.supervisor_e2e_tripped = bit == fault_bit::supervisor_e2e;
+    in.trajectory_invalid = bit == fault_bit::trajectory;
+    in.enable_request = true;  // in the same cycle: refused
+    const auto out = machine.step(in);
+    EXPECT_EQ(out.state, ControllerState::fault) << bit;
+    EXPECT_EQ(out.reasons, bit);
+    EXPECT_TRUE(out.zero_now);
+  }
+}
+
+TEST_F(StateMachineTest, DriveStatusAndSupervisorTripsAlsoRampThenFault) {
+  for (const bool drive : {true, false}) {
+    StateMachine machine{StateMachineConfig{}};
+    StateMachineInputs in = healthy(now);
+    in.enable_request = true;
+    ASSERT_EQ(machine.step(in).state, ControllerState::tracking);
+    in = healthy(now + 10 * kMs);
+    in.drive_status_e2e_tripped = drive;
+    in.supervisor_e2e_tripped = !drive;
+    EXPECT_EQ(machine.step(in).state, ControllerState::stopping);
+    in = healthy(now + 20 * kMs);
+    in.stopped = true;
+    const auto out = machine.step(in);
+    EXPECT_EQ(out.state, ControllerState::fault);
+    EXPECT_NE(out.reasons & (drive ? fault_bit::drive_status_e2e : fault_bit::supervisor_e2e), 0u);
+  }
+}
+
+TEST_F(StateMachineTest, EnableRefusedWhileAStreamIsFreshButNotHealthy) {
+  StateMachineInputs in = healthy(now);
+  in.enable_request = true;
+  in.odometry_healthy = false;  // e.g. the checker's hysteresis has not cleared yet
+  in.drive_status_healthy = false;
+  const auto out = sm.step(in);
+  EXPECT_EQ(out.state, ControllerState::idle);
+  EXPECT_EQ(out.enable_reject & (fault_bit::odometry_e2e | fault_bit::drive_status_e2e),
+            fault_bit::odometry_e2e | fault_bit::drive_status_e2e);
 }
 
 TEST_F(StateMachineTest, EstopZeroesAtOnceAndFaults) {

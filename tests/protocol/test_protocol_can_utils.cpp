@@ -266,9 +266,9 @@ TEST(CanUtilsOnVcan, CandumpSeesOurFramesAndItsTextDecodes) {
   ASSERT_TRUE(wait_for(" vcan0 7FF#00", [&] { sock.send(sync); })) << "candump never started";
 
   const std::vector<hal::CanFrame> frames = {
-      encode(ControllerStatus{ControllerState::tracking, 0, 1, 0, 0, 120, 30}, 5),
+      encode(ControllerStatus{ControllerState::tracking, 0, 1, 0, 0, 0xBEEF}, 5),
       encode(SimGroundTruth{3.0, 0.0, 1.0472}, 6), encode(TelemetryLyapunov{0.5, 19.5, -10.0}, 7),
-      encode(SupervisorCommand{SupervisorAction::select_trajectory, 1}, 8)};
+      encode(SupervisorCommand{SupervisorAction::select_trajectory, 1, 0}, 8)};
   for (const hal::CanFrame& f : frames) {
     ASSERT_TRUE(sock.send(f));
   }

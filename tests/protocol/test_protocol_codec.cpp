@@ -187,6 +187,16 @@ TEST(SupervisorCommand, RoundTripsEveryActionAndIndex) {
   }
 }
 
+TEST(SupervisorCommand, CarriesTheWholeSixteenBitChallenge) {
+  for (const unsigned value : {0x0000U, 0x0001U, 0x8000U, 0xBEEFU, 0xFFFFU}) {
+    const auto challenge = static_cast<std::uint16_t>(value);
+    const auto d = decode_supervisor_command(
+        encode(SupervisorCommand{SupervisorAction::enable, 0, challenge}, 3));
+    ASSERT_TRUE(d);
+    EXPECT_EQ(d->msg.challenge, challenge);
+  }
+}
+
 TEST(SupervisorCommand, InvalidActionIsSentAsEstop) {
   const auto d = decode_supervisor_command(encode(SupervisorCommand{SupervisorAction{0}, 0}, 0));
   ASSERT_TRUE(d);
@@ -198,37 +208,37 @@ TEST(SupervisorCommand, InvalidActionIsSentAsEstop) {
 TEST(ControllerStatus, RoundTripsAndSaturatesCounters) {
   ControllerStatus s;
   s.state = ControllerState::stopping;
-  s.fault_bits = controller_fault::odometry_timeout | controller_fault::tracking_error;
+  s.fault_bits = controller_fault::odometry_timeout | controller_fault::reverse_tracking;
+  s.status_bits = controller_status_flag::outside_certified_region;
   s.e2e_error_count = 200;
   s.overrun_count = 3;
   s.dropped_log_count = 15;
-  s.max_wakeup_latency_us = 120;
-  s.max_compute_us = 38;
+  s.challenge = 0xBEEF;
   auto d = decode_controller_status(encode(s, 14));
   ASSERT_TRUE(d);
   EXPECT_EQ(d->msg.state, ControllerState::stopping);
   EXPECT_EQ(d->msg.fault_bits, s.fault_bits);
+  EXPECT_EQ(d->msg.status_bits, s.status_bits);  // a status travels as a status
   EXPECT_EQ(d->msg.e2e_error_count, 200U);
   EXPECT_EQ(d->msg.overrun_count, 3U);
   EXPECT_EQ(d->msg.dropped_log_count, 15U);
-  EXPECT_EQ(d->msg.max_wakeup_latency_us, 120U);
-  EXPECT_EQ(d->msg.max_compute_us, 38U);
+  EXPECT_EQ(d->msg.challenge, 0xBEEF);
   EXPECT_EQ(d->alive_counter, 14);
 
   s.e2e_error_count = 100000;
   s.overrun_count = 16;
   s.dropped_log_count = UINT32_MAX;
-  s.max_wakeup_latency_us = 1'000'000;
-  s.max_compute_us = 511;
-  s.fault_bits = 0x4000;  // undefined bit 14
+  s.challenge = 0xFFFF;
+  s.fault_bits = 0x1000;  // bit 12 is no fault (the status flag's place)
+  s.status_bits = 0;
   d = decode_controller_status(encode(s, 0));
   ASSERT_TRUE(d);
   EXPECT_EQ(d->msg.e2e_error_count, 255U);
   EXPECT_EQ(d->msg.overrun_count, 15U);
   EXPECT_EQ(d->msg.dropped_log_count, 15U);
-  EXPECT_EQ(d->msg.max_wakeup_latency_us, 2550U);
-  EXPECT_EQ(d->msg.max_compute_us, 510U);
+  EXPECT_EQ(d->msg.challenge, 0xFFFF);
   EXPECT_EQ(d->msg.fault_bits, controller_fault::other);
+  EXPECT_EQ(d->msg.status_bits, 0U);  // an undefined fault bit never turns into a status
 }
 
 TEST(ControllerStatus, EveryStateAndFaultBitRoundTrips) {
@@ -390,8 +400,10 @@ TEST(DecodeErrors, ReservedBitsInEveryMessage) {
       EXPECT_EQ(r.error().error, DecodeError::reserved_bits_set) << kMessages[i].name << bit;
       ++tested;
     }
-    // WheelOdometry leaves only the high nibble of byte 1; ControllerStatus only bit 30.
-    EXPECT_GE(tested, 1) << kMessages[i].name;
+    // WheelOdometry leaves only the high nibble of byte 1; ControllerStatus uses all 64 bits.
+    if (kMessages[i].kind != MessageKind::controller_status) {
+      EXPECT_GE(tested, 1) << kMessages[i].name;
+    }
   }
 }
 

@@ -233,10 +233,12 @@ TEST(Dbc, FramesDecodedWithTheDbcMatchTheCodec) {
     EXPECT_EQ(v["enable"], 1);
   }
   {
-    const hal::CanFrame f = encode(SupervisorCommand{SupervisorAction::select_trajectory, 42}, 6);
+    const hal::CanFrame f =
+        encode(SupervisorCommand{SupervisorAction::select_trajectory, 42, 0xA5C3}, 6);
     auto v = dbc_values(f);
     EXPECT_EQ(v["action"], 5);
     EXPECT_EQ(v["trajectory_index"], 42);
+    EXPECT_EQ(v["challenge"], 0xA5C3);
   }
   {
     ControllerStatus s;
@@ -245,8 +247,7 @@ TEST(Dbc, FramesDecodedWithTheDbcMatchTheCodec) {
     s.e2e_error_count = 17;
     s.overrun_count = 2;
     s.dropped_log_count = 40;
-    s.max_wakeup_latency_us = 333;
-    s.max_compute_us = 47;
+    s.challenge = 0xF00D;
     const hal::CanFrame f = encode(s, 7);
     const auto d = decode_controller_status(f);
     ASSERT_TRUE(d);
@@ -258,8 +259,8 @@ TEST(Dbc, FramesDecodedWithTheDbcMatchTheCodec) {
     EXPECT_EQ(v["e2e_error_count"], d->msg.e2e_error_count);
     EXPECT_EQ(v["overrun_count"], d->msg.overrun_count);
     EXPECT_EQ(v["dropped_log_count"], d->msg.dropped_log_count);
-    EXPECT_DOUBLE_EQ(v["max_wakeup_latency"], d->msg.max_wakeup_latency_us);
-    EXPECT_DOUBLE_EQ(v["max_compute"], d->msg.max_compute_us);
+    EXPECT_EQ(v["challenge"], 0xF00D);
+    EXPECT_EQ(d->msg.challenge, 0xF00D);
   }
   for (const double e : {-50.0, -1.2345, 0.0, 0.0004, 3.0, 50.0}) {
     const hal::CanFrame f = encode(TelemetryError{e, -e, e / 20.0}, 8);

@@ -274,5 +274,101 @@ TEST_F(E2ECheckerTest, WithTheCodec) {
   EXPECT_EQ(c.counters().wrong_crc, 1U);
 }
 
+// --- StreamHealth: the one owner of a received stream's health ------------------------------
+
+StreamHealthConfig stream_config(std::uint8_t in_row, std::uint8_t window_bad,
+                                 std::uint8_t window_frames) {
+  StreamHealthConfig c;
+  c.e2e.timeout_ns = 30'000'000;
+  c.e2e.bad_to_fault = in_row;
+  c.window_bad_to_fault = window_bad;
+  c.window_frames = window_frames;
+  return c;
+}
+
+constexpr hal::TimeNs kStreamPeriod = 10'000'000;
+
+TEST(StreamHealth, EveryFrameIsJudgedSoAValidFrameLaterInTheBatchHidesNothing) {
+  // One cycle's batch: 4 bad, 1 good, 4 bad, 1 good (never 5 in a row; the batch ends good).
+  StreamHealth h(stream_config(5, 5, 20));
+  AliveCounter sender;
+  hal::TimeNs now = 0;
+  for (int i = 0; i < 10; ++i) (void)h.on_frame(sender.next(), now += kStreamPeriod);
+  ASSERT_FALSE(h.poll(now).tripped);
+  for (int k = 0; k < 2; ++k) {
+    for (int b = 0; b < 4; ++b) (void)h.on_bad_frame(now);
+    EXPECT_TRUE(is_usable(h.on_frame(sender.next(), now)));
+  }
+  EXPECT_EQ(h.checker().consecutive_bad(), 0);  // what the loop used to read, once per cycle
+  const StreamHealthSnapshot snap = h.poll(now);
+  EXPECT_TRUE(snap.tripped);  // 5 of the last 20 were bad, on the 5th bad frame
+  EXPECT_TRUE(snap.fresh);    // the good frames kept the stream fresh
+  EXPECT_FALSE(snap.healthy);
+  EXPECT_FALSE(h.poll(now).tripped);  // reported once
+  EXPECT_EQ(h.trips(), 1U);
+}
+
+TEST(StreamHealth, NInARowTripsOnItsOwn) {
+  StreamHealth h(stream_config(3, 20, 20));
+  AliveCounter sender;
+  hal::TimeNs now = 0;
+  for (int i = 0; i < 10; ++i) (void)h.on_frame(sender.next(), now += kStreamPeriod);
+  (void)h.on_bad_frame(now);
+  (void)h.on_bad_frame(now);
+  EXPECT_FALSE(h.poll(now).tripped);
+  (void)h.on_bad_frame(now);
+  EXPECT_TRUE(h.poll(now).tripped);
+}
+
+TEST(StreamHealth, OldBadFramesInTheWindowDoNotTripAgainOnlyNewOnesDo) {
+  StreamHealth h(stream_config(14, 3, 10));
+  AliveCounter sender;
+  hal::TimeNs now = 0;
+  for (int i = 0; i < 3; ++i) (void)h.on_bad_frame(now);
+  EXPECT_TRUE(h.poll(now).tripped);
+  // Good frames only: the window still holds 3 bad for a while, but nothing trips.
+  for (int i = 0; i < 4; ++i) (void)h.on_frame(sender.next(), now += kStreamPeriod);
+  EXPECT_EQ(h.bad_in_window(), 3);
+  EXPECT_FALSE(h.poll(now).tripped);
+  (void)h.on_bad_frame(now);  // a new bad frame while 3 of the last 10 are bad: trips
+  EXPECT_TRUE(h.poll(now).tripped);
+  // After window_frames good frames the window is clean and healthy again (hysteresis too).
+  for (int i = 0; i < 10; ++i) (void)h.on_frame(sender.next(), now += kStreamPeriod);
+  EXPECT_EQ(h.bad_in_window(), 0);
+  EXPECT_TRUE(h.poll(now).healthy);
+}
+
+TEST(StreamHealth, RepeatedAndOutOfSequenceCountersAreBadFramesToo) {
+  StreamHealth h(stream_config(14, 2, 10));
+  hal::TimeNs now = 0;
+  (void)h.on_frame(3, now += kStreamPeriod);
+  EXPECT_EQ(h.on_frame(3, now += kStreamPeriod), E2EStatus::repeated);
+  EXPECT_FALSE(h.poll(now).tripped);
+  EXPECT_EQ(h.on_frame(10, now += kStreamPeriod), E2EStatus::wrong_sequence);
+  EXPECT_TRUE(h.poll(now).tripped);
+  EXPECT_EQ(h.rejected_frames(), 2U);
+}
+
+TEST(StreamHealth, FreshnessAndAgeComeFromTheLastUsableFrame) {
+  StreamHealth h(stream_config(5, 5, 20));
+  EXPECT_FALSE(h.poll(0).fresh);
+  EXPECT_EQ(h.poll(0).age_ns, INT64_MAX);
+  AliveCounter sender;
+  hal::TimeNs now = 1'000'000'000;
+  for (int i = 0; i < 5; ++i) (void)h.on_frame(sender.next(), now += kStreamPeriod);
+  EXPECT_TRUE(h.poll(now).healthy);        // 5 good: the checker's hysteresis cleared
+  (void)h.on_bad_frame(now + 20'000'000);  // a bad frame does not refresh
+  const StreamHealthSnapshot late = h.poll(now + 31'000'000);
+  EXPECT_FALSE(late.fresh);
+  EXPECT_FALSE(late.healthy);
+  EXPECT_EQ(late.age_ns, 31'000'000);
+}
+
+TEST(StreamHealth, ConfigIsClampedToWhatTheWindowHolds) {
+  const StreamHealth h(stream_config(5, 200, 100));
+  EXPECT_EQ(h.config().window_frames, StreamHealthConfig::kMaxWindowFrames);
+  EXPECT_EQ(h.config().window_bad_to_fault, StreamHealthConfig::kMaxWindowFrames);
+}
+
 }  // namespace
 }  // namespace tclf::protocol

@@ -2,7 +2,6 @@
 // the control loop until SIGINT/SIGTERM, stop under control (zero commands), print loop stats.
 #include <getopt.h>
 #include <sched.h>
-#include <sys/mman.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -14,8 +13,10 @@
 #include <memory>
 #include <string>
 
+#include "tclf/firmware/certificate.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
+#include "tclf/firmware/runner.hpp"
 #include "tclf/firmware/telemetry.hpp"
 #include "tclf/hal/monotonic_clock.hpp"
 #include "tclf/hal/socketcan_bus.hpp"
@@ -74,39 +75,36 @@ void usage(std::FILE* out) {
   std::exit(1);
 }
 
-// Touch the stack we will use so that no page fault happens in the loop.
-void prefault_stack() {
-  constexpr std::size_t kBytes = 512 * 1024;
-  unsigned char stack[kBytes];
-  std::memset(stack, 0, kBytes);
-  asm volatile("" : : "r"(stack) : "memory");  // keep the writes
-}
-
-void go_realtime(const tclf::firmware::LoopConfig& loop) {
-  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-    std::fprintf(stderr,
-                 "tclf-controller: warning: mlockall failed (%s): page faults may delay the loop; "
-                 "grant CAP_IPC_LOCK or LimitMEMLOCK=infinity\n",
-                 std::strerror(errno));
-  }
-  prefault_stack();
-  if (loop.cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(static_cast<std::size_t>(loop.cpu), &set);
-    if (sched_setaffinity(0, sizeof set, &set) != 0) {
-      std::fprintf(stderr, "tclf-controller: warning: cannot pin to CPU %d (%s); running on any\n",
-                   loop.cpu, std::strerror(errno));
+// The firmware's real-time set-up (tclf/firmware/runner.hpp): mlockall + stack prefault, timer
+// slack 1 ns, [loop] cpu, a PM QoS request of 0 µs on /dev/cpu_dma_latency (what cyclictest does
+// by default: idle CPUs poll instead of halting, so the timer wakes the loop sooner) and
+// SCHED_FIFO [loop] rt_priority. A refused step is a warning naming what to grant; the loop still
+// runs. The returned object holds the PM QoS request: keep it alive while the loop runs.
+tclf::firmware::RealTimeSetup go_realtime(const tclf::firmware::LoopConfig& loop) {
+  tclf::firmware::RealTimeRequest request;
+  request.rt_priority = loop.rt_priority;
+  request.cpu = loop.cpu;
+  tclf::firmware::RealTimeSetup setup = tclf::firmware::RealTimeSetup::apply(request);
+  using Step = tclf::firmware::RealTimeSetup::Step;
+  for (int i = 0; i < Step::kSteps; ++i) {
+    const auto step = static_cast<Step>(i);
+    const auto& result = setup.result(step);
+    if (result.requested && !result.ok) {
+      std::fprintf(stderr, "tclf-controller: warning: %s: %s\n",
+                   tclf::firmware::RealTimeSetup::name(step), result.detail.c_str());
     }
   }
-  sched_param param{};
-  param.sched_priority = loop.rt_priority;
-  if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
-    std::fprintf(stderr,
-                 "tclf-controller: warning: SCHED_FIFO priority %d not permitted (%s); running "
-                 "with normal scheduling (grant CAP_SYS_NICE or an rtprio limit)\n",
-                 loop.rt_priority, std::strerror(errno));
-  }
+  return setup;
+}
+
+// Threads started from here on inherit this thread's CPU mask: with the loop pinned to [loop]
+// cpu, keep the telemetry logger's wake-ups off that CPU (unless it is the only one).
+void keep_helpers_off_cpu(int cpu) {
+  if (cpu < 0) return;
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return;
+  CPU_CLR(static_cast<std::size_t>(cpu), &set);
+  if (CPU_COUNT(&set) > 0) (void)sched_setaffinity(0, sizeof set, &set);
 }
 
 }  // namespace
@@ -169,8 +167,22 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // The certificate of W must be for this config (issue: a stale alpha_max reported "inside W"
+  // for a trajectory the chair did not follow). Checked before anything opens or moves.
+  if (auto certified = tclf::firmware::check_region_certificate(*config, config_path); !certified) {
+    std::fprintf(stderr, "tclf-controller: refusing to start: %s\n", certified.error().text.data());
+    return 2;
+  }
+  if (config->safety.region == tclf::firmware::RegionMode::uncertified) {
+    std::fputs(
+        "tclf-controller: [safety] region = \"uncertified\": W is unknown; only "
+        "safety.max_error_norm is reported\n",
+        stderr);
+  }
 
-  // The logger thread starts before the loop goes real-time, so it keeps normal scheduling.
+  // The logger thread starts before the loop goes real-time, so it keeps normal scheduling, and
+  // off the loop's CPU.
+  keep_helpers_off_cpu(config->loop.cpu);
   auto sink = std::make_unique<tclf::firmware::TelemetrySink>();
   tclf::firmware::CsvTelemetryLogger logger;
   if (log_dir != nullptr) {
@@ -211,7 +223,7 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
 
-  go_realtime(config->loop);
+  const tclf::firmware::RealTimeSetup realtime = go_realtime(config->loop);
   std::fprintf(stderr, "tclf-controller: running on %s, period %d ms (%s / %s / %s)\n",
                config->can.interface_name(), config->loop.period_ms,
                tclf::firmware::to_string(config->trajectory.type),

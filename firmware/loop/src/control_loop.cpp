@@ -1,5 +1,7 @@
 #include "tclf/firmware/control_loop.hpp"
 
+#include <sys/random.h>
+
 #include <algorithm>
 #include <cinttypes>
 #include <cmath>
@@ -8,12 +10,14 @@
 #include <variant>
 
 #include "tclf/core/constraints/constraint.hpp"
+#include "tclf/core/controllers/lag_predictor.hpp"
 #include "tclf/core/controllers/norm_constrained.hpp"
 #include "tclf/core/controllers/proposed.hpp"
 #include "tclf/core/controllers/scaled_sontag.hpp"
 #include "tclf/core/robots/unicycle.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/odometry.hpp"
+#include "tclf/firmware/runner.hpp"
 #include "tclf/protocol/protocol.hpp"
 
 namespace tclf::firmware {
@@ -26,9 +30,6 @@ constexpr int kMaxFramesPerCycle = 64;  // bounded drain: a babbling node cannot
 // At rest: what the odometry may still show when the wheels stand (tick quantisation).
 constexpr double kRestSpeedMps = 0.02;
 constexpr double kRestYawRateRadps = 0.05;
-
-static_assert(static_cast<int>(ControllerState::fault) ==
-              static_cast<int>(protocol::ControllerState::fault));
 
 using Tclf = UnicycleTclf;
 template <class C>
@@ -49,8 +50,8 @@ std::expected<ControllerVariant, Error> make_controller(const FirmwareConfig& co
   tclf_params.q_pos = config.controller.q_pos;
   tclf_params.q_head = config.controller.q_head;
   const Tclf tclf(tclf_params);
-  ProposedParams params;
-  params.c_gain = config.controller.c_gain;
+  // c_gain and the solver's iteration budget ([controller] solver_max_iterations).
+  const ProposedParams params = proposed_params_of(config.controller);
   switch (config.controller.type) {
     case ControllerType::proposed:
       return std::visit(
@@ -77,26 +78,54 @@ std::expected<ControllerVariant, Error> make_controller(const FirmwareConfig& co
 
 double wrap_angle(double angle_rad) { return std::remainder(angle_rad, 2.0 * kPi); }
 
-std::uint16_t to_bus_faults(std::uint32_t reasons, std::uint32_t status) {
+std::uint16_t to_bus_faults(std::uint32_t reasons) {
+  namespace cf = protocol::controller_fault;
   std::uint16_t bits = 0;
   if ((reasons & (fault_bit::odometry_timeout | fault_bit::odometry_lost)) != 0)
-    bits |= protocol::controller_fault::odometry_timeout;
-  if ((reasons & fault_bit::odometry_e2e) != 0) bits |= protocol::controller_fault::odometry_e2e;
-  if ((reasons & fault_bit::odometry_implausible) != 0)
-    bits |= protocol::controller_fault::odometry_implausible;
-  if ((reasons & fault_bit::drive_status_timeout) != 0)
-    bits |= protocol::controller_fault::drive_status_timeout;
-  if ((reasons & fault_bit::drive_fault) != 0) bits |= protocol::controller_fault::drive_fault;
-  if ((reasons & fault_bit::estop) != 0) bits |= protocol::controller_fault::estop;
-  if ((reasons & fault_bit::non_finite) != 0) bits |= protocol::controller_fault::nonfinite;
-  if ((reasons & fault_bit::command_check) != 0)
-    bits |= protocol::controller_fault::constraint_check;
-  if ((reasons & fault_bit::overruns) != 0) bits |= protocol::controller_fault::loop_overrun;
-  if ((reasons & fault_bit::bus_off) != 0) bits |= protocol::controller_fault::can_bus;
-  if ((reasons & fault_bit::reverse_tracking) != 0 ||
-      (status & status_bit::outside_certified_region) != 0)
-    bits |= protocol::controller_fault::tracking_error;
+    bits |= cf::odometry_timeout;
+  if ((reasons & fault_bit::odometry_e2e) != 0) bits |= cf::odometry_e2e;
+  if ((reasons & fault_bit::odometry_implausible) != 0) bits |= cf::odometry_implausible;
+  if ((reasons & fault_bit::drive_status_timeout) != 0) bits |= cf::drive_status_timeout;
+  if ((reasons & fault_bit::drive_status_e2e) != 0) bits |= cf::drive_status_e2e;
+  if ((reasons & fault_bit::drive_fault) != 0) bits |= cf::drive_fault;
+  if ((reasons & fault_bit::supervisor_e2e) != 0) bits |= cf::supervisor_e2e;
+  if ((reasons & fault_bit::trajectory) != 0) bits |= cf::trajectory;
+  if ((reasons & fault_bit::estop) != 0) bits |= cf::estop;
+  if ((reasons & fault_bit::non_finite) != 0) bits |= cf::nonfinite;
+  if ((reasons & fault_bit::command_check) != 0) bits |= cf::constraint_check;
+  if ((reasons & fault_bit::overruns) != 0) bits |= cf::loop_overrun;
+  if ((reasons & fault_bit::bus_off) != 0) bits |= cf::can_bus;
+  if ((reasons & fault_bit::reverse_tracking) != 0) bits |= cf::reverse_tracking;
   return bits;
+}
+
+// Statuses are published as statuses: leaving W never shows up as a fault.
+std::uint8_t to_bus_status(std::uint32_t status) {
+  std::uint8_t bits = 0;
+  if ((status & status_bit::outside_certified_region) != 0)
+    bits |= protocol::controller_status_flag::outside_certified_region;
+  return bits;
+}
+
+// The received stream's health rules from [timeouts] and [safety].
+protocol::StreamHealthConfig stream_config(const FirmwareConfig& config, hal::TimeNs timeout_ns) {
+  protocol::StreamHealthConfig stream;
+  stream.e2e.timeout_ns = timeout_ns;
+  stream.e2e.bad_to_fault = static_cast<std::uint8_t>(config.safety.e2e_max_bad_in_row);
+  stream.window_frames = static_cast<std::uint8_t>(config.safety.e2e_window_frames);
+  stream.window_bad_to_fault = static_cast<std::uint8_t>(config.safety.e2e_window_bad);
+  return stream;
+}
+
+// Where this run's challenge sequence starts (FreshnessChallenge): the kernel's random pool,
+// mixed with the start-up time in case the pool is not ready this early in boot.
+std::uint16_t start_up_challenge_seed(hal::TimeNs now_ns) {
+  std::uint16_t random = 0;
+  if (getrandom(&random, sizeof random, GRND_NONBLOCK) != static_cast<ssize_t>(sizeof random)) {
+    random = 0;
+  }
+  const auto t = static_cast<std::uint64_t>(now_ns);
+  return static_cast<std::uint16_t>(random ^ t ^ (t >> 16U) ^ (t >> 32U) ^ (t >> 48U));
 }
 
 std::uint32_t saturate_u32(std::uint64_t value) {
@@ -111,7 +140,8 @@ struct ControlLoop::Impl {
   Impl(const FirmwareConfig& cfg, hal::CanBus& can, hal::Clock& clk, TelemetrySink* telemetry,
        TrajectoryVariant traj, ConstraintVariant u_set, ControllerVariant ctrl,
        const OdometryParams& odom_params, const StateMachineConfig& sm_config,
-       const protocol::E2EConfig& odom_e2e_config, const protocol::E2EConfig& drive_e2e_config)
+       const protocol::StreamHealthConfig& odom_stream, const protocol::StreamHealthConfig& drive_stream,
+       const protocol::StreamHealthConfig& supervisor_stream)
       : config(cfg),
         bus(&can),
         clock(&clk),
@@ -121,8 +151,10 @@ struct ControlLoop::Impl {
         controller(ctrl),
         odometry(odom_params),
         sm(sm_config),
-        odom_e2e(odom_e2e_config),
-        drive_e2e(drive_e2e_config),
+        odom_health(odom_stream),
+        drive_health(drive_stream),
+        supervisor_health(supervisor_stream),
+        odometry_fault_ns(static_cast<std::int64_t>(cfg.timeouts.odometry_fault_ms) * kNsPerMs),
         period_ns(static_cast<std::int64_t>(cfg.loop.period_ms) * kNsPerMs),
         status_period_ns(static_cast<std::int64_t>(cfg.loop.status_period_ms) * kNsPerMs) {
     const auto& p = cfg.trajectory.initial_pose;
@@ -138,9 +170,11 @@ struct ControlLoop::Impl {
   ControllerVariant controller;
   DiffDriveOdometry odometry;
   StateMachine sm;
-  protocol::E2EChecker odom_e2e;
-  protocol::E2EChecker drive_e2e;
-  protocol::E2EChecker supervisor_e2e{};
+  // The one owner of each received stream's health: E2E, freshness, bad-frame rules.
+  protocol::StreamHealth odom_health;
+  protocol::StreamHealth drive_health;
+  protocol::StreamHealth supervisor_health;
+  std::int64_t odometry_fault_ns;  // no valid odometry this long: FAULT
   protocol::AliveCounter command_counter{};
   protocol::AliveCounter status_counter{};
   protocol::AliveCounter error_counter{};
@@ -152,11 +186,7 @@ struct ControlLoop::Impl {
   std::uint64_t telemetry_divider = 1;
 
   // Freshness of the inputs.
-  bool odometry_ever_valid = false;
-  hal::TimeNs last_valid_odometry_ns = 0;
   hal::TimeNs last_odometry_rx_ns = 0;
-  bool drive_ever_valid = false;
-  hal::TimeNs last_drive_status_ns = 0;
   protocol::DriveStatus drive{};
 
   // Requests gathered while draining this cycle.
@@ -164,15 +194,20 @@ struct ControlLoop::Impl {
   bool disable_request = false;
   bool estop_request = false;
   bool fault_reset_request = false;
+  std::uint16_t enable_challenge = 0;  // carried by the enable / fault_reset frame
+  std::uint16_t fault_reset_challenge = 0;
+  bool challenge_used = false;
+  std::uint16_t published_challenge = 0;  // in the last ControllerStatus sent
   bool odometry_implausible = false;
   bool bus_error = false;
   bool internal_stop = false;
-  bool trajectory_selected = true;  // one trajectory is configured: index 0
+  bool trajectory_invalid = false;  // a select named a trajectory that is not configured
 
   // Tracking.
   hal::TimeNs t0_ns = 0;
   Vec<2> u_prev = Vec<2>::Zero();  // last command sent, as the drive decodes it (inside U)
   double accel_prev_mps2 = 0.0;    // for the optional jerk limit
+  MotorLagPredictor lag_predictor{config.controller.motor_lag_s};  // [controller] motor_lag_s
   std::uint32_t overruns_in_row = 0;
   std::uint32_t status = 0;
   double last_mu = 0.0;
@@ -208,7 +243,7 @@ void ControlLoop::Impl::handle_odometry(const protocol::WheelOdometry& msg, std:
                                         hal::TimeNs rx_ns, hal::TimeNs now_ns) {
   // The checker counts bad frames in a row (N-in-a-row rule), also a counter stuck across its
   // timeout.
-  const protocol::E2EStatus e2e = odom_e2e.check(counter, now_ns);
+  const protocol::E2EStatus e2e = odom_health.on_frame(counter, now_ns);
   switch (e2e) {
     case protocol::E2EStatus::repeated:
       ++stats.e2e_repeated;
@@ -232,19 +267,24 @@ void ControlLoop::Impl::handle_odometry(const protocol::WheelOdometry& msg, std:
     odometry_implausible = true;
     return;
   }
-  if (update == OdometryUpdate::ok || update == OdometryUpdate::first_sample) {
-    odometry_ever_valid = true;
-    last_valid_odometry_ns = now_ns;
-  }
 }
 
 void ControlLoop::Impl::handle_supervisor(const protocol::SupervisorCommand& msg,
                                           std::uint8_t counter, hal::TimeNs now_ns) {
-  const protocol::E2EStatus e2e = supervisor_e2e.check(counter, now_ns);
+  const protocol::E2EStatus e2e = supervisor_health.on_frame(counter, now_ns);
   // An e-stop that passed the CRC is obeyed whatever its counter says: stopping is always safe.
   if (msg.action == protocol::SupervisorAction::estop) {
     estop_request = true;
     return;
+  }
+  // Any enable / fault_reset that passed the CRC uses up the challenge, even if dropped below.
+  const bool current = msg.challenge == sm.challenge();
+  if (msg.action == protocol::SupervisorAction::enable) {
+    if (!enable_request || current) enable_challenge = msg.challenge;
+    challenge_used = true;
+  } else if (msg.action == protocol::SupervisorAction::fault_reset) {
+    if (!fault_reset_request || current) fault_reset_challenge = msg.challenge;
+    challenge_used = true;
   }
   if (!protocol::is_usable(e2e) && e2e != protocol::E2EStatus::timeout) {
     if (e2e == protocol::E2EStatus::repeated) ++stats.e2e_repeated;
@@ -253,7 +293,7 @@ void ControlLoop::Impl::handle_supervisor(const protocol::SupervisorCommand& msg
   }
   switch (msg.action) {
     case protocol::SupervisorAction::enable:
-      enable_request = trajectory_selected;
+      enable_request = true;
       break;
     case protocol::SupervisorAction::disable:
       disable_request = true;
@@ -262,7 +302,9 @@ void ControlLoop::Impl::handle_supervisor(const protocol::SupervisorCommand& msg
       fault_reset_request = true;
       break;
     case protocol::SupervisorAction::select_trajectory:
-      trajectory_selected = msg.trajectory_index == 0;
+      // One trajectory is configured: index 0. Any other is a latched `trajectory` fault; the
+      // valid selection stays.
+      if (msg.trajectory_index != 0) trajectory_invalid = true;
       break;
     case protocol::SupervisorAction::estop:
       break;
@@ -291,11 +333,11 @@ void ControlLoop::Impl::drain(hal::TimeNs now_ns) {
       if (err.error == protocol::DecodeError::wrong_crc) ++stats.e2e_wrong_crc;
       // Discarded; counted against the sender's E2E state.
       if (err.kind == protocol::MessageKind::wheel_odometry) {
-        (void)odom_e2e.report_bad_frame(now_ns);
+        (void)odom_health.on_bad_frame(now_ns);
       } else if (err.kind == protocol::MessageKind::drive_status) {
-        (void)drive_e2e.report_bad_frame(now_ns);
+        (void)drive_health.on_bad_frame(now_ns);
       } else if (err.kind == protocol::MessageKind::supervisor_command) {
-        (void)supervisor_e2e.report_bad_frame(now_ns);
+        (void)supervisor_health.on_bad_frame(now_ns);
       }
       continue;
     }
@@ -303,11 +345,9 @@ void ControlLoop::Impl::drain(hal::TimeNs now_ns) {
     if (const auto* odom = std::get_if<protocol::WheelOdometry>(&any.msg)) {
       handle_odometry(*odom, any.alive_counter, rx_ns, now_ns);
     } else if (const auto* drive_status = std::get_if<protocol::DriveStatus>(&any.msg)) {
-      const protocol::E2EStatus e2e = drive_e2e.check(any.alive_counter, now_ns);
+      const protocol::E2EStatus e2e = drive_health.on_frame(any.alive_counter, now_ns);
       if (protocol::is_usable(e2e)) {
         drive = *drive_status;
-        drive_ever_valid = true;
-        last_drive_status_ns = now_ns;
       } else if (e2e == protocol::E2EStatus::repeated) {
         ++stats.e2e_repeated;
       } else if (e2e == protocol::E2EStatus::wrong_sequence) {
@@ -355,11 +395,17 @@ Vec<2> ControlLoop::Impl::rate_limited(const Vec<3>& x, const Vec<2>& target) {
 CycleReport ControlLoop::Impl::cycle() {
   const hal::TimeNs now_ns = clock->now_ns();
   enable_request = disable_request = estop_request = fault_reset_request = false;
+  challenge_used = false;
   odometry_implausible = false;
+  trajectory_invalid = false;
   bus_error = false;
 
   bus->service(now_ns);
   drain(now_ns);
+  // Every frame was judged as it arrived; this reads the result once for the cycle.
+  const protocol::StreamHealthSnapshot odom_now = odom_health.poll(now_ns);
+  const protocol::StreamHealthSnapshot drive_now = drive_health.poll(now_ns);
+  const protocol::StreamHealthSnapshot supervisor_now = supervisor_health.poll(now_ns);
 
   const hal::BusState bus_state = bus->stats().bus_state;
   const bool bus_ok =
@@ -386,12 +432,19 @@ CycleReport ControlLoop::Impl::cycle() {
   in.disable_request = disable_request || internal_stop;
   in.estop_request = estop_request;
   in.fault_reset_request = fault_reset_request;
-  in.odometry_ever_valid = odometry_ever_valid;
-  in.last_valid_odometry_ns = last_valid_odometry_ns;
-  in.odometry_e2e_bad = odom_e2e.consecutive_bad() >= odom_e2e.config().bad_to_fault;
+  in.enable_challenge = enable_challenge;
+  in.fault_reset_challenge = fault_reset_challenge;
+  in.challenge_used = challenge_used;
+  in.supervisor_e2e_tripped = supervisor_now.tripped;
+  in.trajectory_invalid = trajectory_invalid;
+  in.odometry_fresh = odom_now.fresh;
+  in.odometry_lost = odom_now.age_ns > odometry_fault_ns;
+  in.odometry_healthy = odom_now.healthy;
+  in.odometry_e2e_tripped = odom_now.tripped;
   in.odometry_implausible = odometry_implausible;
-  in.drive_status_ever_valid = drive_ever_valid;
-  in.last_drive_status_ns = last_drive_status_ns;
+  in.drive_status_fresh = drive_now.fresh;
+  in.drive_status_healthy = drive_now.healthy;
+  in.drive_status_e2e_tripped = drive_now.tripped;
   in.drive_fault = drive.state == protocol::DriveState::fault || drive.fault_bits != 0;
   in.drive_neutral = !drive.moving && is_zero(u_prev);
   in.bus_ok = bus_ok;
@@ -400,12 +453,9 @@ CycleReport ControlLoop::Impl::cycle() {
                            static_cast<double>(now_ns - t0_ns) * 1e-9 >= duration_s;
   in.overruns_in_row = overruns_in_row;
   in.reverse_heading = std::abs(e3) > config.safety.reverse_heading_rad;
-  const bool drive_fresh =
-      drive_ever_valid && now_ns - last_drive_status_ns <=
-                              static_cast<std::int64_t>(config.timeouts.drive_status_ms) * kNsPerMs;
   in.stopped = is_zero(u_prev) && std::abs(odometry.linear_mps()) < kRestSpeedMps &&
                std::abs(odometry.angular_radps()) < kRestYawRateRadps &&
-               !(drive_fresh && drive.moving);
+               !(drive_now.fresh && drive.moving);
 
   const StateMachineOutput out = sm.step(in);
   if (enable_request && before == ControllerState::idle && !out.entered_tracking) {
@@ -417,6 +467,7 @@ CycleReport ControlLoop::Impl::cycle() {
     odometry.reset({p[0], p[1], p[2]});
     t0_ns = now_ns;
     accel_prev_mps2 = 0.0;
+    lag_predictor.reset();
     internal_stop = false;
   }
 
@@ -428,6 +479,13 @@ CycleReport ControlLoop::Impl::cycle() {
         [&](const auto& c) -> ControlOutput<2> {
           if constexpr (std::is_same_v<std::decay_t<decltype(c)>, std::monostate>) {
             return {};
+          } else if (lag_predictor.enabled()) {
+            // Drive lag (lag_predictor.hpp): the law at the state and reference one lag ahead.
+            const double t_ahead = std::min(t_s + lag_predictor.lag_s(), duration_s);
+            const Reference<3, 2> ref_ahead = reference_at(trajectory, t_ahead);
+            Vec<3> x_ahead = lag_predictor.predict(x, u_prev);
+            x_ahead(2) = ref_ahead.x_d(2) + wrap_angle(x_ahead(2) - ref_ahead.x_d(2));
+            return c.compute(t_ahead, x_ahead, ref_ahead);
           } else {
             return c.compute(t_s, x, ref);
           }
@@ -515,6 +573,7 @@ CycleReport ControlLoop::Impl::cycle() {
   const double dt_s = static_cast<double>(period_ns) * 1e-9;
   accel_prev_mps2 = (u_sent(0) - u_prev(0)) / dt_s;
   u_prev = u_sent;
+  lag_predictor.advance(u_sent, dt_s);
 
   // Telemetry frames (10 ms nominal) and the heartbeat.
   if (stats.cycles % telemetry_divider == 0) {
@@ -522,19 +581,21 @@ CycleReport ControlLoop::Impl::cycle() {
     send(protocol::encode(protocol::TelemetryLyapunov{last_mu, lyapunov_v, g_sent},
                           lyapunov_counter.next()));
   }
-  if (now_ns >= next_status_ns) {
+  // Also at once when the challenge changed, so a supervisor never waits a period for it.
+  if (now_ns >= next_status_ns || sm.challenge() != published_challenge) {
     protocol::ControllerStatus status_msg;
-    status_msg.state = static_cast<protocol::ControllerState>(sm.state());
-    status_msg.fault_bits = to_bus_faults(sm.reasons(), status);
-    status_msg.e2e_error_count = saturate_u32(stats.e2e_wrong_crc + stats.e2e_repeated +
-                                              stats.e2e_wrong_sequence + stats.decode_errors);
+    status_msg.state = sm.state();
+    status_msg.fault_bits = to_bus_faults(sm.reasons());
+    status_msg.status_bits = to_bus_status(status);
+    // decode_errors already holds the wrong-CRC frames: each rejected frame counts once.
+    status_msg.e2e_error_count =
+        saturate_u32(stats.decode_errors + stats.e2e_repeated + stats.e2e_wrong_sequence);
     status_msg.overrun_count = saturate_u32(stats.overruns);
     status_msg.dropped_log_count = saturate_u32(stats.telemetry_dropped);
-    status_msg.max_wakeup_latency_us =
-        saturate_u32(static_cast<std::uint64_t>(stats.wake_latency.max_ns() / 1000));
-    status_msg.max_compute_us =
-        saturate_u32(static_cast<std::uint64_t>(stats.compute.max_ns() / 1000));
-    send(protocol::encode(status_msg, status_counter.next()));
+    status_msg.challenge = sm.challenge();
+    if (send(protocol::encode(status_msg, status_counter.next()))) {
+      published_challenge = status_msg.challenge;  // else: again next cycle
+    }
     next_status_ns = now_ns + status_period_ns;
   }
   if (bus_error) {
@@ -621,22 +682,21 @@ std::expected<ControlLoop, tclf::Error> ControlLoop::create(const FirmwareConfig
       1e-3;
 
   StateMachineConfig sm;
-  sm.odometry_timeout_ns = static_cast<std::int64_t>(config.timeouts.odometry_ms) * kNsPerMs;
-  sm.odometry_fault_ns = static_cast<std::int64_t>(config.timeouts.odometry_fault_ms) * kNsPerMs;
-  sm.drive_status_timeout_ns =
-      static_cast<std::int64_t>(config.timeouts.drive_status_ms) * kNsPerMs;
   sm.reverse_hold_ns = static_cast<std::int64_t>(config.safety.reverse_hold_ms) * kNsPerMs;
   sm.overruns_to_fault = static_cast<std::uint32_t>(config.safety.overruns_to_fault);
+  sm.challenge_seed = start_up_challenge_seed(clock.now_ns());
 
-  protocol::E2EConfig odom_e2e;
-  odom_e2e.timeout_ns = sm.odometry_timeout_ns;
-  odom_e2e.bad_to_fault = static_cast<std::uint8_t>(config.safety.e2e_max_bad_in_row);
-  protocol::E2EConfig drive_e2e;
-  drive_e2e.timeout_ns = sm.drive_status_timeout_ns;
-  drive_e2e.bad_to_fault = static_cast<std::uint8_t>(config.safety.e2e_max_bad_in_row);
+  const protocol::StreamHealthConfig odom_stream =
+      stream_config(config, static_cast<std::int64_t>(config.timeouts.odometry_ms) * kNsPerMs);
+  const protocol::StreamHealthConfig drive_stream =
+      stream_config(config, static_cast<std::int64_t>(config.timeouts.drive_status_ms) * kNsPerMs);
+  // Event-driven: the checker's default timeout only decides when it resynchronises.
+  const protocol::StreamHealthConfig supervisor_stream =
+      stream_config(config, protocol::E2EConfig{}.timeout_ns);
 
   auto impl = std::make_unique<Impl>(config, bus, clock, sink, *trajectory, *constraint,
-                                     *controller, odom, sm, odom_e2e, drive_e2e);
+                                     *controller, odom, sm, odom_stream, drive_stream,
+                                     supervisor_stream);
   impl->telemetry_divider =
       static_cast<std::uint64_t>(std::max(1, 10 / std::max(1, config.loop.period_ms)));
   impl->next_status_ns = clock.now_ns();
@@ -647,31 +707,33 @@ CycleReport ControlLoop::cycle() { return impl_->cycle(); }
 
 void ControlLoop::request_stop() { impl_->internal_stop = true; }
 
-void ControlLoop::run(const std::atomic<bool>& stop_requested) {
+void ControlLoop::run(const std::atomic<bool>& stop_requested, CycleObserver* observer) {
   Impl& s = *impl_;
-  hal::TimeNs deadline_ns = s.clock->now_ns() + s.period_ns;
-  auto one_period = [&] {
-    s.clock->sleep_until_ns(deadline_ns);
-    const hal::TimeNs woke_ns = s.clock->now_ns();
-    s.last_wake_latency_ns = woke_ns - deadline_ns;
-    s.stats.wake_latency.add(s.last_wake_latency_ns);
-    (void)s.cycle();
-    const hal::TimeNs end_ns = s.clock->now_ns();
-    deadline_ns += s.period_ns;
-    if (end_ns > deadline_ns) {
-      // Overran into the next period: count it, and drop the deadlines already missed instead
-      // of running a burst of late cycles.
-      ++s.stats.overruns;
-      ++s.overruns_in_row;
-      while (deadline_ns <= end_ns) {
-        deadline_ns += s.period_ns;
-        ++s.stats.skipped_periods;
-      }
-    } else {
-      s.overruns_in_row = 0;
+  // The loop's own accounting runs first, then the caller's observer sees the same cycle.
+  struct Accounting final : CycleObserver {
+    Accounting(Impl& impl, CycleObserver* then) : loop(impl), next(then) {}
+    void on_cycle(const CycleTiming& timing) override {
+      if (timing.overran) ++loop.stats.overruns;
+      loop.stats.skipped_periods += timing.skipped_periods;
+      loop.overruns_in_row = timing.overruns_in_row;  // read by the state machine next cycle
+      loop.stats.overruns_in_row = loop.overruns_in_row;
+      if (next != nullptr) next->on_cycle(timing);
     }
-    s.stats.overruns_in_row = s.overruns_in_row;
+    Impl& loop;
+    CycleObserver* next;
   };
+  Accounting accounting(s, observer);
+  PeriodicRunner runner(*s.clock, s.period_ns);
+  auto one_period = [&] {
+    (void)runner.run_cycle(
+        [&s](const CycleTiming& timing) {
+          s.last_wake_latency_ns = timing.wake_latency_ns();
+          s.stats.wake_latency.add(s.last_wake_latency_ns);
+          (void)s.cycle();
+        },
+        &accounting);
+  };
+  runner.start();
   while (!stop_requested.load(std::memory_order_acquire)) {
     one_period();
   }

@@ -29,12 +29,14 @@ hal::CanFrame frame_of(MessageKind kind, int i, std::uint8_t counter) {
       return encode(DriveCommand{x, -x, i % 5 != 0}, counter);
     case MessageKind::supervisor_command:
       return encode(SupervisorCommand{SupervisorAction{static_cast<std::uint8_t>(1 + i % 5)},
-                                      static_cast<std::uint8_t>(i)},
+                                      static_cast<std::uint8_t>(i),
+                                      static_cast<std::uint16_t>(i * 2654435761U)},
                     counter);
     case MessageKind::controller_status:
       return encode(ControllerStatus{ControllerState{static_cast<std::uint8_t>(i % 4)},
                                      static_cast<std::uint16_t>(1U << (i % 13)),
-                                     static_cast<std::uint32_t>(i), 1, 2, 120, 30},
+                                     static_cast<std::uint32_t>(i), 1, 2,
+                                     static_cast<std::uint16_t>(i * 40503U)},
                     counter);
     case MessageKind::telemetry_error:
       return encode(TelemetryError{x, x / 2, x / 10}, counter);

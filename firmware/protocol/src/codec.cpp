@@ -326,6 +326,9 @@ double quantized_wheel_speed_radps(double speed_radps) {
 
 // --- SupervisorCommand ------------------------------------------------------------------------
 
+static_assert(detail::kSupervisorCommandSignals.size() == kFirstSignal + 3);
+static_assert(detail::kSupervisorCommandSignals[kFirstSignal + 2].length == 16);
+
 hal::CanFrame encode(const SupervisorCommand& msg, std::uint8_t alive_counter) {
   Packer p(MessageKind::supervisor_command);
   const auto action = static_cast<std::uint8_t>(msg.action);
@@ -334,6 +337,7 @@ hal::CanFrame encode(const SupervisorCommand& msg, std::uint8_t alive_counter) {
                                   ? static_cast<std::int64_t>(SupervisorAction::estop)
                                   : std::int64_t{action});
   p.put_raw(kFirstSignal + 1, msg.trajectory_index);
+  p.put_raw(kFirstSignal + 2, msg.challenge);
   return p.finish(alive_counter);
 }
 
@@ -351,6 +355,7 @@ std::expected<Decoded<SupervisorCommand>, DecodeError> decode_supervisor_command
   SupervisorCommand msg;
   msg.action = static_cast<SupervisorAction>(u.raw(kFirstSignal + 0));
   msg.trajectory_index = static_cast<std::uint8_t>(u.raw(kFirstSignal + 1));
+  msg.challenge = static_cast<std::uint16_t>(u.raw(kFirstSignal + 2));
   return Decoded<SupervisorCommand>{msg, checked->alive_counter};
 }
 
@@ -358,14 +363,13 @@ std::expected<Decoded<SupervisorCommand>, DecodeError> decode_supervisor_command
 
 namespace {
 constexpr std::size_t kCsState = kFirstSignal;
-constexpr std::size_t kCsE2e = 18;  // indices after the 15 fault-bit signals
-constexpr std::size_t kCsOverrun = 19;
-constexpr std::size_t kCsDropped = 20;
-constexpr std::size_t kCsLatency = 21;
-constexpr std::size_t kCsCompute = 22;
-static_assert(detail::kControllerStatusSignals.size() == kCsCompute + 1);
+constexpr std::size_t kCsE2e = 19;  // indices after the 16 fault- and status-bit signals
+constexpr std::size_t kCsOverrun = 20;
+constexpr std::size_t kCsDropped = 21;
+constexpr std::size_t kCsChallenge = 22;
+static_assert(detail::kControllerStatusSignals.size() == kCsChallenge + 1);
 static_assert(detail::kControllerStatusSignals[kCsE2e].start_bit == 32);
-static_assert(detail::kControllerStatusSignals[kCsCompute].start_bit == 56);
+static_assert(detail::kControllerStatusSignals[kCsChallenge].start_bit == 48);
 }  // namespace
 
 hal::CanFrame encode(const ControllerStatus& msg, std::uint8_t alive_counter) {
@@ -374,14 +378,17 @@ hal::CanFrame encode(const ControllerStatus& msg, std::uint8_t alive_counter) {
   p.put_raw(kCsState, state > kControllerStateMax
                           ? static_cast<std::int64_t>(ControllerState::fault)
                           : std::int64_t{state});
-  p.put_fault_bits(
-      kCsState + 1, kCsE2e,
-      fold_undefined(msg.fault_bits, controller_fault::kDefinedMask, controller_fault::other));
+  const auto status_flags = static_cast<std::uint16_t>(
+      (msg.status_bits & controller_status_flag::kDefinedMask) << controller_status_flag::kFlagShift);
+  p.put_fault_bits(kCsState + 1, kCsE2e,
+                   static_cast<std::uint16_t>(fold_undefined(msg.fault_bits,
+                                                             controller_fault::kDefinedMask,
+                                                             controller_fault::other) |
+                                              status_flags));
   p.put_unsigned_saturating(kCsE2e, msg.e2e_error_count);
   p.put_unsigned_saturating(kCsOverrun, msg.overrun_count);
   p.put_unsigned_saturating(kCsDropped, msg.dropped_log_count);
-  p.put_physical(kCsLatency, static_cast<double>(msg.max_wakeup_latency_us));
-  p.put_physical(kCsCompute, static_cast<double>(msg.max_compute_us));
+  p.put_raw(kCsChallenge, msg.challenge);
   return p.finish(alive_counter);
 }
 
@@ -398,14 +405,14 @@ std::expected<Decoded<ControllerStatus>, DecodeError> decode_controller_status(
   }
   ControllerStatus msg;
   msg.state = static_cast<ControllerState>(u.raw(kCsState));
-  msg.fault_bits = static_cast<std::uint16_t>(checked->bits >> kFaultBitsStart);
+  const auto flags = static_cast<std::uint16_t>(checked->bits >> kFaultBitsStart);
+  msg.fault_bits = static_cast<std::uint16_t>(flags & controller_fault::kDefinedMask);
+  msg.status_bits = static_cast<std::uint8_t>((flags >> controller_status_flag::kFlagShift) &
+                                              controller_status_flag::kDefinedMask);
   msg.e2e_error_count = static_cast<std::uint32_t>(u.raw(kCsE2e));
   msg.overrun_count = static_cast<std::uint32_t>(u.raw(kCsOverrun));
   msg.dropped_log_count = static_cast<std::uint32_t>(u.raw(kCsDropped));
-  msg.max_wakeup_latency_us =
-      static_cast<std::uint32_t>(u.raw(kCsLatency) * std::llround(info.signals[kCsLatency].scale));
-  msg.max_compute_us =
-      static_cast<std::uint32_t>(u.raw(kCsCompute) * std::llround(info.signals[kCsCompute].scale));
+  msg.challenge = static_cast<std::uint16_t>(u.raw(kCsChallenge));
   return Decoded<ControllerStatus>{msg, checked->alive_counter};
 }
 

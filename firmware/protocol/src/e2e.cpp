@@ -1,5 +1,7 @@
 #include "tclf/protocol/e2e.hpp"
 
+#include <algorithm>
+#include <bit>
 #include <cstdint>
 
 namespace tclf::protocol {
@@ -103,6 +105,7 @@ E2EStatus E2EChecker::check(std::uint8_t alive_counter, hal::TimeNs now_ns) {
 
   if (is_usable(status)) {
     last_usable_ns_ = now_ns;
+    ever_usable_ = true;
     timed_out_ = false;
     new_since_poll_ = true;
     on_good();
@@ -140,6 +143,67 @@ E2EStatus E2EChecker::poll_timeout(hal::TimeNs now_ns) {
   const bool fresh = new_since_poll_;
   new_since_poll_ = false;
   return fresh ? E2EStatus::ok : E2EStatus::no_new_data;
+}
+
+// --- StreamHealth ------------------------------------------------------------------------------
+
+StreamHealth::StreamHealth(StreamHealthConfig config) : config_(config), checker_(config.e2e) {
+  config_.window_frames =
+      std::clamp<std::uint8_t>(config_.window_frames, 1, StreamHealthConfig::kMaxWindowFrames);
+  config_.window_bad_to_fault =
+      std::clamp<std::uint8_t>(config_.window_bad_to_fault, 1, config_.window_frames);
+}
+
+std::uint8_t StreamHealth::bad_in_window() const {
+  return static_cast<std::uint8_t>(std::popcount(window_));
+}
+
+void StreamHealth::record(bool bad) {
+  const std::uint64_t keep = config_.window_frames >= 64
+                                 ? ~std::uint64_t{0}
+                                 : (std::uint64_t{1} << config_.window_frames) - 1U;
+  window_ = ((window_ << 1U) | (bad ? 1U : 0U)) & keep;
+  // Judged on this frame: only a bad frame can trip, so old bad frames still in the window do
+  // not trip again after the application cleared the fault.
+  if (bad && (checker_.consecutive_bad() >= checker_.config().bad_to_fault ||
+              bad_in_window() >= config_.window_bad_to_fault)) {
+    if (!trip_pending_ && trips_ < UINT32_MAX) {
+      ++trips_;
+    }
+    trip_pending_ = true;
+  }
+}
+
+E2EStatus StreamHealth::on_frame(std::uint8_t alive_counter, hal::TimeNs now_ns) {
+  const E2EStatus status = checker_.check(alive_counter, now_ns);
+  record(!is_usable(status));
+  return status;
+}
+
+E2EStatus StreamHealth::on_bad_frame(hal::TimeNs now_ns) {
+  const E2EStatus status = checker_.report_bad_frame(now_ns);
+  record(true);
+  return status;
+}
+
+StreamHealthSnapshot StreamHealth::poll(hal::TimeNs now_ns) {
+  (void)checker_.poll_timeout(now_ns);  // keeps the checker's timeout and hysteresis current
+  StreamHealthSnapshot snap;
+  if (checker_.ever_usable()) {
+    snap.age_ns = now_ns - checker_.last_usable_ns();
+    snap.fresh = snap.age_ns <= checker_.config().timeout_ns;
+  }
+  snap.healthy =
+      snap.fresh && !checker_.is_faulted() && bad_in_window() < config_.window_bad_to_fault;
+  snap.tripped = trip_pending_;
+  trip_pending_ = false;
+  return snap;
+}
+
+std::uint32_t StreamHealth::rejected_frames() const {
+  const E2ECounters& c = checker_.counters();
+  const std::uint64_t total = std::uint64_t{c.wrong_crc} + c.repeated + c.wrong_sequence;
+  return total > UINT32_MAX ? UINT32_MAX : static_cast<std::uint32_t>(total);
 }
 
 }  // namespace tclf::protocol

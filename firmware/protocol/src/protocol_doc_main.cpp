@@ -25,9 +25,10 @@ void print_sample_log() {
   print_candump_line(encode(WheelOdometry{16777000, 4096}, 14));
   print_candump_line(encode(DriveStatus{DriveState::enabled, drive_fault::encoder, true}, 1));
   print_candump_line(encode(DriveCommand{1.234, -12.6, true}, 2));
-  print_candump_line(encode(SupervisorCommand{SupervisorAction::select_trajectory, 3}, 3));
+  print_candump_line(encode(SupervisorCommand{SupervisorAction::select_trajectory, 3, 0}, 3));
   print_candump_line(encode(
-      ControllerStatus{ControllerState::tracking, controller_fault::estop, 7, 1, 0, 120, 30}, 4));
+      ControllerStatus{ControllerState::tracking, controller_fault::estop, 7, 1, 0, 0xBEEF}, 4));
+  print_candump_line(encode(SupervisorCommand{SupervisorAction::enable, 0, 0xBEEF}, 4));
   print_candump_line(encode(TelemetryError{0.25, -1.5, 0.1234}, 5));
   print_candump_line(encode(TelemetryLyapunov{0.5, 19.52, -32.0}, 6));
   print_candump_line(encode(SimGroundTruth{3.0, -2.0, 1.0472}, 7));

@@ -16,28 +16,34 @@ const char* to_string(ControllerState state) {
   return "UNKNOWN";
 }
 
+std::uint16_t FreshnessChallenge::value() const {
+  // A bijection of 16-bit values (xor-shift and multiply by an odd constant are each invertible
+  // mod 2^16), so consecutive challenges do not look like a counter.
+  auto x = static_cast<std::uint16_t>(seed_ + index_);
+  x = static_cast<std::uint16_t>(x ^ (x >> 8U));
+  x = static_cast<std::uint16_t>(x * 0x6F4BU);
+  x = static_cast<std::uint16_t>(x ^ (x >> 7U));
+  x = static_cast<std::uint16_t>(x * 0x9E35U);
+  return static_cast<std::uint16_t>(x ^ (x >> 9U));
+}
+
 namespace {
-// Stop reasons that end in FAULT once the chair is at rest: the drive cannot be trusted, or the
-// controller converged to the reverse-tracking equilibrium and must not report "tracked".
+// Stop reasons that end in FAULT once the chair is at rest: the drive cannot be trusted, the
+// controller converged to the reverse-tracking equilibrium and must not report "tracked", or a
+// latching reason (a stream's bad-frame rule, an unknown trajectory).
 constexpr std::uint32_t kFaultAfterStop = fault_bit::drive_status_timeout | fault_bit::drive_fault |
                                           fault_bit::reverse_tracking |
-                                          fault_bit::odometry_implausible;
+                                          fault_bit::odometry_implausible | fault_bit::kLatching;
+
+std::uint32_t latching_faults(const StateMachineInputs& in) {
+  std::uint32_t bits = fault_bit::none;
+  if (in.odometry_e2e_tripped) bits |= fault_bit::odometry_e2e;
+  if (in.drive_status_e2e_tripped) bits |= fault_bit::drive_status_e2e;
+  if (in.supervisor_e2e_tripped) bits |= fault_bit::supervisor_e2e;
+  if (in.trajectory_invalid) bits |= fault_bit::trajectory;
+  return bits;
+}
 }  // namespace
-
-bool StateMachine::odometry_fresh(const StateMachineInputs& in) const {
-  return in.odometry_ever_valid &&
-         in.now_ns - in.last_valid_odometry_ns <= config_.odometry_timeout_ns;
-}
-
-bool StateMachine::odometry_lost(const StateMachineInputs& in) const {
-  return !in.odometry_ever_valid ||
-         in.now_ns - in.last_valid_odometry_ns > config_.odometry_fault_ns;
-}
-
-bool StateMachine::drive_fresh(const StateMachineInputs& in) const {
-  return in.drive_status_ever_valid &&
-         in.now_ns - in.last_drive_status_ns <= config_.drive_status_timeout_ns;
-}
 
 std::uint32_t StateMachine::immediate_faults(const StateMachineInputs& in) const {
   std::uint32_t bits = fault_bit::none;
@@ -52,6 +58,7 @@ std::uint32_t StateMachine::immediate_faults(const StateMachineInputs& in) const
 
 StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
   StateMachineOutput out;
+  const ControllerState entry_state = state_;
 
   const std::uint32_t immediate = immediate_faults(in);
   if (immediate != fault_bit::none) {
@@ -62,15 +69,26 @@ StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
     reasons_ |= immediate;
   }
 
+  const std::uint32_t latching = latching_faults(in);
   switch (state_) {
     case ControllerState::idle: {
+      if (latching != fault_bit::none) {
+        // Nothing moves in IDLE: FAULT at once, and an enable in the same cycle is refused.
+        state_ = ControllerState::fault;
+        reasons_ = latching;
+        break;
+      }
       if (in.enable_request) {
         std::uint32_t reject = fault_bit::none;
-        if (!odometry_fresh(in)) reject |= fault_bit::odometry_timeout;
-        if (in.odometry_e2e_bad) reject |= fault_bit::odometry_e2e;
-        if (!drive_fresh(in)) reject |= fault_bit::drive_status_timeout;
+        if (!in.odometry_fresh) reject |= fault_bit::odometry_timeout;
+        if (in.odometry_fresh && !in.odometry_healthy) reject |= fault_bit::odometry_e2e;
+        if (!in.drive_status_fresh) reject |= fault_bit::drive_status_timeout;
+        if (in.drive_status_fresh && !in.drive_status_healthy) {
+          reject |= fault_bit::drive_status_e2e;
+        }
         if (in.drive_fault) reject |= fault_bit::drive_fault;
         if (!in.drive_neutral) reject |= fault_bit::drive_not_neutral;
+        if (!challenge_.accepts(in.enable_challenge)) reject |= fault_bit::stale_challenge;
         enable_reject_ = reject;
         if (reject == fault_bit::none) {
           state_ = ControllerState::tracking;
@@ -82,12 +100,11 @@ StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
       break;
     }
     case ControllerState::tracking: {
-      std::uint32_t stop = fault_bit::none;
+      std::uint32_t stop = latching;
       if (in.disable_request) stop |= fault_bit::disabled;
-      if (!odometry_fresh(in)) stop |= fault_bit::odometry_timeout;
-      if (in.odometry_e2e_bad) stop |= fault_bit::odometry_e2e;
+      if (!in.odometry_fresh) stop |= fault_bit::odometry_timeout;
       if (in.odometry_implausible) stop |= fault_bit::odometry_implausible;
-      if (!drive_fresh(in)) stop |= fault_bit::drive_status_timeout;
+      if (!in.drive_status_fresh) stop |= fault_bit::drive_status_timeout;
       if (in.drive_fault) stop |= fault_bit::drive_fault;
       if (in.trajectory_finished) stop |= fault_bit::trajectory_end;
       if (in.reverse_heading) {
@@ -107,26 +124,35 @@ StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
       break;
     }
     case ControllerState::stopping: {
-      // Drive trouble seen while stopping also ends in FAULT.
-      if (!drive_fresh(in)) reasons_ |= fault_bit::drive_status_timeout;
+      // Drive trouble and latching reasons seen while stopping also end in FAULT.
+      reasons_ |= latching;
+      if (!in.drive_status_fresh) reasons_ |= fault_bit::drive_status_timeout;
       if (in.drive_fault) reasons_ |= fault_bit::drive_fault;
       if (in.odometry_implausible) reasons_ |= fault_bit::odometry_implausible;
-      if (odometry_lost(in)) {
+      if (in.odometry_lost) {
         state_ = ControllerState::fault;
         reasons_ |= fault_bit::odometry_lost;
-      } else if (in.stopped && odometry_fresh(in)) {
+      } else if (in.stopped && in.odometry_fresh) {
         state_ = (reasons_ & kFaultAfterStop) != 0 ? ControllerState::fault : ControllerState::idle;
       }
       break;
     }
     case ControllerState::fault: {
       // Only a valid reset leaves FAULT, and only once the bus is back; a fresh enable follows.
-      if (immediate == fault_bit::none && in.fault_reset_request && in.bus_ok) {
+      // A stream that trips in the reset's own cycle keeps FAULT.
+      reasons_ |= latching;
+      if (immediate == fault_bit::none && latching == fault_bit::none && in.fault_reset_request &&
+          in.bus_ok && challenge_.accepts(in.fault_reset_challenge)) {
         state_ = ControllerState::idle;
         reasons_ = fault_bit::none;
+        out.fault_cleared = true;
       }
       break;
     }
+  }
+
+  if (state_ != entry_state || in.enable_request || in.fault_reset_request || in.challenge_used) {
+    challenge_.advance();
   }
 
   out.state = state_;

@@ -1,9 +1,17 @@
-// tclf-supervisor --can IFACE [--counter N | --state-file PATH] enable|disable|estop|reset|select N
+// tclf-supervisor --can IFACE [--counter N | --state-file PATH] [--wait-ms MS]
+//                 enable|disable|estop|reset|select N
 // Sends one E2E-valid SupervisorCommand. The alive counter must advance by one per frame for the
 // controller's E2E check, so it is kept in a small state file between calls (default
 // /tmp/tclf-supervisor-IFACE.counter, or $TCLF_SUPERVISOR_STATE), or given with --counter.
+//
+// enable and reset do the freshness handshake: wait for a ControllerStatus, copy its challenge
+// into the command, send, then read the next ControllerStatus (the controller sends one at once
+// when the challenge changes) to tell whether the request was accepted.
+// Exit status: 0 sent (enable/reset: and accepted), 1 error, 2 usage, 3 enable/reset refused,
+// 4 no ControllerStatus within --wait-ms (is tclf-controller running on IFACE?).
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string_view>
 
 #include "tclf/hal/monotonic_clock.hpp"
@@ -16,7 +24,7 @@ int usage(const char* why) {
   std::fprintf(stderr,
                "tclf-supervisor: %s\n"
                "usage: tclf-supervisor --can IFACE [--counter N | --state-file PATH] "
-               "enable|disable|estop|reset|select N\n",
+               "[--wait-ms MS] enable|disable|estop|reset|select N\n",
                why);
   return 2;
 }
@@ -41,6 +49,36 @@ void write_counter(const char* path, int value) {
   std::fclose(file);
 }
 
+const char* state_name(tclf::protocol::ControllerState state) {
+  switch (state) {
+    case tclf::protocol::ControllerState::idle:
+      return "IDLE";
+    case tclf::protocol::ControllerState::tracking:
+      return "TRACKING";
+    case tclf::protocol::ControllerState::stopping:
+      return "STOPPING";
+    case tclf::protocol::ControllerState::fault:
+      return "FAULT";
+  }
+  return "?";
+}
+
+// The next valid ControllerStatus (with a challenge other than `other`, if given) within
+// wait_ns, or nothing.
+std::optional<tclf::protocol::ControllerStatus> next_status(tclf::hal::SocketCanBus& bus,
+                                                            tclf::hal::MonotonicClock& clock,
+                                                            tclf::hal::TimeNs wait_ns,
+                                                            std::optional<std::uint16_t> other) {
+  const tclf::hal::TimeNs end_ns = clock.now_ns() + wait_ns;
+  for (tclf::hal::TimeNs now = clock.now_ns(); now < end_ns; now = clock.now_ns()) {
+    tclf::hal::CanFrame frame;
+    if (!bus.receive(frame, end_ns - now).ok()) continue;
+    const auto status = tclf::protocol::decode_controller_status(frame);
+    if (status && (!other || status->msg.challenge != *other)) return status->msg;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -49,6 +87,7 @@ int main(int argc, char** argv) {
   int counter = -1;
   const char* action_name = nullptr;
   long trajectory_index = 0;
+  long wait_ms = 1000;
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     const bool has_value = i + 1 < argc;
@@ -59,6 +98,12 @@ int main(int argc, char** argv) {
       if (counter < 0 || counter > 14) return usage("--counter must be 0..14");
     } else if (arg == "--state-file" && has_value) {
       state_file = argv[++i];
+    } else if (arg == "--wait-ms" && has_value) {
+      char* end = nullptr;
+      wait_ms = std::strtol(argv[++i], &end, 10);
+      if (*end != '\0' || wait_ms < 1 || wait_ms > 60'000) {
+        return usage("--wait-ms must be 1..60000");
+      }
     } else if (action_name == nullptr && !arg.starts_with("--")) {
       action_name = argv[i];
       if (arg == "select") {
@@ -102,18 +147,38 @@ int main(int argc, char** argv) {
   }
   if (counter < 0) counter = read_counter(state_file);
 
+  // enable and fault_reset must carry the controller's current challenge (README, "Fresh enable
+  // and reset"); the other actions are accepted without one (stopping is always allowed).
+  const bool handshake =
+      command.action == SupervisorAction::enable || command.action == SupervisorAction::fault_reset;
+  const std::uint32_t status_id =
+      tclf::protocol::message_info(tclf::protocol::MessageKind::controller_status).can_id;
+
   tclf::hal::SocketCanConfig config;
   if (!config.set_interface(interface)) return usage("bad interface name");
-  config.add_filter({0x7FF, 0x7FF, false});  // we only send: accept (almost) nothing
+  // Only ControllerStatus is read (the handshake); 0x7FF alone accepts (almost) nothing.
+  config.add_filter({handshake ? status_id : 0x7FFU, 0x7FF, false});
   auto bus = tclf::hal::SocketCanBus::open(config);
   if (!bus) {
     std::fprintf(stderr, "tclf-supervisor: %.*s\n", static_cast<int>(bus.error().message().size()),
                  bus.error().message().data());
     return 1;
   }
+  tclf::hal::MonotonicClock clock;
+  const tclf::hal::TimeNs wait_ns = static_cast<tclf::hal::TimeNs>(wait_ms) * 1'000'000;
+  if (handshake) {
+    const auto status = next_status(*bus, clock, wait_ns, std::nullopt);
+    if (!status) {
+      std::fprintf(stderr,
+                   "tclf-supervisor: no ControllerStatus on %s within %ld ms: is tclf-controller "
+                   "running there? (%s needs its challenge; nothing sent)\n",
+                   interface, wait_ms, action_name);
+      return 4;
+    }
+    command.challenge = status->challenge;
+  }
   const tclf::hal::CanFrame frame =
       tclf::protocol::encode(command, static_cast<std::uint8_t>(counter));
-  tclf::hal::MonotonicClock clock;
   tclf::hal::IoResult result = tclf::hal::IoResult::would_block();
   for (int attempt = 0; attempt < 50 && !result.ok(); ++attempt) {
     result = bus->send(frame);
@@ -125,6 +190,31 @@ int main(int argc, char** argv) {
     return 1;
   }
   write_counter(state_file, counter >= 14 ? 0 : counter + 1);
-  std::printf("tclf-supervisor: sent %s (counter %d) on %s\n", action_name, counter, interface);
+  if (!handshake) {
+    std::printf("tclf-supervisor: sent %s (counter %d) on %s\n", action_name, counter, interface);
+    return 0;
+  }
+  std::printf("tclf-supervisor: sent %s (counter %d, challenge 0x%04X) on %s\n", action_name,
+              counter, static_cast<unsigned>(command.challenge), interface);
+  // Accepted or refused, the attempt changes the challenge: the first status with another one
+  // shows the outcome.
+  const auto after = next_status(*bus, clock, wait_ns, command.challenge);
+  if (!after) {
+    std::fprintf(stderr, "tclf-supervisor: no answer from the controller within %ld ms\n", wait_ms);
+    return 4;
+  }
+  const bool accepted = command.action == SupervisorAction::enable
+                            ? after->state == tclf::protocol::ControllerState::tracking
+                            : after->state != tclf::protocol::ControllerState::fault;
+  if (!accepted) {
+    std::fprintf(
+        stderr,
+        "tclf-supervisor: %s refused, controller in %s (faults 0x%04X). enable needs IDLE, "
+        "fresh odometry and drive status, a drive at rest; reset needs the cause gone\n",
+        action_name, state_name(after->state), static_cast<unsigned>(after->fault_bits));
+    return 3;
+  }
+  std::printf("tclf-supervisor: %s accepted, controller in %s\n", action_name,
+              state_name(after->state));
   return 0;
 }

@@ -21,6 +21,8 @@
 
 namespace tclf::firmware {
 
+class CycleObserver;  // tclf/firmware/runner.hpp
+
 // Fixed-bin histogram of durations: kBins bins of kBinNs each, plus one overflow bin. No heap.
 class DurationHistogram {
  public:
@@ -94,9 +96,10 @@ class ControlLoop {
   // One period. Uses clock.now_ns().
   CycleReport cycle();
 
-  // Periodic loop on absolute deadlines (clock.sleep_until_ns) until stop_requested; then a
-  // controlled stop: zero commands until the chair is at rest (bounded), then returns.
-  void run(const std::atomic<bool>& stop_requested);
+  // Periodic loop on absolute deadlines (PeriodicRunner, runner.hpp) until stop_requested; then
+  // a controlled stop: zero commands until the chair is at rest (bounded), then returns. The
+  // observer (optional, must not block or allocate) sees every cycle, the stopping ones too.
+  void run(const std::atomic<bool>& stop_requested, CycleObserver* observer = nullptr);
 
   // Request a controlled stop from inside the process (as a supervisor disable would).
   void request_stop();

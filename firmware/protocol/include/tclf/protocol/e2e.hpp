@@ -114,6 +114,9 @@ class E2EChecker {
   [[nodiscard]] E2EStatus last_status() const { return last_status_; }
   [[nodiscard]] const E2ECounters& counters() const { return counters_; }
   [[nodiscard]] const E2EConfig& config() const { return config_; }
+  // Receive time of the last usable frame; meaningful once ever_usable().
+  [[nodiscard]] bool ever_usable() const { return ever_usable_; }
+  [[nodiscard]] hal::TimeNs last_usable_ns() const { return last_usable_ns_; }
 
   // Back to the initial state (faulted, no data), e.g. when the peer restarts.
   void reset();
@@ -125,6 +128,7 @@ class E2EChecker {
   E2EConfig config_;
   E2ECounters counters_{};
   hal::TimeNs last_usable_ns_ = 0;
+  bool ever_usable_ = false;
   std::uint8_t last_counter_ = 0;  // of the last frame received that decoded
   bool synced_ = false;            // a previous counter to compare against exists
   bool timed_out_ = true;          // no usable frame within timeout_ns (true before the first)
@@ -133,6 +137,60 @@ class E2EChecker {
   std::uint8_t consecutive_bad_ = 0;
   std::uint8_t consecutive_good_ = 0;
   E2EStatus last_status_ = E2EStatus::timeout;
+};
+
+// ---------------------------------------------------------------------------------------------
+// The one owner of a received stream's health: E2E (counter, CRC), freshness, and two rules on
+// bad frames, each judged on the frame that arrives (never once per batch, so a valid frame
+// later in the same receive batch cannot hide garbage before it):
+//   - in a row:  E2EConfig::bad_to_fault bad frames in a row;
+//   - window:    window_bad_to_fault bad frames among the last window_frames frames, which
+//                catches a sender that mixes garbage into a valid stream.
+// A bad frame is one that failed decode (wrong CRC, counter 15, range, length), or whose counter
+// is repeated or out of sequence. When a rule fires the stream "trips"; the trip is reported once
+// by poll() and the application latches it (the controller: stop, then FAULT until reset).
+struct StreamHealthConfig {
+  E2EConfig e2e{};
+  std::uint8_t window_frames = 32;                      // M, 1..kMaxWindowFrames
+  std::uint8_t window_bad_to_fault = 8;                 // N, 1..window_frames
+  static constexpr std::uint8_t kMaxWindowFrames = 64;  // one bit per frame in a uint64_t
+};
+
+// What poll() reports for one cycle.
+struct StreamHealthSnapshot {
+  bool fresh = false;              // a usable frame within e2e.timeout_ns
+  bool healthy = false;            // fresh, the checker's hysteresis cleared and the window below N
+  bool tripped = false;            // a bad-frame rule fired on some frame since the previous poll
+  hal::TimeNs age_ns = INT64_MAX;  // since the last usable frame (INT64_MAX: none yet)
+};
+
+class StreamHealth {
+ public:
+  explicit StreamHealth(StreamHealthConfig config = {});
+
+  // A frame of this stream that decoded, with its alive counter: usable (is_usable) or bad.
+  E2EStatus on_frame(std::uint8_t alive_counter, hal::TimeNs now_ns);
+  // A frame of this stream that failed decode.
+  E2EStatus on_bad_frame(hal::TimeNs now_ns);
+
+  // Once per cycle: freshness at now_ns, and whether the stream tripped since the last poll.
+  StreamHealthSnapshot poll(hal::TimeNs now_ns);
+
+  [[nodiscard]] std::uint8_t bad_in_window() const;
+  [[nodiscard]] std::uint32_t trips() const { return trips_; }
+  [[nodiscard]] const E2EChecker& checker() const { return checker_; }
+  [[nodiscard]] const StreamHealthConfig& config() const { return config_; }
+  // Frames of this stream rejected (decode failure, repeated, wrong sequence), saturating.
+  [[nodiscard]] std::uint32_t rejected_frames() const;
+
+ private:
+  void record(bool bad);
+
+  StreamHealthConfig config_;
+  E2EChecker checker_;
+  std::uint64_t window_ = 0;  // bit i = 1: the i-th most recent frame was bad
+  bool trip_pending_ = false;
+  std::uint32_t trips_ = 0;
 };
 
 }  // namespace tclf::protocol

@@ -8,6 +8,8 @@
 //   byte 0            CRC-8 SAE J1850 over Data ID (low byte, then high byte) + bytes 1..7
 //   byte 1 bits 0..3  alive counter 0..14, +1 per transmission, 14 wraps to 0; 15 is invalid
 //   the rest          signals; every bit that no signal covers is reserved and must be 0
+// CRC and counter catch corruption, loss and repetition, not replay of an older frame: enable and
+// fault_reset also carry the controller's current challenge (SupervisorCommand.challenge).
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -95,14 +97,23 @@ inline constexpr std::uint16_t nonfinite = 1U << 6U;         // NaN/Inf in state
 inline constexpr std::uint16_t constraint_check = 1U << 7U;  // a command failed the input check
 inline constexpr std::uint16_t loop_overrun = 1U << 8U;
 inline constexpr std::uint16_t can_bus = 1U << 9U;  // bus-off / interface down
-inline constexpr std::uint16_t config = 1U << 10U;
-inline constexpr std::uint16_t trajectory = 1U << 11U;      // no/invalid trajectory selected
-inline constexpr std::uint16_t tracking_error = 1U << 12U;  // error beyond the configured bound
+inline constexpr std::uint16_t supervisor_e2e = 1U << 10U;  // too many bad SupervisorCommand frames
+inline constexpr std::uint16_t trajectory = 1U << 11U;  // a request named an unknown trajectory
+// Bit 12 is not a fault: it carries controller_status_flag::outside_certified_region.
 // A WheelOdometry tick jump larger than the wheel-speed limit allows (a glitch, not motion).
 inline constexpr std::uint16_t odometry_implausible = 1U << 13U;
-inline constexpr std::uint16_t other = 1U << 15U;
-inline constexpr std::uint16_t kDefinedMask = 0xBFFFU;
+inline constexpr std::uint16_t reverse_tracking = 1U << 14U;  // |e3| held near pi (reverse eq.)
+inline constexpr std::uint16_t other = 1U << 15U;  // encode() folds undefined bits into it
+inline constexpr std::uint16_t kDefinedMask = 0xEFFFU;
 }  // namespace controller_fault
+
+// ControllerStatus.status_bits: reported, never a reason to stop. Status flag bit k sits where
+// fault bit kFlagShift + k would (payload bit 16 + kFlagShift + k).
+namespace controller_status_flag {
+inline constexpr std::uint8_t outside_certified_region = 1U << 0U;  // ||e|| or V beyond W's bound
+inline constexpr std::uint8_t kDefinedMask = 0x01U;
+inline constexpr unsigned kFlagShift = 12;
+}  // namespace controller_status_flag
 
 // ---------------------------------------------------------------------------------------------
 // Message values as the application sees them (physical units, no bus details).
@@ -153,17 +164,23 @@ struct DriveCommand {
 struct SupervisorCommand {
   SupervisorAction action = SupervisorAction::disable;
   std::uint8_t trajectory_index = 0;  // meaningful with select_trajectory; the receiver checks it
+  // enable and fault_reset: ControllerStatus.challenge as last received. The controller accepts
+  // them only with its current challenge, which changes on every state change and every
+  // enable/reset attempt, so a recorded frame never works twice. Other actions: ignored.
+  std::uint16_t challenge = 0;
 };
 
 // Controller heartbeat, 10 Hz. Counters saturate at their field width (never wrap).
 struct ControllerStatus {
   ControllerState state = ControllerState::idle;
-  std::uint16_t fault_bits = 0;             // controller_fault::*
-  std::uint32_t e2e_error_count = 0;        // on the bus: 0..255
-  std::uint32_t overrun_count = 0;          // on the bus: 0..15
-  std::uint32_t dropped_log_count = 0;      // on the bus: 0..15
-  std::uint32_t max_wakeup_latency_us = 0;  // on the bus: 10 us steps, 0..2550 us
-  std::uint32_t max_compute_us = 0;         // on the bus: 2 us steps, 0..510 us
+  std::uint16_t fault_bits = 0;         // controller_fault::*
+  std::uint32_t e2e_error_count = 0;    // on the bus: 0..255
+  std::uint32_t overrun_count = 0;      // on the bus: 0..15
+  std::uint32_t dropped_log_count = 0;  // on the bus: 0..15
+  // Freshness challenge for enable / fault_reset (see SupervisorCommand.challenge). It took the
+  // bits of the loop's max wake-up latency and compute time, which print_stats() reports.
+  std::uint16_t challenge = 0;
+  std::uint8_t status_bits = 0;  // controller_status_flag::* (statuses, not faults)
 };
 
 // Bench telemetry. Values saturate at the ends of the range; NaN is sent as "not available"
@@ -339,7 +356,7 @@ inline constexpr std::array<SignalInfo, 5> kDriveCommandSignals = {{
      "Right wheel angular speed setpoint"},
 }};
 
-inline constexpr std::array<SignalInfo, 4> kSupervisorCommandSignals = {{
+inline constexpr std::array<SignalInfo, 5> kSupervisorCommandSignals = {{
     kCrcSignal,
     kAliveCounterSignal,
     {"action", 12, 4, false, 1.0, 0.0, 1.0, 5.0, "", kSupervisorActionValues, "Supervisor request"},
@@ -354,6 +371,17 @@ inline constexpr std::array<SignalInfo, 4> kSupervisorCommandSignals = {{
      "",
      {},
      "Trajectory to select (with select_trajectory)"},
+    {"challenge",
+     24,
+     16,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     65535.0,
+     "",
+     {},
+     "enable/fault_reset: ControllerStatus.challenge as last received (freshness proof)"},
 }};
 
 inline constexpr std::array<SignalInfo, 23> kControllerStatusSignals = {{
@@ -372,11 +400,13 @@ inline constexpr std::array<SignalInfo, 23> kControllerStatusSignals = {{
                 "A computed command failed the input constraint check"),
     flag_signal("fault_loop_overrun", 24, "Control loop overrun"),
     flag_signal("fault_can_bus", 25, "CAN bus-off or interface down"),
-    flag_signal("fault_config", 26, "Invalid configuration"),
-    flag_signal("fault_trajectory", 27, "No valid trajectory"),
-    flag_signal("fault_tracking_error", 28, "Tracking error beyond the configured bound"),
+    flag_signal("fault_supervisor_e2e", 26, "SupervisorCommand E2E faulted"),
+    flag_signal("fault_trajectory", 27, "A request named a trajectory that is not configured"),
+    flag_signal("status_outside_region", 28,
+                "Status, not a fault: error norm or V beyond the certified region W"),
     flag_signal("fault_odometry_implausible", 29,
                 "WheelOdometry tick jump beyond the wheel-speed limit"),
+    flag_signal("fault_reverse_tracking", 30, "Heading error held near pi (reverse tracking)"),
     flag_signal("fault_other", 31, "Other fault, see the log"),
     {"e2e_error_count", 32, 8, false, 1.0, 0.0, 0.0, 255.0, "", kSaturatedU8,
      "Received frames rejected by decode/E2E, saturating"},
@@ -384,28 +414,17 @@ inline constexpr std::array<SignalInfo, 23> kControllerStatusSignals = {{
      "Loop overruns, saturating"},
     {"dropped_log_count", 44, 4, false, 1.0, 0.0, 0.0, 15.0, "", kSaturatedU4,
      "Dropped log records, saturating"},
-    {"max_wakeup_latency",
+    {"challenge",
      48,
-     8,
+     16,
      false,
-     10.0,
+     1.0,
      0.0,
      0.0,
-     2550.0,
-     "us",
+     65535.0,
+     "",
      {},
-     "Max loop wake-up latency, saturating at 2550 us"},
-    {"max_compute",
-     56,
-     8,
-     false,
-     2.0,
-     0.0,
-     0.0,
-     510.0,
-     "us",
-     {},
-     "Max loop compute time, saturating at 510 us"},
+     "Current freshness challenge: an enable/fault_reset counts only if it carries it"},
 }};
 
 inline constexpr std::array<SignalInfo, 5> kTelemetryErrorSignals = {{
@@ -520,8 +539,16 @@ static_assert(table_is_consistent(),
               "kMessages: IDs/Data IDs unique, signals in 64 bits, no overlap");
 static_assert((covered_bits(kMessages[1]) >> 16U & 0xFFFFU) == drive_fault::kDefinedMask,
               "DriveStatus fault signals must match drive_fault::*");
-static_assert((covered_bits(kMessages[4]) >> 16U & 0xFFFFU) == controller_fault::kDefinedMask,
-              "ControllerStatus fault signals must match controller_fault::*");
+static_assert((covered_bits(kMessages[4]) >> 16U & 0xFFFFU) ==
+                  (controller_fault::kDefinedMask |
+                   (unsigned{controller_status_flag::kDefinedMask}
+                    << controller_status_flag::kFlagShift)),
+              "ControllerStatus flag signals must match controller_fault::* and "
+              "controller_status_flag::*");
+static_assert((controller_fault::kDefinedMask &
+               (unsigned{controller_status_flag::kDefinedMask}
+                << controller_status_flag::kFlagShift)) == 0,
+              "a ControllerStatus flag bit is either a fault or a status");
 }  // namespace detail
 
 }  // namespace tclf::protocol

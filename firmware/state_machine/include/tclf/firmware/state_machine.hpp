@@ -4,11 +4,14 @@
 // No I/O, no clock, no allocation.
 #include <cstdint>
 
+#include "tclf/protocol/messages.hpp"
+
 namespace tclf::firmware {
 
 using TimeNs = std::int64_t;
 
-enum class ControllerState : std::uint8_t { idle = 0, tracking = 1, stopping = 2, fault = 3 };
+// The one state enum: the bus's (ControllerStatus.controller_state), no cast in between.
+using ControllerState = protocol::ControllerState;
 
 const char* to_string(ControllerState state);
 
@@ -25,11 +28,21 @@ inline constexpr std::uint32_t estop = 1u << 6;
 inline constexpr std::uint32_t bus_off = 1u << 7;             // bus-off, interface down or gone
 inline constexpr std::uint32_t non_finite = 1u << 8;          // NaN/Inf in state or output
 inline constexpr std::uint32_t overruns = 1u << 9;            // overruns_to_fault in a row
-inline constexpr std::uint32_t reverse_tracking = 1u << 10;   // |e3| near π held (NOTES.md)
+inline constexpr std::uint32_t reverse_tracking = 1u << 10;   // |e3| near π held; V (87) = 0 there
 inline constexpr std::uint32_t trajectory_end = 1u << 11;     // not a fault: normal end
 inline constexpr std::uint32_t disabled = 1u << 12;           // not a fault: supervisor disable
 inline constexpr std::uint32_t command_check = 1u << 13;      // decoded command not in U
 inline constexpr std::uint32_t drive_not_neutral = 1u << 14;  // enable refused: drive not at zero
+// enable / fault_reset refused: it did not carry the current challenge (a replayed or stale frame).
+inline constexpr std::uint32_t stale_challenge = 1u << 24;
+inline constexpr std::uint32_t drive_status_e2e = 1u << 15;  // bad DriveStatus frames (see below)
+inline constexpr std::uint32_t supervisor_e2e = 1u << 16;    // bad SupervisorCommand frames
+inline constexpr std::uint32_t trajectory = 1u << 17;  // a request named an unknown trajectory
+// Reasons that latch: STOPPING (ramp) from TRACKING, then FAULT until reset; FAULT at once from
+// IDLE. A stream's bad-frame rule (N in a row, or N of the last M frames) fired, or the
+// supervisor asked for a trajectory that is not configured.
+inline constexpr std::uint32_t kLatching =
+    odometry_e2e | drive_status_e2e | supervisor_e2e | trajectory;
 }  // namespace fault_bit
 
 // Status flags: reported, never a reason to stop by themselves.
@@ -39,16 +52,48 @@ inline constexpr std::uint32_t enable_rejected = 1u << 1;  // last enable refuse
 inline constexpr std::uint32_t command_shrunk = 1u << 2;   // quantisation pushed u outside U
 }  // namespace status_bit
 
-struct StateMachineConfig {
-  TimeNs odometry_timeout_ns = 30'000'000;
-  TimeNs odometry_fault_ns = 200'000'000;
-  TimeNs drive_status_timeout_ns = 200'000'000;
-  TimeNs reverse_hold_ns = 1'000'000'000;
-  std::uint32_t overruns_to_fault = 20;
+// The freshness challenge that enable and fault_reset must carry (README, "Fresh enable and
+// reset"). The E2E alive counter has 15 values and the checker forgets it after its timeout, so
+// a recorded frame passes it again later; the challenge changes on every state change and every
+// enable/reset attempt, so a recorded frame matches only the moment it was made for.
+// Value k is mix16(seed + k): seed + k (mod 2^16) takes 2^16 different values for k = 0..65535
+// and mix16 is a bijection, so no value repeats within one run; after 65536 values the sequence
+// is used up and every enable/reset is refused until a restart (a wrap would bring old values
+// back). The seed is random at start-up, so the sequence of the last run does not come back: a
+// frame recorded before a restart matches with probability 2^-16 per try, and each try moves on.
+class FreshnessChallenge {
+ public:
+  static constexpr std::uint32_t kValues = 1u << 16;
+
+  explicit FreshnessChallenge(std::uint16_t seed) : seed_(seed) {}
+
+  [[nodiscard]] std::uint16_t value() const;
+  [[nodiscard]] bool used_up() const { return used_up_; }
+  [[nodiscard]] bool accepts(std::uint16_t challenge) const {
+    return !used_up_ && challenge == value();
+  }
+  void advance() {
+    if (index_ + 1 < kValues) {
+      ++index_;
+    } else {
+      used_up_ = true;
+    }
+  }
+
+ private:
+  std::uint16_t seed_;
+  std::uint32_t index_ = 0;
+  bool used_up_ = false;
 };
 
-// The facts of one cycle. Times are on the loop's monotonic clock. A "valid" frame is one that
-// decoded and passed its E2E check.
+struct StateMachineConfig {
+  TimeNs reverse_hold_ns = 1'000'000'000;
+  std::uint32_t overruns_to_fault = 20;
+  std::uint16_t challenge_seed = 0;  // random at start-up (see FreshnessChallenge)
+};
+
+// The facts of one cycle. Times are on the loop's monotonic clock. Freshness and E2E health come
+// from each received stream's one owner (protocol::StreamHealth); the state machine decides.
 struct StateMachineInputs {
   TimeNs now_ns = 0;
   // Supervisor requests received valid this cycle.
@@ -56,14 +101,24 @@ struct StateMachineInputs {
   bool disable_request = false;
   bool estop_request = false;
   bool fault_reset_request = false;
+  // The challenge each request carried (SupervisorCommand.challenge).
+  std::uint16_t enable_challenge = 0;
+  std::uint16_t fault_reset_challenge = 0;
+  // An enable or fault_reset frame arrived this cycle, even one the loop dropped (bad counter,
+  // no trajectory): the challenge moves on, so that frame cannot be sent again later.
+  bool challenge_used = false;
+  bool supervisor_e2e_tripped = false;  // a SupervisorCommand bad-frame rule fired this cycle
+  bool trajectory_invalid = false;      // a request named a trajectory that is not configured
   // Odometry.
-  bool odometry_ever_valid = false;
-  TimeNs last_valid_odometry_ns = 0;
-  bool odometry_e2e_bad = false;      // E2E checker reports N bad in a row
+  bool odometry_fresh = false;        // a valid frame within [timeouts] odometry_ms
+  bool odometry_lost = true;          // none within odometry_fault_ms
+  bool odometry_healthy = false;      // fresh, E2E hysteresis cleared, window below N
+  bool odometry_e2e_tripped = false;  // a bad-frame rule fired this cycle
   bool odometry_implausible = false;  // the odometry rejected a tick jump this cycle
   // Drive.
-  bool drive_status_ever_valid = false;
-  TimeNs last_drive_status_ns = 0;
+  bool drive_status_fresh = false;  // a valid frame within drive_status_ms
+  bool drive_status_healthy = false;
+  bool drive_status_e2e_tripped = false;
   bool drive_fault = false;
   bool drive_neutral = false;  // the drive reports a zero/neutral setpoint (no motion on enable)
   // Bus.
@@ -79,6 +134,7 @@ struct StateMachineInputs {
 struct StateMachineOutput {
   ControllerState state = ControllerState::idle;
   bool entered_tracking = false;  // start the trajectory clock and reset odometry this cycle
+  bool fault_cleared = false;     // a reset took FAULT to IDLE this cycle
   bool zero_now = false;          // command zero at once (no ramp): e-stop, NaN, FAULT
   bool ramp_to_zero = false;      // STOPPING: ramp the command to zero within the limits
   std::uint32_t reasons = fault_bit::none;        // why we are stopping / faulted (latched)
@@ -87,30 +143,34 @@ struct StateMachineOutput {
 
 class StateMachine {
  public:
-  explicit StateMachine(const StateMachineConfig& config) : config_(config) {}
+  explicit StateMachine(const StateMachineConfig& config)
+      : config_(config), challenge_(config.challenge_seed) {}
 
   StateMachineOutput step(const StateMachineInputs& in);
 
   // A fault found after step() in the same cycle (e.g. a NaN controller output): FAULT at once.
   void latch_fault(std::uint32_t bits) {
-    if (state_ != ControllerState::fault) reasons_ = fault_bit::none;
+    if (state_ != ControllerState::fault) {
+      reasons_ = fault_bit::none;
+      challenge_.advance();  // a state change
+    }
     state_ = ControllerState::fault;
     reasons_ |= bits;
   }
 
   [[nodiscard]] ControllerState state() const { return state_; }
   [[nodiscard]] std::uint32_t reasons() const { return reasons_; }
+  // What the next enable / fault_reset must carry; publish it in ControllerStatus.
+  [[nodiscard]] std::uint16_t challenge() const { return challenge_.value(); }
 
  private:
-  [[nodiscard]] bool odometry_fresh(const StateMachineInputs& in) const;
-  [[nodiscard]] bool odometry_lost(const StateMachineInputs& in) const;
-  [[nodiscard]] bool drive_fresh(const StateMachineInputs& in) const;
   [[nodiscard]] std::uint32_t immediate_faults(const StateMachineInputs& in) const;
 
   StateMachineConfig config_;
   ControllerState state_ = ControllerState::idle;
   std::uint32_t reasons_ = fault_bit::none;
   std::uint32_t enable_reject_ = fault_bit::none;
+  FreshnessChallenge challenge_;
   bool reverse_active_ = false;
   TimeNs reverse_since_ns_ = 0;
 };
