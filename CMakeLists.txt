@@ -16,6 +16,10 @@ include(TclfTargets)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
+# Before any add_subdirectory: tools/ registers tests of its own (bench_readme_tables).
+if(TCLF_BUILD_TESTS)
+  enable_testing()
+endif()
 add_subdirectory(core)
 add_subdirectory(hal)
 add_subdirectory(firmware)
@@ -23,6 +27,5 @@ if(TCLF_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()
 if(TCLF_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()

@@ -14,7 +14,11 @@ tclf_add_test_flags(tclf_nmpc)
 # Scenario definitions and the closed loop shared by the programs below and the region estimate.
 add_library(tclf_bench_scenarios INTERFACE)
 target_include_directories(tclf_bench_scenarios INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(tclf_bench_scenarios INTERFACE tclf_core)
+target_link_libraries(tclf_bench_scenarios INTERFACE tclf_core tclf_paper_setup)
+# The wheelchair scenario is firmware/deploy/wheelchair.toml, read through the firmware's schema.
+target_link_libraries(tclf_bench_scenarios INTERFACE tclf_config)
+target_compile_definitions(tclf_bench_scenarios
+                           INTERFACE TCLF_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/firmware/deploy")
 
 add_executable(tclf-bench-compare src/compare_main.cpp)
 target_link_libraries(tclf-bench-compare PRIVATE tclf_bench_scenarios tclf_nmpc)
@@ -27,6 +31,16 @@ tclf_add_test_flags(tclf-bench)
 if(TARGET tclf_protocol)
   target_sources(tclf-bench PRIVATE src/bench_protocol.cpp)
   target_link_libraries(tclf-bench PRIVATE tclf_protocol)
+endif()
+
+# The README's benchmark tables must be the ones readme_tables.py generates from the checked-in
+# tools/bench/results/bench.json (one place for every figure).
+find_package(Python3 COMPONENTS Interpreter)
+if(TCLF_BUILD_TESTS AND Python3_Interpreter_FOUND)
+  add_test(NAME bench_readme_tables
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_tables.py --bench
+                   ${CMAKE_CURRENT_SOURCE_DIR}/results/bench.json --check ${PROJECT_SOURCE_DIR}/README.md)
+  set_tests_properties(bench_readme_tables PROPERTIES LABELS tools)
 endif()
 
 # --- loop latency and SIL speed benchmarks (tools/bench/loop_latency, tools/bench/sil_speed) ---

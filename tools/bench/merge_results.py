@@ -6,8 +6,8 @@ import os
 import platform
 import subprocess
 
-METHODS = ["proposed", "proposed_generic", "sontag", "norm_constrained", "scaled_sontag",
-           "kanayama_saturated", "nmpc_ipopt"]
+METHODS = ["proposed", "proposed_generic", "proposed_wheelchair_cold", "sontag",
+           "norm_constrained", "scaled_sontag", "kanayama_saturated", "nmpc_ipopt"]
 
 
 def machine():
@@ -44,6 +44,8 @@ def main():
     methods = {}
     base = per_step["proposed"]["ns_per_step_median"]
     for key in METHODS[:-1]:
+        if key not in per_step:
+            continue
         m = dict(per_step[key])
         m["ratio_to_proposed"] = m["ns_per_step_median"] / base if base > 0 else None
         m["gbench_mean_ns"] = gbench.get("BM_" + key) or gbench.get("BM_" + key + "_mean")
@@ -71,6 +73,18 @@ def main():
         "per_scenario": nm,
         "note": "one IPOPT solve per 50 ms step (wall time, warm start)",
     }
+    # The deployed-constraint rows beyond per-step: the 10^6-state stress run (stress.json) and the
+    # Google Benchmark means of the closed loop and of one constraint evaluation.
+    stress = None
+    spath = os.path.join(a.dir, "stress.json")
+    if os.path.exists(spath):
+        stress = json.load(open(spath))
+    gbench_extra = {}
+    for name in ("BM_proposed_wheelchair_loop", "BM_wheelchair_constraint_G",
+                 "BM_wheelchair_constraint_jet"):
+        value = gbench.get(name) or gbench.get(name + "_mean")
+        if value is not None:
+            gbench_extra[name] = value
     result = {
         "machine": "%s, %d cores, %s, build %s, %s" % (cpu, cores, compiler, a.build_type,
                                                       platform.platform()),
@@ -78,6 +92,8 @@ def main():
                          "build_type": a.build_type},
         "quick": compare.get("quick", False),
         "methods": methods,
+        "stress": stress,
+        "gbench_extra": gbench_extra,
         "scenarios": compare["scenarios"],
         "nmpc_setup": compare.get("nmpc_setup"),
     }

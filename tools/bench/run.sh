@@ -25,14 +25,19 @@ cmake --build build/release --target tclf-bench tclf-bench-compare -j1
 bin=build/release/tools/bench
 
 if [ "$quick" -eq 1 ]; then
-  "$bin/tclf-bench" --per-step-json "$out/per_step.json" --per-step-samples 2000
+  "$bin/tclf-bench" --per-step-json "$out/per_step.json" --per-step-samples 2000 \
+    --stress-json "$out/stress.json" --stress-states 20000
   "$bin/tclf-bench" --benchmark_min_time=0.01 --benchmark_format=json \
     --benchmark_out="$out/gbench.json" >/dev/null
   "$bin/tclf-bench-compare" --quick --out "$out/compare.json"
 else
-  "$bin/tclf-bench" --per-step-json "$out/per_step.json" --per-step-samples 200000
+  "$bin/tclf-bench" --per-step-json "$out/per_step.json" --per-step-samples 200000 \
+    --stress-json "$out/stress.json" --stress-states 1000000
   "$bin/tclf-bench" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true \
     --benchmark_format=json --benchmark_out="$out/gbench.json" >/dev/null
   "$bin/tclf-bench-compare" --out "$out/compare.json"
 fi
 python3 tools/bench/merge_results.py --dir "$out" --build-type Release
+# The README's tables come from bench.json: to update them, copy it to tools/bench/results/ and run
+#   tools/bench/readme_tables.py --bench tools/bench/results/bench.json --write README.md
+python3 tools/bench/readme_tables.py --bench "$out/bench.json"

@@ -1,13 +1,15 @@
-// tclf-bench-compare: every method on the paper and the wheelchair scenario, same plant (RK4,
-// 1 ms), same metrics. The TCLF controllers and Kanayama run every 1 ms (as in the paper's
-// simulation); the NMPC runs every 50 ms (N = 20: a 1 s look-ahead, about the closed loop's time
-// constant; at 1.57 m/s the paper's robot covers 1.6 m in it). Writes one JSON file.
+// tclf-bench-compare: every method on the paper and the wheelchair scenario, and the proposed
+// controller, saturated Kanayama and NMPC on the wheelchair_limits scenario (the limits bind);
+// same plant (RK4, 1 ms), same metrics. The TCLF controllers and Kanayama run every 1 ms (as in the
+// paper's simulation); the NMPC runs every 50 ms (N = 20: a 1 s look-ahead, about the closed loop's
+// time constant; at 1.57 m/s the paper's robot covers 1.6 m in it). Writes one JSON file.
 //   tclf-bench-compare --out FILE [--quick]     (--quick: 1 s of simulated time per run)
 #include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -207,6 +209,27 @@ int main(int argc, char** argv) {
         run_nmpc(tr, c, chair.nmpc_constraint(), chair.e0, chair_T, chair_nmpc));
   }
 
+  // wheelchair_limits (firmware/deploy/wheelchair_limits.toml): the same chair on a fast eight
+  // (a = 2 m, Ω = 0.45 rad/s, three laps), starting 2.8 m behind, where the limits bind.
+  const WheelchairScenario limits_chair;
+  const LemniscateTrajectory limits_trajectory(
+      LemniscateTrajectory::Params{0.0, 0.0, 2.0, 0.45, 0.0, 41.89});
+  const Vec<3> limits_e0(-2.0, -2.0, 0.785 - std::numbers::pi / 4.0);
+  const double limits_T = quick ? 1.0 : 41.89;
+  std::vector<MethodResult> limits_results;
+  NmpcStats limits_nmpc;
+  {
+    const auto& tr = limits_trajectory;
+    const auto& c = limits_chair.constraint;
+    limits_results.push_back(run_controller("proposed_generic", tr, c, limits_e0, limits_T,
+                                            ProposedController<UnicycleTclf, WheelchairConstraint>(
+                                                limits_chair.tclf, c, limits_chair.params),
+                                            "generic KKT solver (no closed form for this set)"));
+    limits_results.push_back(run_kanayama(tr, c, limits_e0, limits_T));
+    limits_results.push_back(
+        run_nmpc(tr, c, limits_chair.nmpc_constraint(), limits_e0, limits_T, limits_nmpc));
+  }
+
   std::FILE* f = std::fopen(out_path, "w");
   if (f == nullptr) {
     std::fprintf(stderr, "tclf-bench-compare: cannot write %s\n", out_path);
@@ -221,9 +244,14 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < chair_results.size(); ++i) {
     write_metrics(f, chair_results[i], i + 1 == chair_results.size());
   }
+  std::fprintf(f, "    },\n    \"wheelchair_limits\": {\n");
+  for (std::size_t i = 0; i < limits_results.size(); ++i) {
+    write_metrics(f, limits_results[i], i + 1 == limits_results.size());
+  }
   std::fprintf(f, "    }\n  },\n  \"nmpc\": {\n");
   write_nmpc_stats(f, "paper", paper_nmpc, false);
-  write_nmpc_stats(f, "wheelchair", chair_nmpc, true);
+  write_nmpc_stats(f, "wheelchair", chair_nmpc, false);
+  write_nmpc_stats(f, "wheelchair_limits", limits_nmpc, true);
   std::fprintf(f,
                "  },\n  \"nmpc_setup\": {\"horizon\": %d, \"sample_s\": %g, \"plant_dt_s\": 0.001},"
                "\n  \"wheelchair_inscribed_ball\": %.9g\n}\n",

@@ -1,18 +1,25 @@
-// tclf-loop-latency [--seconds S] [--out DIR] [--config FILE] [--cyclictest PATH]
-// The firmware's ControlLoop in real time: MonotonicClock, absolute deadlines (clock_nanosleep
-// TIMER_ABSTIME through Clock::sleep_until_ns), cycle() called once per period on the virtual bus
-// with the simulated drive polled in the same thread, so no bus or second process is measured.
-// Per cycle it records the wake-up latency (actual − planned wake) and the compute time of
-// cycle(); at 1 kHz and 100 Hz. Then cyclictest runs with the same period, priority and duration
-// and our percentiles are given as ratios to its. Prints a table, writes DIR/loop_latency.json.
+// tclf-loop-latency [--seconds S] [--block-seconds B] [--out DIR] [--config FILE]
+//                   [--cyclictest PATH] [--cpu N] [--pm-qos-us N]
+// The firmware's own ControlLoop::run() (PeriodicRunner: MonotonicClock, clock_nanosleep
+// TIMER_ABSTIME, catch-up after overruns) in real time, after the firmware's own RealTimeSetup
+// (mlockall + stack prefault, timer slack, [loop] cpu, PM QoS 0 µs on /dev/cpu_dma_latency,
+// SCHED_FIFO [loop] rt_priority), on the in-process virtual bus with the simulated drive polled by
+// the cycle observer, so no bus or second process is measured. The observer records, per cycle,
+// the wake-up latency (actual − planned wake) and the work time of the cycle.
+// Against cyclictest (rt-tests) at the same period, priority and CPU, in alternating blocks of B
+// seconds (ABBA order), S seconds per rate and program: the machine's noise lands on both. Per
+// block the ratios ours / cyclictest; over the blocks their spread, and the pooled percentiles.
+// In the middle of each block the same runner with no work ("bare runner") separates what the
+// runner costs from what the loop's work between wake-ups costs (its cache and TLB footprint).
+// At 1 kHz and 100 Hz. Prints a table, writes DIR/loop_latency.json.
 #include <sched.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <sys/utsname.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -28,6 +35,7 @@
 #include "tclf/bench/json_text.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
+#include "tclf/firmware/runner.hpp"
 #include "tclf/hal/monotonic_clock.hpp"
 #include "tclf/hal/virtual_can.hpp"
 #include "tclf/protocol/protocol.hpp"
@@ -38,8 +46,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-constexpr int kRtPriority = 80;
-constexpr std::int64_t kWarmupCycles = 10;  // first cycles fault in caches and pages
+constexpr std::int64_t kWarmupCycles = 10;  // first cycles of a block fault in caches
 
 using tclf::bench::json_escape;
 std::string number(double value) { return tclf::bench::json_number(value); }
@@ -60,7 +67,7 @@ double quantile_us(const std::vector<std::int64_t>& sorted, double q) {
   return static_cast<double>(sorted[rank - 1]) * 1e-3;
 }
 
-Percentiles percentiles_of(std::vector<std::int64_t>& samples_ns) {
+Percentiles percentiles_of(std::vector<std::int64_t> samples_ns) {
   std::sort(samples_ns.begin(), samples_ns.end());
   Percentiles p;
   p.p50_us = quantile_us(samples_ns, 0.50);
@@ -70,67 +77,126 @@ Percentiles percentiles_of(std::vector<std::int64_t>& samples_ns) {
   return p;
 }
 
-struct RealTimeSetup {
-  bool fifo = false;
-  bool locked = false;
-  std::string fifo_detail;
-  std::string lock_detail;
-};
-
-RealTimeSetup try_real_time() {
-  RealTimeSetup rt;
-  if (::mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
-    rt.locked = true;
-    rt.lock_detail = "mlockall(MCL_CURRENT | MCL_FUTURE) ok";
-  } else {
-    rt.lock_detail = std::string("not permitted: mlockall: ") + std::strerror(errno) +
-                     " (needs CAP_IPC_LOCK or a large RLIMIT_MEMLOCK)";
-  }
-  sched_param param{};
-  param.sched_priority = kRtPriority;
-  if (::sched_setscheduler(0, SCHED_FIFO, &param) == 0) {
-    rt.fifo = true;
-    rt.fifo_detail = "SCHED_FIFO priority 80 ok";
-  } else {
-    rt.fifo_detail = std::string("not permitted: sched_setscheduler(SCHED_FIFO, 80): ") +
-                     std::strerror(errno) +
-                     " (run as root, with CAP_SYS_NICE, or raise RLIMIT_RTPRIO); measured under "
-                     "SCHED_OTHER";
-  }
-  return rt;
+// The firmware's start-up set-up, from the same config (tclf-controller does the same).
+// --pm-qos-us -1 leaves power management alone (as before the firmware held a PM QoS request):
+// for the A/B comparison; cyclictest still makes its own request (it does by default).
+tclf::firmware::RealTimeSetup go_real_time(const tclf::firmware::LoopConfig& loop,
+                                           std::int32_t pm_qos_latency_us) {
+  tclf::firmware::RealTimeRequest request;
+  request.rt_priority = loop.rt_priority;
+  request.cpu = loop.cpu;
+  request.pm_qos_latency_us = pm_qos_latency_us;
+  return tclf::firmware::RealTimeSetup::apply(request);
 }
 
-struct OurResult {
-  int period_ms = 0;
+struct Samples {
+  std::vector<std::int64_t> wake_ns;
+  std::vector<std::int64_t> work_ns;
+};
+
+struct OurBlock {
   std::uint64_t cycles = 0;
   std::uint64_t late_cycles = 0;      // ended after the next deadline
   std::uint64_t skipped_periods = 0;  // deadlines dropped to catch up
   std::uint64_t tracking_cycles = 0;
   std::string final_state;
   Percentiles wake;
-  Percentiles compute;
 };
 
-// Our own absolute-deadline loop around cycle(): run() keeps only a 4 µs-bin histogram, we want
-// every sample. Same clock calls as run(): sleep_until_ns(deadline), then now_ns().
-std::optional<OurResult> measure_loop(const char* config_path, int period_ms, double seconds) {
-  auto config = tclf::firmware::load_config(config_path);
-  if (!config) {
-    std::fprintf(stderr, "tclf-loop-latency: %s\n", config.error().text.data());
-    return std::nullopt;
+// The bench's cycle observer: records the runner's timing, polls the simulated drive (after the
+// cycle, outside the measured window), sends the supervisor's enable as the SIL does, and asks
+// run() to stop after the block's cycles. No allocation: the sample vectors are reserved.
+class BenchObserver final : public tclf::firmware::CycleObserver {
+ public:
+  BenchObserver(tclf::firmware::ControlLoop& loop, tclf::robot_sim::RobotSimNode& drive,
+                tclf::hal::CanBus& supervisor, std::int64_t cycles, Samples& samples,
+                std::atomic<bool>& stop)
+      : loop_(loop),
+        drive_(drive),
+        supervisor_(supervisor),
+        cycles_(cycles),
+        samples_(samples),
+        stop_(stop) {}
+
+  void on_cycle(const tclf::firmware::CycleTiming& timing) override {
+    drive_.poll();
+    if (stop_.load(std::memory_order_relaxed)) return;  // the controlled stop: not recorded
+    const auto k = static_cast<std::int64_t>(timing.index);
+    if (first_ns_ == 0) first_ns_ = timing.woke_ns;
+    if (k >= kWarmupCycles) {
+      samples_.wake_ns.push_back(timing.wake_latency_ns());
+      samples_.work_ns.push_back(timing.work_ns());
+      block_wake_ns_.push_back(timing.wake_latency_ns());
+    }
+    if (timing.overran) ++block.late_cycles;
+    block.skipped_periods += timing.skipped_periods;
+    ++block.cycles;
+    const tclf::firmware::ControllerState state = loop_.state();
+    if (state == tclf::firmware::ControllerState::tracking) {
+      ever_tracking_ = true;
+      ++block.tracking_cycles;
+    }
+    // The supervisor's enable, 300 ms in and every 200 ms until it tracks (as in the SIL).
+    if (!ever_tracking_ && enable_attempts_ < 10 &&
+        timing.end_ns >= first_ns_ + 300'000'000 + 200'000'000 * enable_attempts_ &&
+        state == tclf::firmware::ControllerState::idle) {
+      const tclf::protocol::SupervisorCommand enable{tclf::protocol::SupervisorAction::enable, 0};
+      (void)supervisor_.send(tclf::protocol::encode(enable, counter_.next()));
+      ++enable_attempts_;
+    }
+    if (k + 1 >= cycles_) stop_.store(true, std::memory_order_release);
   }
-  auto sim_config = tclf::robot_sim::load_sim_config(config_path);
-  if (!sim_config) {
-    std::fprintf(stderr, "tclf-loop-latency: %s\n", sim_config.error().text.data());
-    return std::nullopt;
+
+  void reserve(std::size_t n) { block_wake_ns_.reserve(n); }
+  std::vector<std::int64_t>& block_wake_ns() { return block_wake_ns_; }
+  OurBlock block;
+
+ private:
+  tclf::firmware::ControlLoop& loop_;
+  tclf::robot_sim::RobotSimNode& drive_;
+  tclf::hal::CanBus& supervisor_;
+  std::int64_t cycles_;
+  Samples& samples_;
+  std::atomic<bool>& stop_;
+  std::vector<std::int64_t> block_wake_ns_;
+  tclf::protocol::AliveCounter counter_;
+  tclf::hal::TimeNs first_ns_ = 0;
+  std::int64_t enable_attempts_ = 0;
+  bool ever_tracking_ = false;
+};
+
+// The same runner with no work at all, on the same clock: what the runner itself costs against
+// cyclictest, apart from the cache and TLB footprint of the loop's real work between wake-ups.
+Percentiles measure_bare_runner(std::int64_t period_ns, std::int64_t cycles,
+                                std::vector<std::int64_t>& pooled_ns) {
+  tclf::hal::MonotonicClock clock;
+  tclf::firmware::PeriodicRunner runner(clock, period_ns);
+  std::vector<std::int64_t> block_ns;
+  block_ns.reserve(static_cast<std::size_t>(cycles));
+  runner.start();
+  for (std::int64_t k = 0; k < cycles; ++k) {
+    const tclf::firmware::CycleTiming& t = runner.run_cycle([](const auto&) {}, nullptr);
+    if (k >= kWarmupCycles) block_ns.push_back(t.wake_latency_ns());
   }
-  config->loop.period_ms = period_ms;
-  if (auto valid = tclf::firmware::validate_config(*config); !valid) {
+  pooled_ns.insert(pooled_ns.end(), block_ns.begin(), block_ns.end());
+  return percentiles_of(std::move(block_ns));
+}
+
+struct LoopInputs {
+  tclf::firmware::FirmwareConfig config;
+  tclf::robot_sim::SimConfig sim;
+};
+
+// One block: a fresh loop, drive and bus (built outside the measurement), then the real run().
+std::optional<OurBlock> measure_block(const LoopInputs& in, int period_ms, std::int64_t cycles,
+                                      Samples& samples) {
+  tclf::firmware::FirmwareConfig config = in.config;
+  config.loop.period_ms = period_ms;
+  if (auto valid = tclf::firmware::validate_config(config); !valid) {
     std::fprintf(stderr, "tclf-loop-latency: period %d ms: %s\n", period_ms,
                  valid.error().text.data());
     return std::nullopt;
   }
-
   tclf::hal::MonotonicClock clock;
   tclf::hal::VirtualCanBus bus(clock, tclf::hal::VirtualCanConfig{});
   auto controller_bus = bus.attach();
@@ -140,69 +206,20 @@ std::optional<OurResult> measure_loop(const char* config_path, int period_ms, do
     std::fprintf(stderr, "tclf-loop-latency: virtual bus: cannot attach 3 endpoints\n");
     return std::nullopt;
   }
-  auto loop = tclf::firmware::ControlLoop::create(*config, **controller_bus, clock, nullptr);
+  auto loop = tclf::firmware::ControlLoop::create(config, **controller_bus, clock, nullptr);
   if (!loop) {
     std::fprintf(stderr, "tclf-loop-latency: %s\n", loop.error().text.data());
     return std::nullopt;
   }
-  tclf::robot_sim::RobotSimNode drive(*sim_config, **drive_bus, clock);
+  tclf::robot_sim::RobotSimNode drive(in.sim, **drive_bus, clock);
   drive.start();
-
-  const std::int64_t period_ns = loop->period_ns();
-  const auto total_cycles =
-      static_cast<std::int64_t>(std::ceil(seconds * 1e9 / static_cast<double>(period_ns)));
-  std::vector<std::int64_t> wake_ns;
-  std::vector<std::int64_t> compute_ns;
-  wake_ns.reserve(static_cast<std::size_t>(total_cycles));
-  compute_ns.reserve(static_cast<std::size_t>(total_cycles));
-
-  OurResult result;
-  result.period_ms = period_ms;
-  tclf::protocol::AliveCounter supervisor_counter;
-  const std::int64_t start_ns = clock.now_ns();
-  std::int64_t next_enable_ns = start_ns + 300'000'000;
-  int enable_attempts = 0;
-  bool ever_tracking = false;
-  std::int64_t deadline_ns = start_ns + period_ns;
-
-  for (std::int64_t k = 0; k < total_cycles; ++k) {
-    clock.sleep_until_ns(deadline_ns);
-    const std::int64_t woke_ns = clock.now_ns();
-    // The supervisor's enable (as in the SIL) so that the controller really tracks.
-    if (!ever_tracking && enable_attempts < 10 && woke_ns >= next_enable_ns &&
-        loop->state() == tclf::firmware::ControllerState::idle) {
-      const tclf::protocol::SupervisorCommand enable{tclf::protocol::SupervisorAction::enable, 0};
-      (void)(*supervisor_bus)->send(tclf::protocol::encode(enable, supervisor_counter.next()));
-      ++enable_attempts;
-      next_enable_ns = woke_ns + 200'000'000;
-    }
-    drive.poll();
-    const std::int64_t begin_ns = clock.now_ns();
-    const tclf::firmware::CycleReport report = loop->cycle();
-    const std::int64_t end_ns = clock.now_ns();
-    if (report.state == tclf::firmware::ControllerState::tracking) {
-      ever_tracking = true;
-      ++result.tracking_cycles;
-    }
-    if (k >= kWarmupCycles) {
-      wake_ns.push_back(woke_ns - deadline_ns);
-      compute_ns.push_back(end_ns - begin_ns);
-    }
-    ++result.cycles;
-    deadline_ns += period_ns;
-    if (end_ns > deadline_ns) {
-      ++result.late_cycles;
-      // Catch up as run() does: drop the deadlines already missed.
-      while (deadline_ns < end_ns) {
-        deadline_ns += period_ns;
-        ++result.skipped_periods;
-      }
-    }
-  }
-  result.final_state = tclf::firmware::to_string(loop->state());
-  result.wake = percentiles_of(wake_ns);
-  result.compute = percentiles_of(compute_ns);
-  return result;
+  std::atomic<bool> stop{false};
+  BenchObserver observer(*loop, drive, **supervisor_bus, cycles, samples, stop);
+  observer.reserve(static_cast<std::size_t>(cycles));
+  loop->run(stop, &observer);
+  observer.block.final_state = tclf::firmware::to_string(loop->state());
+  observer.block.wake = percentiles_of(observer.block_wake_ns());
+  return observer.block;
 }
 
 std::string find_in_path(const std::string& name) {
@@ -231,45 +248,92 @@ struct CyclictestResult {
   std::string command;
   std::uint64_t samples = 0;
   std::uint64_t overflows = 0;
-  double avg_us = kNaN;
+  double sum_us = 0.0;  // Avg × samples, to pool the mean over blocks
+  double max_us = kNaN;
+  std::vector<std::uint64_t> histogram;  // 1 µs bins
   Percentiles latency;
 };
 
+// Nearest-rank percentiles of a 1 µs histogram; ranks in the overflow go to the max.
+Percentiles histogram_percentiles(const CyclictestResult& r) {
+  Percentiles p;
+  const auto quantile = [&](double q) {
+    const auto rank =
+        static_cast<std::uint64_t>(std::max(1.0, std::ceil(q * static_cast<double>(r.samples))));
+    std::uint64_t seen = 0;
+    for (std::size_t us = 0; us < r.histogram.size(); ++us) {
+      seen += r.histogram[us];
+      if (seen >= rank) return static_cast<double>(us);
+    }
+    return r.max_us;  // in the overflow
+  };
+  p.p50_us = quantile(0.50);
+  p.p99_us = quantile(0.99);
+  p.p999_us = quantile(0.999);
+  p.max_us = r.max_us;
+  return p;
+}
+
+// While cyclictest runs, this thread drops to SCHED_OTHER, so that the shell and cyclictest's
+// main thread do not inherit SCHED_FIFO (cyclictest sets its measuring thread's priority itself).
+class NormalSchedulingWhileAlive {
+ public:
+  NormalSchedulingWhileAlive() {
+    policy_ = ::sched_getscheduler(0);
+    (void)::sched_getparam(0, &param_);
+    const sched_param normal{};
+    if (policy_ == SCHED_FIFO) (void)::sched_setscheduler(0, SCHED_OTHER, &normal);
+  }
+  NormalSchedulingWhileAlive(const NormalSchedulingWhileAlive&) = delete;
+  NormalSchedulingWhileAlive& operator=(const NormalSchedulingWhileAlive&) = delete;
+  ~NormalSchedulingWhileAlive() {
+    if (policy_ == SCHED_FIFO) (void)::sched_setscheduler(0, SCHED_FIFO, &param_);
+  }
+
+ private:
+  int policy_ = SCHED_OTHER;
+  sched_param param_{};
+};
+
 // cyclictest -q -h prints "bin count" lines (1 µs bins) and "# Total/Min/Avg/Max/Histogram
-// Overflows" lines. Percentiles by nearest rank; ranks in the overflow go to the max.
-CyclictestResult run_cyclictest(const std::string& exe, int period_ms, double seconds,
-                                int histogram_max_us) {
+// Overflows" lines. -l: exactly as many wake-ups as our block has cycles.
+CyclictestResult run_cyclictest(const std::string& exe, int period_ms, std::int64_t loops,
+                                const tclf::firmware::LoopConfig& loop, int histogram_max_us) {
   CyclictestResult r;
   if (exe.empty()) {
     r.unavailable = "unavailable: cyclictest not found (Debian package rt-tests)";
     return r;
   }
-  const long duration_s = std::max(1L, std::lround(seconds));
+  char affinity[32] = "";
+  if (loop.cpu >= 0) std::snprintf(affinity, sizeof affinity, " -a%d", static_cast<int>(loop.cpu));
   char command[512];
-  std::snprintf(command, sizeof command, "%s -m -p%d -i%d -D%ld -q -h%d 2>&1", exe.c_str(),
-                kRtPriority, period_ms * 1000, duration_s, histogram_max_us);
+  std::snprintf(command, sizeof command, "%s -m -p%d -i%d -l%lld -q -h%d%s 2>&1", exe.c_str(),
+                static_cast<int>(loop.rt_priority), period_ms * 1000, static_cast<long long>(loops),
+                histogram_max_us, affinity);
   r.command = command;
+  const NormalSchedulingWhileAlive normal;
   std::FILE* pipe = ::popen(command, "r");
   if (pipe == nullptr) {
     r.unavailable = std::string("unavailable: popen failed: ") + std::strerror(errno);
     return r;
   }
-  std::vector<std::uint64_t> histogram(static_cast<std::size_t>(histogram_max_us) + 1, 0);
+  r.histogram.assign(static_cast<std::size_t>(histogram_max_us) + 1, 0);
   std::string first_other_line;
   bool saw_total = false;
+  double avg_us = kNaN;
   char line[512];
   while (std::fgets(line, sizeof line, pipe) != nullptr) {
     unsigned long long a = 0;
     unsigned long long b = 0;
     if (line[0] != '#' && std::sscanf(line, "%llu %llu", &a, &b) == 2) {
-      if (a < histogram.size()) histogram[a] += b;
+      if (a < r.histogram.size()) r.histogram[a] += b;
     } else if (std::sscanf(line, "# Total: %llu", &a) == 1) {
       r.samples = a;
       saw_total = true;
     } else if (std::sscanf(line, "# Max Latencies: %llu", &a) == 1) {
-      r.latency.max_us = static_cast<double>(a);
+      r.max_us = static_cast<double>(a);
     } else if (std::sscanf(line, "# Avg Latencies: %llu", &a) == 1) {
-      r.avg_us = static_cast<double>(a);
+      avg_us = static_cast<double>(a);
     } else if (std::sscanf(line, "# Histogram Overflows: %llu", &a) == 1) {
       r.overflows = a;
     } else if (first_other_line.empty() && line[0] != '#') {
@@ -289,27 +353,53 @@ CyclictestResult run_cyclictest(const std::string& exe, int period_ms, double se
                                                     : first_other_line);
     return r;
   }
-  const auto quantile = [&](double q) {
-    const auto rank =
-        static_cast<std::uint64_t>(std::max(1.0, std::ceil(q * static_cast<double>(r.samples))));
-    std::uint64_t seen = 0;
-    for (std::size_t us = 0; us < histogram.size(); ++us) {
-      seen += histogram[us];
-      if (seen >= rank) return static_cast<double>(us);
-    }
-    return r.latency.max_us;  // in the overflow
-  };
-  r.latency.p50_us = quantile(0.50);
-  r.latency.p99_us = quantile(0.99);
-  r.latency.p999_us = quantile(0.999);
+  r.sum_us = avg_us * static_cast<double>(r.samples);
+  r.latency = histogram_percentiles(r);
   r.ok = true;
   return r;
 }
 
-double ratio(double ours, double theirs) {
+void pool_into(CyclictestResult& pooled, const CyclictestResult& block) {
+  if (!block.ok) return;
+  if (!pooled.ok) {
+    pooled = block;
+    return;
+  }
+  pooled.samples += block.samples;
+  pooled.overflows += block.overflows;
+  pooled.sum_us += block.sum_us;
+  pooled.max_us = std::max(pooled.max_us, block.max_us);
+  for (std::size_t i = 0; i < pooled.histogram.size() && i < block.histogram.size(); ++i) {
+    pooled.histogram[i] += block.histogram[i];
+  }
+  pooled.latency = histogram_percentiles(pooled);
+}
+
+// Ours is floored to whole µs first: cyclictest's histogram bins truncate to whole µs.
+double ratio(double ours_us, double theirs_us) {
   // cyclictest has 1 µs resolution; a 0 µs reading has no meaningful ratio.
-  if (!std::isfinite(ours) || !std::isfinite(theirs) || theirs <= 0.0) return kNaN;
-  return ours / theirs;
+  if (!std::isfinite(ours_us) || !std::isfinite(theirs_us) || theirs_us <= 0.0) return kNaN;
+  return std::floor(ours_us) / theirs_us;
+}
+
+struct Spread {
+  double min = kNaN;
+  double median = kNaN;
+  double max = kNaN;
+};
+
+Spread spread_of(std::vector<double> values) {
+  values.erase(
+      std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }),
+      values.end());
+  Spread s;
+  if (values.empty()) return s;
+  std::sort(values.begin(), values.end());
+  s.min = values.front();
+  s.max = values.back();
+  const std::size_t n = values.size();
+  s.median = n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+  return s;
 }
 
 std::string percentiles_json(const Percentiles& p, bool with_p999) {
@@ -317,6 +407,11 @@ std::string percentiles_json(const Percentiles& p, bool with_p999) {
   if (with_p999) out += ", \"p99_9\": " + number(p.p999_us);
   out += ", \"max\": " + number(p.max_us) + "}";
   return out;
+}
+
+std::string spread_json(const Spread& s) {
+  return "{\"min\": " + number(s.min) + ", \"median\": " + number(s.median) +
+         ", \"max\": " + number(s.max) + "}";
 }
 
 std::string read_cpu_model() {
@@ -341,108 +436,257 @@ std::string read_cpu_model() {
   return model;
 }
 
+std::string read_loadavg() {
+  std::FILE* file = std::fopen("/proc/loadavg", "r");
+  if (file == nullptr) return "unknown";
+  char line[128] = "";
+  if (std::fgets(line, sizeof line, file) == nullptr) line[0] = '\0';
+  std::fclose(file);
+  std::string text = line;
+  while (!text.empty() && text.back() == '\n') text.pop_back();
+  return text;
+}
+
 int usage(const char* why) {
   std::fprintf(stderr,
-               "tclf-loop-latency: %s\nusage: tclf-loop-latency [--seconds S] [--out DIR] "
-               "[--config FILE] [--cyclictest PATH]\n",
+               "tclf-loop-latency: %s\nusage: tclf-loop-latency [--seconds S] [--block-seconds B] "
+               "[--out DIR] [--config FILE] [--cyclictest PATH] [--cpu N] [--pm-qos-us N]\n",
                why);
   return 2;
 }
+
+struct BlockResult {
+  OurBlock ours;
+  Percentiles bare;  // the runner with no work
+  CyclictestResult theirs;
+  bool ours_first = true;
+};
+
+struct RateResult {
+  int period_ms = 0;
+  std::int64_t cycles_per_block = 0;
+  std::vector<BlockResult> blocks;
+  OurBlock ours_total;      // cycles, late, skipped, tracking summed; state of the last block
+  Percentiles wake;         // pooled over the blocks
+  Percentiles compute;      // work of each cycle, pooled
+  Percentiles bare;         // the runner with no work, pooled
+  CyclictestResult theirs;  // pooled histogram
+  Spread p50_ratio;
+  Spread p99_ratio;
+};
 
 }  // namespace
 
 int main(int argc, char** argv) {
   double seconds = 10.0;
+  double block_seconds = 3.0;
   std::string out_dir = ".";
   std::string config_path = TCLF_DEFAULT_CONFIG;
   std::string cyclictest_name = "cyclictest";
+  std::optional<int> cpu_override;  // else [loop] cpu
+  std::int32_t pm_qos_us = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     const bool has_value = i + 1 < argc;
     if (arg == "--seconds" && has_value) {
       seconds = std::strtod(argv[++i], nullptr);
+    } else if (arg == "--block-seconds" && has_value) {
+      block_seconds = std::strtod(argv[++i], nullptr);
     } else if (arg == "--out" && has_value) {
       out_dir = argv[++i];
     } else if (arg == "--config" && has_value) {
       config_path = argv[++i];
     } else if (arg == "--cyclictest" && has_value) {
       cyclictest_name = argv[++i];
+    } else if (arg == "--cpu" && has_value) {
+      cpu_override = static_cast<int>(std::strtol(argv[++i], nullptr, 10));
+    } else if (arg == "--pm-qos-us" && has_value) {
+      pm_qos_us = static_cast<std::int32_t>(std::strtol(argv[++i], nullptr, 10));
     } else {
       return usage("unknown or incomplete option");
     }
   }
   if (!(seconds > 0.0 && seconds <= 3600.0)) return usage("--seconds must be in (0, 3600]");
+  if (!(block_seconds >= 0.1 && block_seconds <= 3600.0)) {
+    return usage("--block-seconds must be in [0.1, 3600]");
+  }
+  block_seconds = std::min(block_seconds, seconds);
   if (::mkdir(out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
     std::fprintf(stderr, "tclf-loop-latency: cannot create %s: %s\n", out_dir.c_str(),
                  std::strerror(errno));
     return 1;
   }
 
-  const RealTimeSetup rt = try_real_time();
-  std::printf("real time: %s\n           %s\n", rt.fifo_detail.c_str(), rt.lock_detail.c_str());
-  if (!rt.fifo) std::printf("WARNING: not real time; the numbers below are SCHED_OTHER numbers\n");
+  LoopInputs inputs;
+  {
+    auto config = tclf::firmware::load_config(config_path.c_str());
+    if (!config) {
+      std::fprintf(stderr, "tclf-loop-latency: %s\n", config.error().text.data());
+      return 1;
+    }
+    auto sim_config = tclf::robot_sim::load_sim_config(config_path.c_str());
+    if (!sim_config) {
+      std::fprintf(stderr, "tclf-loop-latency: %s\n", sim_config.error().text.data());
+      return 1;
+    }
+    inputs.config = *config;
+    inputs.sim = *sim_config;
+    if (cpu_override) inputs.config.loop.cpu = *cpu_override;
+  }
+  const std::string load_before = read_loadavg();
+
+  using Step = tclf::firmware::RealTimeSetup::Step;
+  const tclf::firmware::RealTimeSetup rt = go_real_time(inputs.config.loop, pm_qos_us);
+  std::printf("real time (the firmware's RealTimeSetup, [loop] of %s):\n", config_path.c_str());
+  for (int i = 0; i < Step::kSteps; ++i) {
+    const auto step = static_cast<Step>(i);
+    if (!rt.result(step).requested) continue;
+    std::printf("  %-13s %s\n", tclf::firmware::RealTimeSetup::name(step),
+                rt.result(step).detail.c_str());
+  }
+  const bool fifo = rt.result(Step::fifo).ok;
+  if (!fifo) std::printf("WARNING: not real time; the numbers below are SCHED_OTHER numbers\n");
+  std::printf("load average before: %s\n", load_before.c_str());
   const std::string cyclictest_exe = find_in_path(cyclictest_name);
 
-  struct RateResult {
-    OurResult ours;
-    CyclictestResult theirs;
-  };
+  const auto block_count = std::max(1L, std::lround(seconds / block_seconds));
   std::vector<RateResult> results;
   for (const int period_ms : {1, 10}) {
-    std::printf("measuring the control loop at %d Hz for %.1f s...\n", 1000 / period_ms, seconds);
+    RateResult rate;
+    rate.period_ms = period_ms;
+    rate.cycles_per_block = std::max<std::int64_t>(
+        kWarmupCycles + 1, std::llround(seconds / static_cast<double>(block_count) * 1000.0 /
+                                        static_cast<double>(period_ms)));
+    std::printf(
+        "measuring at %d Hz: %ld blocks of %lld cycles, tclf loop and cyclictest "
+        "alternating...\n",
+        1000 / period_ms, block_count, static_cast<long long>(rate.cycles_per_block));
     std::fflush(stdout);
-    auto ours = measure_loop(config_path.c_str(), period_ms, seconds);
-    if (!ours) return 1;
-    std::printf("measuring cyclictest at %d Hz for %.1f s...\n", 1000 / period_ms, seconds);
-    std::fflush(stdout);
+    Samples pooled;
+    pooled.wake_ns.reserve(static_cast<std::size_t>(block_count * rate.cycles_per_block));
+    pooled.work_ns.reserve(static_cast<std::size_t>(block_count * rate.cycles_per_block));
     const int histogram_max_us = 10 * period_ms * 1000;
-    results.push_back(
-        {*ours, run_cyclictest(cyclictest_exe, period_ms, seconds, histogram_max_us)});
+    std::vector<std::int64_t> bare_pooled;
+    bare_pooled.reserve(pooled.wake_ns.capacity());
+    std::vector<double> p50_ratios;
+    std::vector<double> p99_ratios;
+    for (long b = 0; b < block_count; ++b) {
+      BlockResult block;
+      block.ours_first = b % 2 == 0;  // ABBA: a drift in the machine's load cancels
+      for (int half = 0; half < 2; ++half) {
+        // The bare runner always runs in the middle of the block.
+        if (half == 1) {
+          block.bare = measure_bare_runner(static_cast<std::int64_t>(period_ms) * 1'000'000,
+                                           rate.cycles_per_block, bare_pooled);
+        }
+        if ((half == 0) == block.ours_first) {
+          auto ours = measure_block(inputs, period_ms, rate.cycles_per_block, pooled);
+          if (!ours) return 1;
+          block.ours = *ours;
+        } else {
+          block.theirs = run_cyclictest(cyclictest_exe, period_ms, rate.cycles_per_block,
+                                        inputs.config.loop, histogram_max_us);
+        }
+      }
+      rate.ours_total.cycles += block.ours.cycles;
+      rate.ours_total.late_cycles += block.ours.late_cycles;
+      rate.ours_total.skipped_periods += block.ours.skipped_periods;
+      rate.ours_total.tracking_cycles += block.ours.tracking_cycles;
+      rate.ours_total.final_state = block.ours.final_state;
+      pool_into(rate.theirs, block.theirs);
+      if (block.theirs.ok) {
+        p50_ratios.push_back(ratio(block.ours.wake.p50_us, block.theirs.latency.p50_us));
+        p99_ratios.push_back(ratio(block.ours.wake.p99_us, block.theirs.latency.p99_us));
+      }
+      rate.blocks.push_back(std::move(block));
+    }
+    if (!rate.theirs.ok && !rate.blocks.empty()) rate.theirs = rate.blocks.front().theirs;
+    rate.wake = percentiles_of(pooled.wake_ns);
+    rate.bare = percentiles_of(std::move(bare_pooled));
+    rate.compute = percentiles_of(pooled.work_ns);
+    rate.p50_ratio = spread_of(p50_ratios);
+    rate.p99_ratio = spread_of(p99_ratios);
+    results.push_back(std::move(rate));
   }
+  const std::string load_after = read_loadavg();
 
   // Table.
   std::printf("\n%-7s %-10s %9s %9s %9s %9s   %s\n", "rate", "source", "p50 µs", "p99 µs",
               "p99.9 µs", "max µs", "notes");
   for (const RateResult& r : results) {
-    const OurResult& o = r.ours;
     char rate[16];
-    std::snprintf(rate, sizeof rate, "%d Hz", 1000 / o.period_ms);
+    std::snprintf(rate, sizeof rate, "%d Hz", 1000 / r.period_ms);
+    const OurBlock& o = r.ours_total;
     std::printf("%-7s %-10s %9.1f %9.1f %9.1f %9.1f   wake latency, %llu cycles, %llu late\n", rate,
-                "tclf loop", o.wake.p50_us, o.wake.p99_us, o.wake.p999_us, o.wake.max_us,
+                "tclf loop", r.wake.p50_us, r.wake.p99_us, r.wake.p999_us, r.wake.max_us,
                 static_cast<unsigned long long>(o.cycles),
                 static_cast<unsigned long long>(o.late_cycles));
-    std::printf("%-7s %-10s %9.1f %9.1f %9s %9.1f   compute of cycle(), final state %s\n", rate,
-                "tclf loop", o.compute.p50_us, o.compute.p99_us, "-", o.compute.max_us,
+    std::printf("%-7s %-10s %9.1f %9.1f %9s %9.1f   work of each cycle, final state %s\n", rate,
+                "tclf loop", r.compute.p50_us, r.compute.p99_us, "-", r.compute.max_us,
                 o.final_state.c_str());
+    std::printf("%-7s %-10s %9.1f %9.1f %9.1f %9.1f   wake latency of the runner with no work\n",
+                rate, "bare runner", r.bare.p50_us, r.bare.p99_us, r.bare.p999_us, r.bare.max_us);
     if (r.theirs.ok) {
       const Percentiles& c = r.theirs.latency;
       std::printf("%-7s %-10s %9.0f %9.0f %9.0f %9.0f   %llu samples, %llu overflows\n", rate,
                   "cyclictest", c.p50_us, c.p99_us, c.p999_us, c.max_us,
                   static_cast<unsigned long long>(r.theirs.samples),
                   static_cast<unsigned long long>(r.theirs.overflows));
-      std::printf("%-7s %-10s %9.2f %9.2f %9.2f %9.2f   ours / cyclictest\n", rate, "ratio",
-                  ratio(o.wake.p50_us, c.p50_us), ratio(o.wake.p99_us, c.p99_us),
-                  ratio(o.wake.p999_us, c.p999_us), ratio(o.wake.max_us, c.max_us));
+      std::printf("%-7s %-10s %9.2f %9.2f %9.2f %9.2f   ours / cyclictest, pooled\n", rate, "ratio",
+                  ratio(r.wake.p50_us, c.p50_us), ratio(r.wake.p99_us, c.p99_us),
+                  ratio(r.wake.p999_us, c.p999_us), ratio(r.wake.max_us, c.max_us));
+      std::printf("%-7s %-10s %9.2f %9.2f %9.2f %9.2f   bare runner / cyclictest, pooled\n", rate,
+                  "ratio", ratio(r.bare.p50_us, c.p50_us), ratio(r.bare.p99_us, c.p99_us),
+                  ratio(r.bare.p999_us, c.p999_us), ratio(r.bare.max_us, c.max_us));
+      std::printf(
+          "%-7s %-10s p50 %.2f–%.2f (median %.2f), p99 %.2f–%.2f (median %.2f) over %zu "
+          "blocks\n",
+          rate, "per block", r.p50_ratio.min, r.p50_ratio.max, r.p50_ratio.median, r.p99_ratio.min,
+          r.p99_ratio.max, r.p99_ratio.median, r.blocks.size());
     } else {
       std::printf("%-7s %-10s %s\n", rate, "cyclictest", r.theirs.unavailable.c_str());
     }
+    for (std::size_t b = 0; b < r.blocks.size(); ++b) {
+      const BlockResult& block = r.blocks[b];
+      std::printf("%-7s block %-4zu ours p50/p99 %6.1f/%6.1f   bare %6.1f/%6.1f", rate, b + 1,
+                  block.ours.wake.p50_us, block.ours.wake.p99_us, block.bare.p50_us,
+                  block.bare.p99_us);
+      if (block.theirs.ok) {
+        std::printf("   cyclictest %4.0f/%4.0f   ratio %.2f/%.2f", block.theirs.latency.p50_us,
+                    block.theirs.latency.p99_us,
+                    ratio(block.ours.wake.p50_us, block.theirs.latency.p50_us),
+                    ratio(block.ours.wake.p99_us, block.theirs.latency.p99_us));
+      }
+      std::printf("   (%s first)\n", block.ours_first ? "ours" : "cyclictest");
+    }
   }
+  std::printf("load average after: %s\n", load_after.c_str());
 
   // JSON.
   utsname uts{};
   (void)::uname(&uts);
+  const auto step_json = [&](Step step) {
+    const auto& result = rt.result(step);
+    return std::string("{\"requested\": ") + (result.requested ? "true" : "false") +
+           ", \"granted\": " + (result.ok ? "true" : "false") + ", \"detail\": \"" +
+           json_escape(result.detail) + "\"}";
+  };
   std::string json = "{\n";
   json += "  \"machine\": {\"cpu\": \"" + json_escape(read_cpu_model()) +
           "\", \"cores\": " + std::to_string(::sysconf(_SC_NPROCESSORS_ONLN)) + ", \"kernel\": \"" +
           json_escape(uts.release) + "\", \"kernel_version\": \"" + json_escape(uts.version) +
-          "\"},\n";
+          "\", \"loadavg_before\": \"" + json_escape(load_before) + "\", \"loadavg_after\": \"" +
+          json_escape(load_after) + "\"},\n";
   json += "  \"config\": \"" + json_escape(config_path) + "\",\n";
   json += "  \"seconds_per_rate\": " + number(seconds) + ",\n";
-  json += "  \"sched_fifo\": {\"priority\": 80, \"granted\": " +
-          std::string(rt.fifo ? "true" : "false") + ", \"detail\": \"" +
-          json_escape(rt.fifo_detail) + "\"},\n";
-  json += "  \"mlockall\": {\"granted\": " + std::string(rt.locked ? "true" : "false") +
-          ", \"detail\": \"" + json_escape(rt.lock_detail) + "\"},\n";
+  json += "  \"blocks_per_rate\": " + std::to_string(block_count) + ",\n";
+  json += "  \"sched_fifo\": {\"priority\": " + std::to_string(inputs.config.loop.rt_priority) +
+          ", \"granted\": " + std::string(fifo ? "true" : "false") + ", \"detail\": \"" +
+          json_escape(rt.result(Step::fifo).detail) + "\"},\n";
+  json += "  \"mlockall\": " + step_json(Step::lock_memory) + ",\n";
+  json += "  \"timer_slack\": " + step_json(Step::timer_slack) + ",\n";
+  json += "  \"affinity\": " + step_json(Step::affinity) + ",\n";
+  json += "  \"pm_qos\": " + step_json(Step::pm_qos) + ",\n";
   const bool any_cyclictest =
       std::any_of(results.begin(), results.end(), [](const RateResult& r) { return r.theirs.ok; });
   json += "  \"cyclictest\": \"" +
@@ -452,29 +696,54 @@ int main(int argc, char** argv) {
           "\",\n";
   json += "  \"rates\": [\n";
   for (std::size_t i = 0; i < results.size(); ++i) {
-    const OurResult& o = results[i].ours;
-    const CyclictestResult& c = results[i].theirs;
-    json += "    {\"period_ms\": " + std::to_string(o.period_ms) +
-            ", \"rate_hz\": " + std::to_string(1000 / o.period_ms) +
+    const RateResult& r = results[i];
+    const OurBlock& o = r.ours_total;
+    const CyclictestResult& c = r.theirs;
+    json += "    {\"period_ms\": " + std::to_string(r.period_ms) +
+            ", \"rate_hz\": " + std::to_string(1000 / r.period_ms) +
             ", \"cycles\": " + std::to_string(o.cycles) +
-            ", \"warmup_cycles_excluded\": " + std::to_string(kWarmupCycles) +
+            ", \"cycles_per_block\": " + std::to_string(r.cycles_per_block) +
+            ", \"warmup_cycles_excluded_per_block\": " + std::to_string(kWarmupCycles) +
             ", \"late_cycles\": " + std::to_string(o.late_cycles) +
             ", \"skipped_periods\": " + std::to_string(o.skipped_periods) +
             ", \"tracking_cycles\": " + std::to_string(o.tracking_cycles) +
             ", \"final_state\": \"" + o.final_state + "\",\n";
-    json += "     \"wake_latency_us\": " + percentiles_json(o.wake, true) + ",\n";
-    json += "     \"compute_us\": " + percentiles_json(o.compute, false) + ",\n";
+    json += "     \"wake_latency_us\": " + percentiles_json(r.wake, true) + ",\n";
+    json += "     \"compute_us\": " + percentiles_json(r.compute, false) + ",\n";
+    json += "     \"bare_runner_wake_latency_us\": " + percentiles_json(r.bare, true) + ",\n";
+    json += "     \"blocks\": [";
+    for (std::size_t b = 0; b < r.blocks.size(); ++b) {
+      const BlockResult& block = r.blocks[b];
+      json += std::string(b == 0 ? "" : ", ") + "{\"first\": \"" +
+              (block.ours_first ? "ours" : "cyclictest") +
+              "\", \"wake_latency_us\": " + percentiles_json(block.ours.wake, false) +
+              ", \"bare_runner_us\": " + percentiles_json(block.bare, false);
+      if (block.theirs.ok) {
+        json += ", \"cyclictest_us\": " + percentiles_json(block.theirs.latency, false) +
+                ", \"ratio\": {\"p50\": " +
+                number(ratio(block.ours.wake.p50_us, block.theirs.latency.p50_us)) +
+                ", \"p99\": " + number(ratio(block.ours.wake.p99_us, block.theirs.latency.p99_us)) +
+                "}";
+      }
+      json += "}";
+    }
+    json += "],\n";
     if (c.ok) {
       json += "     \"cyclictest\": {\"command\": \"" + json_escape(c.command) +
               "\", \"samples\": " + std::to_string(c.samples) +
               ", \"histogram_overflows\": " + std::to_string(c.overflows) +
-              ", \"avg_us\": " + number(c.avg_us) +
+              ", \"avg_us\": " + number(c.sum_us / static_cast<double>(c.samples)) +
               ", \"latency_us\": " + percentiles_json(c.latency, true) + "},\n";
+      json += "     \"bare_runner_ratio_to_cyclictest\": {\"p50\": " +
+              number(ratio(r.bare.p50_us, c.latency.p50_us)) +
+              ", \"p99\": " + number(ratio(r.bare.p99_us, c.latency.p99_us)) + "},\n";
+      json += "     \"ratio_per_block\": {\"p50\": " + spread_json(r.p50_ratio) +
+              ", \"p99\": " + spread_json(r.p99_ratio) + "},\n";
       json += "     \"ratio_to_cyclictest\": {\"p50\": " +
-              number(ratio(o.wake.p50_us, c.latency.p50_us)) +
-              ", \"p99\": " + number(ratio(o.wake.p99_us, c.latency.p99_us)) +
-              ", \"p99_9\": " + number(ratio(o.wake.p999_us, c.latency.p999_us)) +
-              ", \"max\": " + number(ratio(o.wake.max_us, c.latency.max_us)) + "}}";
+              number(ratio(r.wake.p50_us, c.latency.p50_us)) +
+              ", \"p99\": " + number(ratio(r.wake.p99_us, c.latency.p99_us)) +
+              ", \"p99_9\": " + number(ratio(r.wake.p999_us, c.latency.p999_us)) +
+              ", \"max\": " + number(ratio(r.wake.max_us, c.latency.max_us)) + "}}";
     } else {
       json += "     \"cyclictest\": \"" + json_escape(c.unavailable) +
               "\",\n     \"ratio_to_cyclictest\": null}";

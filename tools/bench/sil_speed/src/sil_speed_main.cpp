@@ -1,4 +1,5 @@
-// tclf-sil-speed [--quick] [--out DIR] [--deploy DIR] [--threshold E] [--threads N]
+// tclf-sil-speed [--quick] [--out DIR] [--deploy DIR] [--threshold E] [--threads N] [--samples K]
+//   --samples K: Monte Carlo samples per cell (default 8; 125 gives 10,000 runs)
 // 1. Throughput: the lock-step SIL (tclf::sil::run_scenario: ControlLoop + simulated chair on the
 //    virtual bus, SimulatedClock) on the wheelchair scenario, timed with a monotonic clock:
 //    simulated seconds per wall-clock second, single thread.
@@ -169,7 +170,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 int usage(const char* why) {
   std::fprintf(stderr,
                "tclf-sil-speed: %s\nusage: tclf-sil-speed [--quick] [--out DIR] [--deploy DIR] "
-               "[--threshold E] [--threads N]\n",
+               "[--threshold E] [--threads N] [--samples K]\n",
                why);
   return 2;
 }
@@ -182,6 +183,7 @@ int main(int argc, char** argv) {
   std::string deploy_dir = TCLF_DEPLOY_DIR;
   double threshold = 0.05;
   unsigned threads = std::max(1u, std::thread::hardware_concurrency());
+  long samples_option = 0;  // 0: the default for --quick or not
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     const bool has_value = i + 1 < argc;
@@ -193,6 +195,8 @@ int main(int argc, char** argv) {
       deploy_dir = argv[++i];
     } else if (arg == "--threshold" && has_value) {
       threshold = std::strtod(argv[++i], nullptr);
+    } else if (arg == "--samples" && has_value) {
+      samples_option = std::max(1L, std::strtol(argv[++i], nullptr, 10));
     } else if (arg == "--threads" && has_value) {
       threads = static_cast<unsigned>(std::max(1L, std::strtol(argv[++i], nullptr, 10)));
     } else {
@@ -250,7 +254,8 @@ int main(int argc, char** argv) {
   scenarios[1].offsets = {{0.5, 0.2}, {1.5, 0.5}, {3.6, 1.05}, {5.0, 1.5}};
   const std::vector<double> noises =
       quick ? std::vector<double>{0.0, 0.05} : std::vector<double>{0.0, 0.01, 0.03, 0.1};
-  const std::uint64_t samples = quick ? 1 : 8;
+  const std::uint64_t samples =
+      samples_option > 0 ? static_cast<std::uint64_t>(samples_option) : (quick ? 1 : 8);
   for (Scenario& s : scenarios) {
     if (!read_file(s.path, s.text)) {
       std::fprintf(stderr, "tclf-sil-speed: cannot read %s\n", s.path.c_str());
@@ -305,8 +310,10 @@ int main(int argc, char** argv) {
       const Scenario& s = scenarios[job.scenario];
       // Same seed for the same (scenario, offset, noise, sample) across controllers: every
       // controller sees the same initial errors and noise sequence.
+      // (Unique for samples < 101 as before; larger sweeps add the hundreds above 2^32.)
       const std::uint64_t seed = 1 + job.scenario * 1'000'003ULL + job.offset * 10'007ULL +
-                                 job.noise * 101ULL + job.sample;
+                                 job.noise * 101ULL + job.sample % 100 +
+                                 (job.sample / 100) * 0x100000000ULL;
       const double direction = 2.0 * std::numbers::pi * uniform01(seed);
       const double sign = uniform01(seed ^ 0xABCDEFULL) < 0.5 ? -1.0 : 1.0;
       const auto [pos_m, head_rad] = s.offsets[job.offset];
