@@ -6,6 +6,8 @@
 #   paper       firmware/deploy/paper.toml: the paper's circle (99) with the ball ‖u‖ ≤ 6 (85)
 #   wheelchair  firmware/deploy/wheelchair.toml: a lemniscate inside the asymmetric speed limits
 #               ∩ the per-wheel speed limit, starting off the path
+#   wheelchair_limits  firmware/deploy/wheelchair_limits.toml: the same chair on a fast eight from
+#               0.7 m off the path, where the limits bind (max G near 0)
 # For each it writes DIR/<name>.csv, DIR/<name>.json, DIR/<name>_{trajectory,error,inputs}.png,
 # and DIR/summary.json for all; then prints a one-screen summary.
 #   --vcan  also runs tclf-controller and tclf-robot-sim as two real processes in real time over a
@@ -22,7 +24,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --out) out=${2:?--out needs a directory}; shift 2 ;;
     --vcan) vcan=1; shift ;;
-    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "tools/demo.sh: unknown option $1 (use --out DIR, --vcan)" >&2; exit 2 ;;
   esac
 done
@@ -59,7 +61,7 @@ find_bin() {
 }
 sil=$(find_bin tclf-sil)
 
-scenarios=(paper wheelchair)
+scenarios=(paper wheelchair wheelchair_limits)
 for name in "${scenarios[@]}"; do
   echo "tclf demo: SIL scenario $name"
   "$sil" --config "firmware/deploy/$name.toml" --out "$out" --scenario "$name" --quiet
@@ -156,8 +158,9 @@ fi
 import json, os, sys
 out, vcan, names = sys.argv[1], sys.argv[2] == "1", sys.argv[3:]
 scenarios = {n: json.load(open(os.path.join(out, f"{n}.json"))) for n in names}
-keys = ["cycles", "max_constraint_value", "violating_cycles", "iae_error_norm", "final_error_norm",
-        "final_true_error_norm", "max_wakeup_latency_us", "overruns", "final_state"]
+keys = ["cycles", "max_constraint_value", "near_boundary_cycles", "violating_cycles", "iae_error_norm",
+        "final_error_norm", "final_true_error_norm", "late_mean_position_error_m",
+        "max_wakeup_latency_us", "overruns", "final_state"]
 summary = {"scenarios": {n: {k: s[k] for k in keys} for n, s in scenarios.items()}}
 if vcan:
     summary["vcan"] = json.load(open(os.path.join(out, "vcan", "vcan_summary.json")))
@@ -168,12 +171,12 @@ def fmt(v):
 
 print()
 print("tclf demo — SIL, lock-step, the firmware's ControlLoop against the simulated wheelchair")
-print(f"{'':24}" + "".join(f"{n:>16}" for n in names))
+print(f"{'':27}" + "".join(f"{n:>18}" for n in names))
 for k in keys:
-    print(f"{k:24}" + "".join(f"{fmt(scenarios[n][k]):>16}" for n in names))
+    print(f"{k:27}" + "".join(f"{fmt(scenarios[n][k]):>18}" for n in names))
 ok = all(s["violating_cycles"] == 0 and s["final_state"] == "IDLE" for s in scenarios.values())
 print()
-print("constraint held on every command sent (G <= 0), both back to IDLE: " + ("yes" if ok else "NO"))
+print("constraint held on every command sent (G <= 0), all back to IDLE: " + ("yes" if ok else "NO"))
 if vcan:
     v = summary["vcan"]
     print(f"vcan0 (real time, two processes): {v['command_frames']} command frames, "

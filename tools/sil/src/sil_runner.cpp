@@ -89,6 +89,9 @@ std::string to_json(const SilSummary& s) {
   append_number(out, "final_error_norm", s.final_error_norm);
   append_number(out, "final_true_error_norm", s.final_true_error_norm);
   append_number(out, "initial_error_norm", s.initial_error_norm);
+  append_number(out, "late_mean_position_error_m", s.late_mean_position_error_m);
+  append_number(out, "late_max_position_error_m", s.late_max_position_error_m);
+  append_count(out, "near_boundary_cycles", s.near_boundary_cycles);
   append_number(out, "max_wakeup_latency_us", s.max_wakeup_latency_us);
   append_count(out, "overruns", s.overruns);
   append_count(out, "command_frames", s.command_frames);
@@ -154,6 +157,7 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
   const auto total_cycles = static_cast<std::uint64_t>(std::ceil(total_s / dt_s));
 
   protocol::AliveCounter supervisor_counter;
+  std::uint16_t status_challenge = 0;  // of the last ControllerStatus: enable must carry it
   bool ever_tracking = false;
   int enable_attempts = 0;
   hal::TimeNs next_enable_ns = kStartNs + static_cast<hal::TimeNs>(settle_s * 1e9);
@@ -161,6 +165,9 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
   summary.max_constraint_value = -INFINITY;
   protocol::DriveCommand command{};
   double mu = NAN;
+  const double trajectory_s = firmware::duration_of(*trajectory);
+  double late_sum_m = 0.0;
+  std::uint64_t late_cycles = 0;
 
   for (std::uint64_t k = 0; k < total_cycles; ++k) {
     clock.advance_ns(period_ns);
@@ -169,7 +176,7 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
     // (e.g. odometry not yet healthy).
     if (!ever_tracking && enable_attempts < 10 && now_ns >= next_enable_ns &&
         loop->state() == ControllerState::idle) {
-      protocol::SupervisorCommand enable{protocol::SupervisorAction::enable, 0};
+      protocol::SupervisorCommand enable{protocol::SupervisorAction::enable, 0, status_challenge};
       (void)(*supervisor_bus)->send(protocol::encode(enable, supervisor_counter.next()));
       ++enable_attempts;
       next_enable_ns = now_ns + 200'000'000;
@@ -190,6 +197,11 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
       } else if (frame.id ==
                  protocol::message_info(protocol::MessageKind::telemetry_lyapunov).can_id) {
         if (auto decoded = protocol::decode_telemetry_lyapunov(frame)) mu = decoded->msg.mu;
+      } else if (frame.id ==
+                 protocol::message_info(protocol::MessageKind::controller_status).can_id) {
+        if (auto decoded = protocol::decode_controller_status(frame)) {
+          status_challenge = decoded->msg.challenge;
+        }
       }
     }
     const Vec<3> x_est(report.pose[0], report.pose[1], report.pose[2]);
@@ -200,6 +212,7 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
       ++summary.command_frames;
       summary.max_constraint_value = std::max(summary.max_constraint_value, g);
       if (g > 0.0) ++summary.violating_cycles;
+      if (g > -0.02) ++summary.near_boundary_cycles;
     }
 
     const Reference<3, 2> ref = firmware::reference_at(*trajectory, report.t_s);
@@ -217,6 +230,13 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
       summary.iae_error_norm += e_norm * dt_s;
       summary.final_error_norm = e_norm;
       summary.final_true_error_norm = std::sqrt(tx * tx + ty * ty + tth * tth);
+      if (report.t_s >= 0.5 * trajectory_s) {
+        const double position_error_m = std::hypot(tx, ty);
+        late_sum_m += position_error_m;
+        ++late_cycles;
+        summary.late_max_position_error_m =
+            std::max(summary.late_max_position_error_m, position_error_m);
+      }
     }
 
     if (csv.file != nullptr) {
@@ -244,6 +264,8 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
   summary.final_state = firmware::to_string(loop->state());
   summary.drive_over_limit = drive.stats().commands_over_limit;
   if (summary.command_frames == 0) summary.max_constraint_value = NAN;
+  if (late_cycles > 0)
+    summary.late_mean_position_error_m = late_sum_m / static_cast<double>(late_cycles);
 
   if (!summary.json_path.empty()) {
     std::FILE* json = std::fopen(summary.json_path.c_str(), "w");

@@ -31,6 +31,12 @@ struct SilSummary {
   double final_error_norm = 0.0;       // ‖e‖ at the last TRACKING cycle
   double final_true_error_norm = 0.0;  // ‖x_true − x_d‖ (e3 wrapped) at the same cycle
   double initial_error_norm = 0.0;     // ‖e‖ at the first TRACKING cycle
+  // Ground-truth position error ‖p_true − p_d‖ over the second half of the trajectory (the
+  // start transient is over): what a lag or a bias leaves behind.
+  double late_mean_position_error_m = 0.0;
+  double late_max_position_error_m = 0.0;
+  // Cycles whose command had G > −0.02, i.e. on (or next to) the boundary of U.
+  std::uint64_t near_boundary_cycles = 0;
   double max_wakeup_latency_us = 0.0;  // lock-step: 0 by construction (no real sleeping)
   std::uint64_t overruns = 0;
   std::uint64_t tracking_cycles = 0;
