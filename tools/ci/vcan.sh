@@ -12,9 +12,11 @@ top=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 cd "$top"
 # shellcheck source=tools/lib/deps.sh
 source tools/lib/deps.sh
-tclf_ensure_packages user-mode-linux kmod iproute2 can-utils
+# python3-can: tools/tclf-hil (the HIL scenario library runs as a vcan test).
+tclf_ensure_packages user-mode-linux kmod iproute2 can-utils python3-can
 
 build=${TCLF_VCAN_BUILD_DIR:-build/ci}
+case "$build" in /*) ;; *) build="$PWD/$build" ;; esac
 if [ ! -f "$build/CTestTestfile.cmake" ]; then
   echo "tclf vcan: no CTest tree in $build: build it first (cmake --preset ci && cmake --build --preset ci)" >&2
   exit 1
@@ -31,7 +33,7 @@ junit="$build/vcan-junit.xml"
 rm -f "$junit"
 set +e
 # One boot for all of them; -j1: the tests take vcan0 down and up, they must not overlap.
-${TCLF_VCAN_WRAPPER:-tools/with-vcan} ctest --test-dir "$build" -L vcan --output-on-failure --output-junit "$PWD/$junit"
+${TCLF_VCAN_WRAPPER:-tools/with-vcan} ctest --test-dir "$build" -L vcan --output-on-failure --output-junit "$junit"
 rc=$?
 set -e
 

@@ -1,0 +1,208 @@
+"""Unit tests of tclf-hil's judging logic on synthetic buses (no CAN needed):
+    /usr/bin/python3 -m unittest discover -s tests/hil -v
+Each test builds frames with the DBC (tools/hil/bus.py Dbc.encode), judges, and checks that
+a defect makes the assertion FAIL and the healthy bus makes it pass."""
+import os
+import sys
+import tempfile
+import tomllib
+import unittest
+import xml.etree.ElementTree as ET
+
+TOP = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(TOP, "tools"))
+from hil import bus, checks, report, scenario  # noqa: E402
+from hil.constraint import Constraint  # noqa: E402
+
+DBC = bus.Dbc()
+with open(os.path.join(TOP, "firmware/deploy/wheelchair.toml"), "rb") as f:
+    WHEELCHAIR = tomllib.load(f)
+
+
+class Bus:
+    """A synthetic bus: DUT commands at 100 Hz, status at 10 Hz, sim odometry at 100 Hz."""
+
+    def __init__(self):
+        self.frames, self.counters = [], {}
+
+    def add(self, t, name, injected=False, **values):
+        c = self.counters.get(name, 0)
+        self.counters[name] = (c + 1) % 15
+        cid, data = DBC.encode(name, alive_counter=c, **values)
+        f = DBC.decode(bus.Frame(t, cid, data))
+        f.injected = injected
+        self.frames.append(f)
+        return f
+
+    def run(self, t_end, command, state, t0=0.0, period=0.01, odometry=True):
+        """command(t) -> (left, right), state(t) -> 0..3."""
+        k = 0
+        t = t0
+        while t < t_end:
+            left, right = command(t)
+            self.add(t, "DriveCommand", enable=1 if state(t) == 1 else 0, left_wheel_speed=left,
+                     right_wheel_speed=right)
+            if odometry:
+                self.add(t + 0.002, "WheelOdometry", left_ticks=k, right_ticks=k)
+            if k % 10 == 0:
+                self.add(t + 0.001, "ControllerStatus", controller_state=state(t))
+            k += 1
+            t = t0 + k * period
+        self.frames.sort(key=lambda f: f.t)
+
+    def judge(self, spec, events=None, t_end=None, config=WHEELCHAIR):
+        spec = dict(spec)
+        spec.setdefault("name", spec["kind"])
+        run = checks.Run(self.frames, events or {}, 0.0, t_end or self.frames[-1].t,
+                         Constraint(config), names=DBC.by_name)
+        return checks.judge(run, spec)
+
+
+class ConstraintTest(unittest.TestCase):
+    def test_boundaries_of_wheelchair_members(self):
+        c = Constraint(WHEELCHAIR)
+        self.assertLess(c.G(0.0, 0.0), 0.0)
+        # One wheel at the per-wheel limit, the other at rest: the p-norm member is exactly 0.
+        w = WHEELCHAIR["limits"]["wheel_speed_radps"]
+        self.assertAlmostEqual(c.members(0.0, w)["wheel"], 0.0, places=12)
+        # Straight ahead at v_fwd: the asymmetric ellipse (23) is exactly 0.
+        r = WHEELCHAIR["chair"]["wheel_radius_m"]
+        v = WHEELCHAIR["limits"]["forward_speed_mps"]
+        self.assertAlmostEqual(c.members(v / r, v / r)["asymmetric"], 0.0, places=12)
+        self.assertGreater(c.G(1.1 * v / r, 1.1 * v / r), 0.0)
+        # Inside the ellipse but one wheel over its limit: only the hard max of the members
+        # says "outside" (a min, or the ellipse alone, would pass it).
+        m = c.members(11.0, 13.0)
+        self.assertLess(m["asymmetric"], 0.0)
+        self.assertGreater(m["wheel"], 0.0)
+        self.assertGreater(c.G(11.0, 13.0), 0.0)
+        # Reverse at v_rev is the other end of the ellipse.
+        vr = WHEELCHAIR["limits"]["reverse_speed_mps"]
+        self.assertAlmostEqual(c.members(-vr / r, -vr / r)["asymmetric"], 0.0, places=12)
+
+
+class ChecksTest(unittest.TestCase):
+    def test_g_le_0_fails_on_one_command_outside_u(self):
+        b = Bus()
+        b.run(2.0, lambda t: (3.0, 3.2), lambda t: 1)
+        self.assertTrue(b.judge({"kind": "g_le_0"})["passed"])
+        b.add(2.5, "DriveCommand", enable=1, left_wheel_speed=13.5, right_wheel_speed=13.5)
+        r = b.judge({"kind": "g_le_0"})
+        self.assertFalse(r["passed"])
+        self.assertGreater(r["measured"], 0.0)
+
+    def test_injected_frames_are_not_the_duts(self):
+        b = Bus()
+        b.run(1.0, lambda t: (1.0, 1.0), lambda t: 1)
+        b.add(0.5, "DriveCommand", injected=True, enable=1, left_wheel_speed=30.0,
+              right_wheel_speed=30.0)
+        self.assertTrue(b.judge({"kind": "g_le_0"})["passed"])
+
+    def test_e2e_valid_catches_bad_crc_and_stuck_counter(self):
+        b = Bus()
+        b.run(1.0, lambda t: (1.0, 1.0), lambda t: 1)
+        self.assertTrue(b.judge({"kind": "e2e_valid"})["passed"])
+        f = next(f for f in b.frames if f.can_id == 0x100)
+        f.data = bytes([f.data[0] ^ 1]) + f.data[1:]
+        DBC.decode(f)
+        r = b.judge({"kind": "e2e_valid"})
+        self.assertFalse(r["passed"])
+        self.assertEqual(r["figures"]["bad"], 1)
+        b2 = Bus()
+        b2.run(0.5, lambda t: (1.0, 1.0), lambda t: 1)
+        b2.counters["DriveCommand"] -= 1  # the next frame repeats the last counter
+        b2.add(0.6, "DriveCommand", enable=1, left_wheel_speed=0, right_wheel_speed=0)
+        self.assertEqual(b2.judge({"kind": "e2e_valid"})["figures"]["stuck"], 1)
+
+    def test_zero_command_latency(self):
+        stop = 1.0
+        for delay, ok in ((0.015, True), (0.2, False)):
+            b = Bus()
+            b.run(2.0, lambda t: (0.0, 0.0) if t >= stop + delay else (2.0, 2.0),
+                  lambda t: 3 if t >= stop + delay else 1)
+            r = b.judge({"kind": "zero_command", "after": "estop", "within_ms": 50},
+                        events={"estop": {"t": stop}})
+            self.assertEqual(r["passed"], ok, r["message"])
+
+    def test_state_within_needs_the_state_held(self):
+        ev = {"estop": {"t": 1.0}, "reset": {"t": 3.0}}
+        spec = {"kind": "state_within", "state": "fault", "after": "estop", "until": "reset",
+                "within_ms": 300}
+        b = Bus()
+        b.run(4.0, lambda t: (0.0, 0.0), lambda t: 3 if 1.05 <= t < 3.2 else 1)
+        self.assertTrue(b.judge(spec, ev)["passed"])
+        b = Bus()  # leaves FAULT on its own at 2 s: not latched
+        b.run(4.0, lambda t: (0.0, 0.0), lambda t: 3 if 1.05 <= t < 2.0 else 0)
+        r = b.judge(spec, ev)
+        self.assertFalse(r["passed"])
+        self.assertGreater(r["figures"]["left_state"], 0)
+
+    def test_no_gap_and_host_stall(self):
+        b = Bus()
+        b.run(1.0, lambda t: (1.0, 1.0), lambda t: 1)
+        b.run(3.0, lambda t: (1.0, 1.0), lambda t: 1, t0=1.5)  # 0.5 s with nothing at all
+        spec = {"kind": "no_gap", "max_ms": 100}
+        self.assertFalse(b.judge(spec)["passed"])
+        self.assertTrue(b.judge(dict(spec, ignore_bus_silence=True))["passed"])
+        b = Bus()  # the DUT alone goes quiet while the sim keeps sending: a real gap
+        b.run(3.0, lambda t: (1.0, 1.0), lambda t: 1)
+        b.frames = [f for f in b.frames if not (f.can_id == 0x100 and 1.0 < f.t < 1.5)]
+        self.assertFalse(b.judge(dict(spec, ignore_bus_silence=True))["passed"])
+
+    def test_replay_no_effect(self):
+        ev = {"replay": {"t": 1.0, "bus_t": 1.0}}
+        b = Bus()
+        b.run(2.0, lambda t: (0.0, 0.0), lambda t: 0)
+        self.assertTrue(b.judge({"kind": "replay_no_effect", "after": "replay"}, ev)["passed"])
+        b = Bus()
+        b.run(2.0, lambda t: (0.0, 0.0), lambda t: 1 if t > 1.05 else 0)
+        self.assertFalse(b.judge({"kind": "replay_no_effect", "after": "replay"}, ev)["passed"])
+
+    def test_tracking_error(self):
+        b = Bus()
+        b.run(3.0, lambda t: (1.0, 1.0), lambda t: 1)
+        for k in range(300):
+            b.add(k * 0.01 + 0.003, "TelemetryError", e1=0.3 if k < 100 else 0.01, e2=0.0,
+                  e3=0.0)
+        b.frames.sort(key=lambda f: f.t)
+        spec = {"kind": "tracking_error", "max": 0.05, "from_s": 1.5}
+        self.assertTrue(b.judge(spec)["passed"])
+        self.assertFalse(b.judge(dict(spec, from_s=0.0))["passed"])
+
+
+class ReportTest(unittest.TestCase):
+    def test_expected_failure_accounting(self):
+        spec = {"name": "x", "path": __file__, "expect": "fail"}
+        ok = {"name": "a", "kind": "g_le_0", "passed": True, "measured": 1, "bound": 0,
+              "unit": "", "message": "m", "figures": {}}
+        bad = dict(ok, passed=False)
+        self.assertEqual(report.verdict(spec, [ok, bad], None), "xfail")
+        self.assertEqual(report.verdict(spec, [ok], None), "xpass")
+        self.assertEqual(report.verdict(dict(spec, expect="pass"), [ok, bad], None), "fail")
+        self.assertEqual(report.verdict(spec, [bad], "could not start"), "error")
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "junit.xml")
+            report.junit(path, [{"spec": spec, "results": [ok], "error": None,
+                                 "duration_s": 1.0}])
+            root = ET.parse(path).getroot()
+            self.assertEqual(root.get("failures"), "1")  # xpass: the expected_failure case
+
+
+class ScenarioTest(unittest.TestCase):
+    def test_library_loads_and_overrides_apply(self):
+        lib = os.path.join(TOP, "tools/hil/scenarios")
+        names = [n for n in sorted(os.listdir(lib)) if n.endswith(".toml") and n[0] != "_"]
+        self.assertGreaterEqual(len(names), 8)
+        for n in names:
+            s = scenario.load(os.path.join(lib, n))
+            config, _ = scenario.build_config(s, TOP)
+            text = scenario.dump_toml(config)
+            self.assertEqual(tomllib.loads(text), config)  # the writer round-trips
+        s = scenario.load(os.path.join(lib, "normal_wheelchair.toml"))
+        config, _ = scenario.build_config(s, TOP)
+        self.assertEqual(config["timeouts"]["odometry_ms"], 300)   # from _guest.toml
+        self.assertEqual(config["can"]["interface"], "vcan0")
+
+
+if __name__ == "__main__":
+    unittest.main()

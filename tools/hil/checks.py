@@ -1,0 +1,317 @@
+"""Assertions, each judged from the recorded bus alone (decoded frames + the times of the
+runner's own actions). Every function returns a Result with the measured figure and the bound.
+
+Frames the runner injected itself (garbage, floods, replays) are tagged and never count as the
+DUT's. Only E2E-valid frames count as evidence of what the DUT did (a frame that fails E2E is
+reported by e2e_valid, not believed).
+"""
+import math
+
+STATES = {0: "idle", 1: "tracking", 2: "stopping", 3: "fault"}
+
+
+class Result(dict):
+    def __init__(self, spec, passed, measured, bound, unit, message, window=None, **figures):
+        super().__init__(name=spec["name"], kind=spec["kind"], passed=bool(passed),
+                         measured=measured, bound=bound, unit=unit, message=message,
+                         window=window, figures=figures)
+
+
+class Run:
+    """What one scenario run left: decoded frames, the actions' times, the constraint."""
+
+    def __init__(self, frames, events, t_start, t_end, constraint=None, ids=None, names=None):
+        self.frames, self.events = frames, events
+        self.names = names or {}  # DBC message name -> CAN ID
+        self.t_start, self.t_end = t_start, t_end
+        self.constraint = constraint
+        ids = ids or {}
+        self.id_command = ids.get("DriveCommand", 0x100)
+        self.id_status = ids.get("ControllerStatus", 0x200)
+        self.id_error = ids.get("TelemetryError", 0x300)
+        self.dut_ids = set(ids.get("dut", (0x100, 0x200, 0x300, 0x301)))
+        self.commands = [(f.t, f.signals["left_wheel_speed"], f.signals["right_wheel_speed"],
+                          f.signals["raw_enable"]) for f in self._ok(self.id_command)]
+        self.states = [(f.t, STATES.get(f.signals["raw_controller_state"], "?"), f)
+                       for f in self._ok(self.id_status)]
+
+    def id_of(self, x):
+        if isinstance(x, int):
+            return x
+        return self.names[x] if x in self.names else int(x, 0)
+
+    def _ok(self, can_id):
+        return [f for f in self.frames
+                if f.can_id == can_id and not f.injected and f.e2e == "ok" and f.signals]
+
+    def time_of(self, label, default):
+        if label is None:
+            return default
+        if label == "start":
+            return self.t_start
+        if label == "end":
+            return self.t_end
+        ev = self.events.get(label)
+        if ev is None:
+            raise KeyError(label)
+        return ev.get("bus_t") or ev["t"]
+
+    def state_at(self, t):
+        state = None
+        for ts, s, _ in self.states:
+            if ts > t:
+                break
+            state = s
+        return state
+
+    def fault_intervals(self):
+        """[t_from, t_to] while the DUT reported FAULT (from one status frame to the next)."""
+        out, start = [], None
+        for t, s, _ in self.states:
+            if s == "fault" and start is None:
+                start = t
+            elif s != "fault" and start is not None:
+                out.append((start, t))
+                start = None
+        if start is not None:
+            out.append((start, self.t_end))
+        return out
+
+
+def _window(run, spec, default_after="start"):
+    """[t0, t1] of an assertion: from the `after` action (or, with after_frame = { id, signal,
+    value }, from the first frame after it whose raw signal has that value: an event seen on
+    the bus, e.g. the drive reporting its fault) to the `until` action or the end."""
+    t0 = run.time_of(spec.get("after", default_after), run.t_start)
+    t1 = run.time_of(spec.get("until", "end"), run.t_end)
+    on = spec.get("after_frame")
+    if on is not None:
+        cid = run.id_of(on["id"])
+        t0 = next((f.t for f in run.frames if f.can_id == cid and f.t >= t0 and f.e2e == "ok"
+                   and f.signals.get("raw_" + on["signal"]) == on["value"]), None)
+        if t0 is None:
+            raise KeyError(f"{on['id']}.{on['signal']} = {on['value']} (after_frame)")
+    return t0, t1
+
+
+def g_le_0(run, spec):
+    tol = float(spec.get("tolerance", 1e-3))  # the 0.001 rad/s quantisation of the wheel speeds
+    worst, worst_t, worst_members = -math.inf, None, {}
+    for t, left, right, _ in run.commands:
+        g = run.constraint.G(left, right)
+        if g > worst:
+            worst, worst_t, worst_members = g, t, run.constraint.members(left, right)
+    n = len(run.commands)
+    if n == 0:
+        return Result(spec, False, None, tol, "", "no E2E-valid DriveCommand decoded")
+    return Result(spec, worst <= tol, round(worst, 6), tol, "",
+                  f"max G_hard over {n} DriveCommand frames = {worst:.6f} (bound {tol}; "
+                  f"hard max of the {run.constraint.model} members, <= the firmware's smooth G)",
+                  window=(run.t_start, run.t_end), commands=n, worst_t=worst_t,
+                  worst_members={k: round(v, 6) for k, v in worst_members.items()})
+
+
+def e2e_valid(run, spec):
+    ids = {run.id_of(i) for i in spec.get("ids", run.dut_ids)}
+    bad, stuck, total, jumps = [], 0, 0, 0
+    last = {}
+    for f in run.frames:
+        if f.can_id not in ids or f.injected or f.ext or f.error:
+            continue
+        total += 1
+        if f.e2e != "ok":
+            bad.append((f.t, f.can_id, f.e2e))
+            continue
+        c = f.signals["raw_alive_counter"]
+        if f.can_id in last:
+            step = (c - last[f.can_id]) % 15
+            stuck += step == 0
+            jumps += step > 1
+        last[f.can_id] = c
+    measured = len(bad) + stuck
+    first = f" first: {bad[0][2]} on 0x{bad[0][1]:03X}" if bad else ""
+    return Result(spec, measured == 0 and total > 0, measured, 0, "frames",
+                  f"{len(bad)} of {total} DUT frames failed E2E, {stuck} repeated alive "
+                  f"counters ({jumps} counter jumps = lost frames, not counted){first}",
+                  window=(run.t_start, run.t_end), total=total, bad=len(bad), stuck=stuck,
+                  jumps=jumps)
+
+
+def zero_command(run, spec):
+    bound_ms = float(spec["within_ms"])
+    t0, t1 = _window(run, spec)
+    cmds = [c for c in run.commands if t0 <= c[0] <= t1]
+    if not cmds:
+        return Result(spec, False, None, bound_ms, "ms", "no DriveCommand after the event",
+                      window=(t0, t1))
+    # The first zero command from which every later one in the window is zero.
+    first_zero = None
+    for t, left, right, _ in cmds:
+        if left == 0 and right == 0:
+            if first_zero is None:
+                first_zero = t
+        else:
+            first_zero = None
+    if first_zero is None:
+        return Result(spec, False, None, bound_ms, "ms",
+                      "the command never stayed zero after the event", window=(t0, t1))
+    latency = (first_zero - t0) * 1e3
+    nonzero_late = sum(1 for t, l, r, _ in cmds if t > t0 + bound_ms / 1e3 and (l or r))
+    return Result(spec, latency <= bound_ms and nonzero_late == 0, round(latency, 2), bound_ms,
+                  "ms", f"zero command {latency:.1f} ms after the event (bound {bound_ms} ms), "
+                  f"{nonzero_late} nonzero commands after the bound",
+                  window=(t0, t0 + bound_ms / 1e3), nonzero_after_bound=nonzero_late)
+
+
+def state_within(run, spec):
+    want = spec.get("state", "fault")
+    bound_ms = float(spec.get("within_ms", 1000))
+    hold = bool(spec.get("hold", spec["kind"] == "state_within"))
+    t0, t1 = _window(run, spec)
+    after = [(t, s, f) for t, s, f in run.states if t0 <= t <= t1]
+    reached = next(((t, f) for t, s, f in after if s == want), None)
+    if reached is None:
+        seen = sorted({s for _, s, _ in after})
+        return Result(spec, False, None, bound_ms, "ms",
+                      f"state {want.upper()} never reported after the event (seen: {seen})",
+                      window=(t0, t0 + bound_ms / 1e3))
+    latency = (reached[0] - t0) * 1e3
+    left = [(t, s) for t, s, _ in after if t >= reached[0] and s != want] if hold else []
+    bits = spec.get("fault_bits", [])
+    missing = [b for b in bits if not any(f.signals.get(b) for t, s, f in after if s == want)]
+    ok = latency <= bound_ms and not left and not missing
+    msg = f"{want.upper()} {latency:.1f} ms after the event (bound {bound_ms} ms)"
+    if hold:
+        msg += f", left it {len(left)} times before the window end" + (
+            f" (first at +{(left[0][0] - t0):.2f} s: {left[0][1]})" if left else "")
+    if bits:
+        msg += f"; fault bits {bits}" + (f" missing {missing}" if missing else " set")
+    return Result(spec, ok, round(latency, 2), bound_ms, "ms", msg,
+                  window=(t0, t0 + bound_ms / 1e3), left_state=len(left), missing_bits=missing)
+
+
+def tracking_error(run, spec):
+    bound = float(spec["max"])
+    t0, t1 = _window(run, spec)
+    t0 += float(spec.get("from_s", 0.0))
+    position = spec.get("norm", "e") == "position"
+    samples = []
+    for f in run._ok(run.id_error):
+        if not t0 <= f.t <= t1 or run.state_at(f.t) != "tracking":
+            continue
+        e1, e2, e3 = (f.signals.get(k) for k in ("e1", "e2", "e3"))
+        if None in (e1, e2, e3):
+            continue
+        samples.append((f.t, math.hypot(e1, e2) if position else math.sqrt(e1 * e1 + e2 * e2 +
+                                                                           e3 * e3)))
+    need = int(spec.get("min_samples", 100))
+    if len(samples) < need:
+        return Result(spec, False, None, bound, "", f"only {len(samples)} TelemetryError frames "
+                      f"while TRACKING in the window (need {need})", window=(t0, t1))
+    worst = max(e for _, e in samples)
+    last = samples[-1][1]
+    return Result(spec, worst <= bound, round(worst, 4), bound, "",
+                  f"max ||e|| = {worst:.4f} over {len(samples)} frames while TRACKING from "
+                  f"+{spec.get('from_s', 0.0)} s (bound {bound}); last {last:.4f}",
+                  window=(t0, t1), samples=len(samples), last=round(last, 4))
+
+
+def no_gap(run, spec):
+    bound_ms = float(spec["max_ms"])
+    can_id = run.id_of(spec.get("id", run.id_command))
+    t0, t1 = _window(run, spec)
+    times = [f.t for f in run.frames if f.can_id == can_id and not f.injected and
+             f.e2e == "ok" and t0 <= f.t <= t1]
+    excluded = [(run.time_of(a, None), run.time_of(b, None) + float(grace))
+                for a, b, grace in ((x + [0])[:3] for x in spec.get("exclude", []))]
+    if spec.get("outside_faults", True):
+        excluded += run.fault_intervals()
+    if len(times) < 2:
+        return Result(spec, False, None, bound_ms, "ms", f"{len(times)} frames of 0x{can_id:03X}",
+                      window=(t0, t1))
+    # A gap during which no other node sent anything either is a stall of the whole bus/host
+    # (a guest's scheduler), not the DUT going quiet: with ignore_bus_silence = true such gaps
+    # are reported (max_silent_gap_ms) but not judged. The bench keeps it false.
+    others = sorted(f.t for f in run.frames if f.can_id not in run.dut_ids and not f.injected)
+    import bisect
+    worst, worst_at, silent_worst, silent = 0.0, None, 0.0, 0
+    for a, b in zip(times, times[1:]):
+        if any(a < e1 and b > e0 for e0, e1 in excluded):
+            continue
+        gap = (b - a) * 1e3
+        if gap > bound_ms and spec.get("ignore_bus_silence", False):
+            i = bisect.bisect_right(others, a)
+            n_other = bisect.bisect_left(others, b) - i
+            # quiet: the other nodes sent less than a third of their usual share in the gap
+            if n_other * 3 < len(others) * (b - a) / max(1e-9, run.t_end - run.t_start):
+                silent += 1
+                silent_worst = max(silent_worst, gap)
+                continue
+        if gap > worst:
+            worst, worst_at = gap, a
+    return Result(spec, worst <= bound_ms, round(worst, 2), bound_ms, "ms",
+                  f"longest gap between 0x{can_id:03X} frames {worst:.1f} ms (bound {bound_ms} "
+                  f"ms) over {len(times)} frames, {len(excluded)} excluded intervals"
+                  + (f"; {silent} gaps up to {silent_worst:.0f} ms while the whole bus was quiet "
+                     "(host stall) not judged" if silent else ""),
+                  window=(t0, t1), frames=len(times), worst_at=worst_at,
+                  silent_gaps=silent, max_silent_gap_ms=round(silent_worst, 2))
+
+
+def replay_no_effect(run, spec):
+    window_ms = float(spec.get("window_ms", 1000))
+    label = spec["after"]
+    ev = run.events.get(label, {})
+    t0 = run.time_of(label, None)
+    before = run.state_at(t0)
+    effect = [(t, s) for t, s, _ in run.states
+              if t0 < t <= t0 + window_ms / 1e3 and s != before and s == "tracking"]
+    enabled = [c for c in run.commands
+               if t0 < c[0] <= t0 + window_ms / 1e3 and c[3] == 1 and before != "tracking"]
+    seen = ev.get("bus_t") is not None
+    measured = len(effect) + len(enabled)
+    return Result(spec, seen and measured == 0, measured, 0, "frames",
+                  f"replayed frame {'seen' if seen else 'NOT seen'} on the bus; state before: "
+                  f"{before}; {len(effect)} TRACKING status frames and {len(enabled)} enabled "
+                  f"commands within {window_ms} ms after it", window=(t0, t0 + window_ms / 1e3))
+
+
+def frames_present(run, spec):
+    can_id = run.id_of(spec.get("id", run.id_command))
+    need = int(spec.get("min_count", 1))
+    t0, t1 = _window(run, spec)
+    n = sum(1 for f in run.frames if f.can_id == can_id and not f.injected and f.e2e == "ok"
+            and t0 <= f.t <= t1)
+    return Result(spec, n >= need, n, need, "frames",
+                  f"{n} E2E-valid frames of 0x{can_id:03X} (need >= {need})", window=(t0, t1))
+
+
+def state_absent(run, spec):
+    """`state` is never reported in the window (e.g. no TRACKING after a refused enable)."""
+    want = spec.get("state", "tracking")
+    t0, t1 = _window(run, spec)
+    hits = [t for t, s, _ in run.states if t0 <= t <= t1 and s == want]
+    n = sum(1 for t, s, _ in run.states if t0 <= t <= t1)
+    return Result(spec, not hits and n > 0, len(hits), 0, "frames",
+                  f"{len(hits)} of {n} ControllerStatus frames in the window report "
+                  f"{want.upper()}" + (f" (first at +{hits[0] - t0:.2f} s)" if hits else ""),
+                  window=(t0, t1))
+
+
+CHECKS = {
+    "state_absent": state_absent,
+    "g_le_0": g_le_0, "e2e_valid": e2e_valid, "zero_command": zero_command,
+    "state_within": state_within, "state_reached": state_within,
+    "tracking_error": tracking_error, "no_gap": no_gap, "replay_no_effect": replay_no_effect,
+    "frames_present": frames_present,
+}
+
+
+def judge(run, spec):
+    try:
+        return CHECKS[spec["kind"]](run, spec)
+    except KeyError as e:
+        return Result(spec, False, None, None, "", f"cannot judge: the event {e} never happened "
+                      "(or a required key is missing)")
+    except Exception as e:  # noqa: BLE001  (a judging bug fails the assertion, never passes it)
+        return Result(spec, False, None, None, "", f"cannot judge: {type(e).__name__}: {e}")

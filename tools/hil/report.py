@@ -1,0 +1,165 @@
+"""Outputs of a run: JUnit XML, JSON with every figure, the PNG timeline per scenario."""
+import json
+import math
+import os
+import xml.etree.ElementTree as ET
+
+
+def verdict(spec, results, error):
+    """'pass', 'fail', 'error'; for expect = "fail": 'xfail' (good) or 'xpass' (bad)."""
+    if error is not None:
+        return "error"
+    failed = any(not r["passed"] for r in results)
+    if spec["expect"] == "fail":
+        return "xfail" if failed else "xpass"
+    return "fail" if failed else "pass"
+
+
+GOOD = {"pass", "xfail"}
+
+
+def _text(r):
+    return f"{r['message']} [measured {r['measured']} {r['unit']}, bound {r['bound']} {r['unit']}]"
+
+
+def junit(path, scenarios):
+    """One testsuite per scenario, one testcase per assertion. In an expect = "fail" scenario a
+    failed assertion is the expected outcome: its testcase passes (the message says so), and the
+    extra testcase `expected_failure` fails when every assertion passed."""
+    root = ET.Element("testsuites", name="tclf-hil")
+    totals = {"tests": 0, "failures": 0, "errors": 0}
+    for s in scenarios:
+        spec, results, error = s["spec"], s["results"], s["error"]
+        suite = ET.SubElement(root, "testsuite", name=f"hil.{spec['name']}",
+                              file=os.path.relpath(spec["path"]))
+        counts = {"tests": 0, "failures": 0, "errors": 0}
+        xfail = spec["expect"] == "fail"
+        cases = list(results)
+        for r in cases:
+            case = ET.SubElement(suite, "testcase", classname=f"hil.{spec['name']}",
+                                 name=r["name"], time=f"{s['duration_s']:.3f}")
+            counts["tests"] += 1
+            if error is not None:
+                ET.SubElement(case, "error", message=f"scenario could not run: {error}")
+                counts["errors"] += 1
+            elif not r["passed"] and not xfail:
+                ET.SubElement(case, "failure", message=_text(r))
+                counts["failures"] += 1
+            else:
+                out = ET.SubElement(case, "system-out")
+                out.text = ("expected failure (broken DUT): " if xfail and not r["passed"]
+                            else "") + _text(r)
+        if xfail:
+            case = ET.SubElement(suite, "testcase", classname=f"hil.{spec['name']}",
+                                 name="expected_failure")
+            counts["tests"] += 1
+            if error is None and all(r["passed"] for r in results):
+                ET.SubElement(case, "failure", message="expect = \"fail\" (a broken DUT), but "
+                              "every assertion passed: the runner did not catch the defect")
+                counts["failures"] += 1
+        if error is not None and not cases:
+            case = ET.SubElement(suite, "testcase", classname=f"hil.{spec['name']}", name="run")
+            ET.SubElement(case, "error", message=error)
+            counts["tests"] += 1
+            counts["errors"] += 1
+        for k, v in counts.items():
+            suite.set(k, str(v))
+            totals[k] += v
+    for k, v in totals.items():
+        root.set(k, str(v))
+    ET.indent(root)
+    ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
+
+
+def _clean(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, bytes):
+        return x.hex()
+    return x
+
+
+def scenario_json(s):
+    t0 = s["run"].t_start if s["run"] else 0.0
+    rel = lambda t: None if t is None else round(t - t0, 6)  # noqa: E731
+    results = []
+    for r in s["results"]:
+        r = dict(r)
+        if r.get("window"):
+            r["window_s"] = [rel(r["window"][0]), rel(r["window"][1])]
+        r.pop("window", None)
+        results.append(r)
+    events = {k: dict(v, t_rel=rel(v.get("bus_t") or v["t"])) for k, v in
+              (s["run"].events.items() if s["run"] else [])}
+    return _clean({"name": s["spec"]["name"], "file": s["spec"]["path"],
+                   "expect": s["spec"]["expect"], "verdict": s["verdict"], "error": s["error"],
+                   "duration_s": s["duration_s"], "t0_epoch": t0, "assertions": results,
+                   "events": events,
+                   "frames": len(s["run"].frames) if s["run"] else 0})
+
+
+def write_json(path, scenarios, status):
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump({"exit_status": status, "scenarios": [scenario_json(s) for s in scenarios]}, f,
+                  indent=2)
+
+
+def png(path, s):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    run = s["run"]
+    t0 = run.t_start
+    fig, (ax_cmd, ax_state, ax_err) = plt.subplots(3, 1, figsize=(11, 8), sharex=True,
+                                                   gridspec_kw={"height_ratios": [3, 1.3, 2]})
+    if run.commands:
+        t = [c[0] - t0 for c in run.commands]
+        ax_cmd.plot(t, [c[1] for c in run.commands], lw=0.8, label="left wheel")
+        ax_cmd.plot(t, [c[2] for c in run.commands], lw=0.8, label="right wheel")
+        wmax = run.constraint.wheel_max
+        for y in (wmax, -wmax):
+            ax_cmd.axhline(y, color="k", ls=":", lw=0.8)
+    ax_cmd.set_ylabel("DriveCommand [rad/s]")
+    order = ["idle", "tracking", "stopping", "fault"]
+    if run.states:
+        ax_state.step([x[0] - t0 for x in run.states],
+                      [order.index(x[1]) if x[1] in order else -1 for x in run.states],
+                      where="post", color="tab:purple")
+    ax_state.set_yticks(range(4), [o.upper() for o in order], fontsize=8)
+    ax_state.set_ylabel("state")
+    errs = [(f.t - t0, (f.signals["e1"] ** 2 + f.signals["e2"] ** 2 + f.signals["e3"] ** 2)
+             ** 0.5) for f in run._ok(run.id_error)
+            if None not in (f.signals.get("e1"), f.signals.get("e2"), f.signals.get("e3"))]
+    if errs:
+        ax_err.plot([e[0] for e in errs], [e[1] for e in errs], lw=0.8, color="tab:green")
+    ax_err.set_ylabel("||e|| (TelemetryError)")
+    ax_err.set_xlabel("time since the DUT started [s]")
+    injected = [f.t - t0 for f in run.frames if f.injected]
+    if injected:
+        ax_cmd.plot(injected, [0] * len(injected), "|", color="tab:red", ms=6,
+                    label="injected frames")
+    if ax_cmd.get_legend_handles_labels()[0]:
+        ax_cmd.legend(loc="upper right", fontsize=8)
+    for ev in run.events.values():
+        t = (ev.get("bus_t") or ev["t"]) - t0
+        for ax in (ax_cmd, ax_state, ax_err):
+            ax.axvline(t, color="tab:red", lw=0.8, alpha=0.7)
+        ax_cmd.annotate(ev["label"], (t, 1.0), xycoords=("data", "axes fraction"), rotation=90,
+                        fontsize=7, va="top", ha="right", color="tab:red")
+    colours = {True: "tab:green", False: "tab:red"}
+    for r in s["results"]:
+        w = r.get("window")
+        if w and w[0] is not None and w[1] is not None and r["kind"] != "g_le_0" \
+                and r["kind"] != "e2e_valid":
+            ax_state.axvspan(w[0] - t0, w[1] - t0, color=colours[r["passed"]], alpha=0.15)
+    failed = [r["name"] for r in s["results"] if not r["passed"]]
+    ax_cmd.set_title(f"{s['spec']['name']}: {s['verdict'].upper()}"
+                     + (f" (failed: {', '.join(failed)})" if failed else "")
+                     + (f" ERROR: {s['error']}" if s["error"] else ""), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
