@@ -60,7 +60,7 @@ TEST(Sil, PaperScenarioStaysInsideTheBallAndConverges) {
   EXPECT_LE(s.max_constraint_value, 0.0);
   EXPECT_GT(s.command_frames, 2000u);
   EXPECT_GE(s.tracking_cycles, 1990u);   // the whole 20 s circle
-  EXPECT_GT(s.initial_error_norm, 3.0);  // e(0) = (3, 2, π/3)
+  EXPECT_GT(s.initial_error_norm, 3.0);  // e(0) = (−3, −2, π/3)
   EXPECT_LT(s.final_error_norm, 0.02);
   EXPECT_LT(s.final_true_error_norm, 0.02);
   EXPECT_EQ(s.final_state, "IDLE");
