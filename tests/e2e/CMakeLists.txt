@@ -5,26 +5,19 @@ if(NOT (TARGET tclf_controller AND TARGET tclf_robot_sim_tool AND TARGET tclf_su
   return()
 endif()
 tclf_add_gtest(test_vcan_e2e.cpp LINKLIBS tclf_config tclf_protocol LABELS vcan TIMEOUT 600)
-target_compile_definitions(test_vcan_e2e PRIVATE
-  TCLF_CONTROLLER_BIN="$<TARGET_FILE:tclf_controller>"
-  TCLF_ROBOT_SIM_BIN="$<TARGET_FILE:tclf_robot_sim_tool>"
-  TCLF_SUPERVISOR_BIN="$<TARGET_FILE:tclf_supervisor_tool>")
-# The test runs the binaries: build them with it.
-add_dependencies(test_vcan_e2e tclf_controller tclf_robot_sim_tool tclf_supervisor_tool)
 
 # Replayed SupervisorCommand frames (cansend) never re-enable: issue 9, defect 2.
 tclf_add_gtest(test_vcan_replay.cpp LINKLIBS tclf_protocol LABELS vcan TIMEOUT 300)
-target_compile_definitions(test_vcan_replay PRIVATE
-  TCLF_CONTROLLER_BIN="$<TARGET_FILE:tclf_controller>"
-  TCLF_ROBOT_SIM_BIN="$<TARGET_FILE:tclf_robot_sim_tool>"
-  TCLF_SUPERVISOR_BIN="$<TARGET_FILE:tclf_supervisor_tool>")
-add_dependencies(test_vcan_replay tclf_controller tclf_robot_sim_tool tclf_supervisor_tool)
 
 # Garbage interleaved with valid odometry stops within the ramp and latches FAULT: issue 9,
 # defect 1.
 tclf_add_gtest(test_vcan_faults.cpp LINKLIBS tclf_config tclf_protocol LABELS vcan TIMEOUT 300)
-target_compile_definitions(test_vcan_faults PRIVATE
-  TCLF_CONTROLLER_BIN="$<TARGET_FILE:tclf_controller>"
-  TCLF_ROBOT_SIM_BIN="$<TARGET_FILE:tclf_robot_sim_tool>"
-  TCLF_SUPERVISOR_BIN="$<TARGET_FILE:tclf_supervisor_tool>")
-add_dependencies(test_vcan_faults tclf_controller tclf_robot_sim_tool tclf_supervisor_tool)
+
+# The tests run the binaries, passed by path: build them with the tests.
+foreach(test IN ITEMS test_vcan_e2e test_vcan_replay test_vcan_faults)
+  target_compile_definitions(${test} PRIVATE
+    TCLF_CONTROLLER_BIN="$<TARGET_FILE:tclf_controller>"
+    TCLF_ROBOT_SIM_BIN="$<TARGET_FILE:tclf_robot_sim_tool>"
+    TCLF_SUPERVISOR_BIN="$<TARGET_FILE:tclf_supervisor_tool>")
+  add_dependencies(${test} tclf_controller tclf_robot_sim_tool tclf_supervisor_tool)
+endforeach()

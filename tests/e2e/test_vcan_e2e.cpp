@@ -4,26 +4,20 @@
 // controller's own report is not used.
 //
 // Timing inside user-mode Linux (where CI runs this) is functional, not real-time: the config
-// below keeps the 10 ms period but uses timeouts of a few hundred ms, and every time bound here
-// is generous (a second where the firmware needs tens of milliseconds).
+// (vcan_harness.hpp) keeps the 10 ms period but uses timeouts of a few hundred ms, and every time
+// bound here is generous (a second where the firmware needs tens of milliseconds).
 //
 // Skipped when there is no vcan0: run it with tools/with-vcan (ctest -L vcan inside it).
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <net/if.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <time.h>
-#include <unistd.h>
+#include <stdlib.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -31,225 +25,15 @@
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/protocol/protocol.hpp"
-
-extern char** environ;
+#include "vcan_harness.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
+using namespace tclf::e2e;
 using tclf::protocol::MessageKind;
 
-// The wheelchair scenario with timeouts loose enough for user-mode Linux (see the top).
-constexpr const char* kConfig = R"(
-[chair]
-wheel_radius_m = 0.1325
-track_m = 0.496
-encoder_ticks_per_rev = 4096
-
-[limits]
-forward_speed_mps = 1.667
-reverse_speed_mps = 0.556
-wheel_speed_radps = 12.6
-yaw_rate_radps = 1.5
-accel_mps2 = 1.0
-yaw_accel_radps2 = 3.0
-jerk_mps3 = 0.0
-
-[constraint]
-model = "wheelchair"
-p_norm = 16
-
-[controller]
-type = "proposed"
-c_gain = 1.0
-q_pos = 0.25
-q_head = 0.0625
-
-[trajectory]
-type = "lemniscate"
-size_m = 2.0
-angular_rate_radps = 0.2
-heading_rad = 0.0
-duration_s = 60.0
-initial_pose = [0.2, -0.2, 0.6]
-
-[loop]
-period_ms = 10
-rt_priority = 80
-cpu = -1
-status_period_ms = 100
-
-[can]
-interface = "vcan0"
-
-[timeouts]
-odometry_ms = 150
-odometry_fault_ms = 400
-drive_status_ms = 400
-
-[safety]
-e2e_max_bad_in_row = 5
-overruns_to_fault = 1000
-max_error_norm = 1.5
-alpha_max = 0.0
-region = "uncertified"  # a test config: W is not certified for it (reported as unknown)
-reverse_heading_rad = 2.6
-reverse_hold_ms = 1000
-
-[sim]
-motor_time_constant_s = 0.05
-watchdog_ms = 300
-initial_pose_true = [0.2, -0.2, 0.6]
-)";
-
-double realtime_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
-}
-
-class Process {
- public:
-  Process() = default;
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-  ~Process() { stop(SIGKILL); }
-
-  bool start(const std::vector<std::string>& args, const std::string& log_path) {
-    std::vector<char*> argv;
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                     0644);
-    posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-    const int rc = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (rc != 0) pid_ = -1;
-    return rc == 0;
-  }
-
-  // Signal, then reap (SIGKILL after 3 s if it does not go).
-  int stop(int signal_number = SIGTERM) {
-    if (pid_ <= 0) return -1;
-    kill(pid_, signal_number);
-    int status = 0;
-    for (int i = 0; i < 300; ++i) {
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return status;
-      }
-      std::this_thread::sleep_for(10ms);
-    }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
-  }
-
-  [[nodiscard]] bool running() const { return pid_ > 0 && waitpid(pid_, nullptr, WNOHANG) == 0; }
-
- private:
-  pid_t pid_ = -1;
-};
-
-int run_and_wait(const std::vector<std::string>& args) {
-  std::vector<char*> argv;
-  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-struct LoggedFrame {
-  double t_s = 0.0;  // CLOCK_REALTIME, as candump -L stamps
-  tclf::hal::CanFrame frame;
-};
-
-// Parses one candump -L line: "(1702524250.123456) vcan0 100#0102030405060708".
-std::optional<LoggedFrame> parse_candump_line(const std::string& line) {
-  double t = 0.0;
-  char iface[32] = {};
-  char body[64] = {};
-  if (std::sscanf(line.c_str(), "(%lf) %31s %63s", &t, iface, body) != 3) return std::nullopt;
-  const std::string b = body;
-  const std::size_t hash = b.find('#');
-  if (hash == std::string::npos || hash > 3) return std::nullopt;  // only 11-bit IDs are ours
-  const std::string data = b.substr(hash + 1);
-  if (data.size() % 2 != 0 || data.size() > 16 || data.find('R') != std::string::npos) {
-    return std::nullopt;
-  }
-  LoggedFrame f;
-  f.t_s = t;
-  f.frame.id = static_cast<std::uint32_t>(std::stoul(b.substr(0, hash), nullptr, 16));
-  f.frame.dlc = static_cast<std::uint8_t>(data.size() / 2);
-  for (std::size_t i = 0; i < f.frame.dlc; ++i) {
-    f.frame.data[i] = static_cast<std::uint8_t>(std::stoul(data.substr(2 * i, 2), nullptr, 16));
-  }
-  return f;
-}
-
-// The recorded bus, read incrementally (the file grows while the test runs; re-reading it
-// whole every poll would load the guest noticeably).
-class BusLog {
- public:
-  explicit BusLog(std::string path) : path_(std::move(path)) {}
-
-  const std::vector<LoggedFrame>& frames() {
-    std::ifstream in(path_);
-    in.seekg(offset_);
-    std::string line;
-    while (std::getline(in, line)) {
-      if (in.eof()) break;  // a partial last line: read it next time
-      offset_ = in.tellg();
-      if (auto f = parse_candump_line(line)) frames_.push_back(*f);
-    }
-    return frames_;
-  }
-
- private:
-  std::string path_;
-  std::streamoff offset_ = 0;
-  std::vector<LoggedFrame> frames_;
-};
-
-bool is(const LoggedFrame& f, MessageKind kind) {
-  return f.frame.id == tclf::protocol::message_info(kind).can_id;
-}
-
-struct StatusSample {
-  double t_s;
-  tclf::protocol::ControllerStatus status;
-};
-
-std::vector<StatusSample> statuses(const std::vector<LoggedFrame>& frames, double from_s = 0.0) {
-  std::vector<StatusSample> out;
-  for (const LoggedFrame& f : frames) {
-    if (f.t_s < from_s || !is(f, MessageKind::controller_status)) continue;
-    if (auto d = tclf::protocol::decode_controller_status(f.frame)) out.push_back({f.t_s, d->msg});
-  }
-  return out;
-}
-
-struct CommandSample {
-  double t_s;
-  tclf::protocol::DriveCommand command;
-};
-
-std::vector<CommandSample> commands(const std::vector<LoggedFrame>& frames, double from_s = 0.0,
-                                    double to_s = 1e300) {
-  std::vector<CommandSample> out;
-  for (const LoggedFrame& f : frames) {
-    if (f.t_s < from_s || f.t_s >= to_s || !is(f, MessageKind::drive_command)) continue;
-    if (auto d = tclf::protocol::decode_drive_command(f.frame)) out.push_back({f.t_s, d->msg});
-  }
-  return out;
-}
+const std::string kConfig = vcan_config("e2e_max_bad_in_row = 5\n");
 
 std::vector<double> error_norms(const std::vector<LoggedFrame>& frames, double from_s,
                                 double to_s) {
@@ -272,10 +56,6 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? std::nan("") : sum / static_cast<double>(v.size());
 }
 
-bool is_zero(const tclf::protocol::DriveCommand& c) {
-  return !c.enable || (c.left_wheel_radps == 0.0 && c.right_wheel_radps == 0.0);
-}
-
 using tclf::protocol::ControllerState;
 
 class VcanEndToEnd : public ::testing::Test {
@@ -284,52 +64,28 @@ class VcanEndToEnd : public ::testing::Test {
     if (if_nametoindex("vcan0") == 0) {
       GTEST_SKIP() << "no vcan0 here: run inside tools/with-vcan (ctest -L vcan)";
     }
-    char dir_template[] = "/tmp/tclf-e2e.XXXXXX";
-    ASSERT_NE(mkdtemp(dir_template), nullptr);
-    dir_ = dir_template;
+    dir_ = make_run_dir("tclf-e2e", "e2e.toml", kConfig);
+    ASSERT_FALSE(dir_.empty());
     config_path_ = dir_ + "/e2e.toml";
-    std::ofstream(config_path_) << kConfig;
     counter_path_ = dir_ + "/supervisor.counter";
     candump_log_ = dir_ + "/bus.log";
     log_.emplace(candump_log_);
-    std::printf("e2e run directory (logs, candump -L bus.log): %s\n", dir_.c_str());
   }
 
-  void start_candump() {
-    // Line-buffered: the test reads the log while candump writes it.
-    ASSERT_TRUE(candump_.start({"/usr/bin/stdbuf", "-oL", "/usr/bin/candump", "-L", "vcan0"},
-                               candump_log_));
-  }
+  void start_candump() { ASSERT_TRUE(tclf::e2e::start_candump(candump_, candump_log_)); }
   void start_controller() {
-    ASSERT_TRUE(controller_.start({TCLF_CONTROLLER_BIN, "--config", config_path_, "--can", "vcan0"},
-                                  dir_ + "/controller.log"));
+    ASSERT_TRUE(tclf::e2e::start_controller(controller_, config_path_, dir_ + "/controller.log"));
   }
   void start_sim(Process& sim, const std::string& log, const std::vector<std::string>& extra = {}) {
-    // The drive is its own hardware: nothing on the controller's computer starves it. Here it
-    // shares one guest CPU with the controller (SCHED_FIFO 80), which on a loaded host can run
-    // back to back and starve normal processes; SCHED_FIFO 90 keeps the simulated drive alive.
-    std::vector<std::string> args{TCLF_ROBOT_SIM_BIN, "--config", config_path_, "--can", "vcan0",
-                                  "--rt-priority",    "90"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    ASSERT_TRUE(sim.start(args, dir_ + "/" + log));
+    ASSERT_TRUE(tclf::e2e::start_sim(sim, config_path_, dir_ + "/" + log, extra));
   }
-  int supervisor(const std::string& action) {
-    return run_and_wait(
-        {TCLF_SUPERVISOR_BIN, "--can", "vcan0", "--state-file", counter_path_, action});
-  }
+  int supervisor(const std::string& action) { return tclf::e2e::supervisor(counter_path_, action); }
 
   const std::vector<LoggedFrame>& bus() { return log_->frames(); }
 
-  // Waits (polling the recorded bus) until a ControllerStatus after from_s shows `state`.
   std::optional<double> wait_for_state(ControllerState state, double from_s, double timeout_s) {
-    const double end = realtime_s() + timeout_s;
-    while (realtime_s() < end) {
-      for (const StatusSample& s : statuses(bus(), from_s)) {
-        if (s.status.state == state) return s.t_s;
-      }
-      std::this_thread::sleep_for(200ms);
-    }
-    return std::nullopt;
+    return tclf::e2e::wait_for_state(
+        [this]() -> const auto& { return bus(); }, state, from_s, timeout_s);
   }
 
   // Enable (tclf-supervisor copies the challenge of the latest ControllerStatus into it), and

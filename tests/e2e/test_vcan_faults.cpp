@@ -7,25 +7,21 @@
 // Timing in user-mode Linux is functional, not real-time (see test_vcan_e2e.cpp): the timeouts
 // are relaxed as there, and the time bounds carry a second of slack.
 //
-// The process, candump and parsing helpers are a copy of test_vcan_e2e.cpp's, kept small.
+// The process, candump and parsing helpers are in vcan_harness.hpp.
 // Skipped when there is no vcan0: run it with tools/with-vcan (ctest -L vcan inside it).
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <linux/can.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
 #include <signal.h>
-#include <spawn.h>
+#include <stdlib.h>
 #include <sys/socket.h>
-#include <sys/wait.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <optional>
 #include <random>
@@ -36,210 +32,17 @@
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/protocol/protocol.hpp"
-
-extern char** environ;
+#include "vcan_harness.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
+using namespace tclf::e2e;
 using tclf::protocol::ControllerState;
 using tclf::protocol::MessageKind;
 
 // The wheelchair scenario of test_vcan_e2e.cpp; the E2E rules at their defaults.
-constexpr const char* kConfig = R"(
-[chair]
-wheel_radius_m = 0.1325
-track_m = 0.496
-encoder_ticks_per_rev = 4096
-
-[limits]
-forward_speed_mps = 1.667
-reverse_speed_mps = 0.556
-wheel_speed_radps = 12.6
-yaw_rate_radps = 1.5
-accel_mps2 = 1.0
-yaw_accel_radps2 = 3.0
-jerk_mps3 = 0.0
-
-[constraint]
-model = "wheelchair"
-p_norm = 16
-
-[controller]
-type = "proposed"
-c_gain = 1.0
-q_pos = 0.25
-q_head = 0.0625
-
-[trajectory]
-type = "lemniscate"
-size_m = 2.0
-angular_rate_radps = 0.2
-heading_rad = 0.0
-duration_s = 60.0
-initial_pose = [0.2, -0.2, 0.6]
-
-[loop]
-period_ms = 10
-rt_priority = 80
-cpu = -1
-status_period_ms = 100
-
-[can]
-interface = "vcan0"
-
-[timeouts]
-odometry_ms = 150
-odometry_fault_ms = 400
-drive_status_ms = 400
-
-[safety]
-overruns_to_fault = 1000
-max_error_norm = 1.5
-alpha_max = 0.0
-reverse_heading_rad = 2.6
-reverse_hold_ms = 1000
-region = "uncertified"
-
-[sim]
-motor_time_constant_s = 0.05
-watchdog_ms = 300
-initial_pose_true = [0.2, -0.2, 0.6]
-)";
-
-double realtime_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
-}
-
-class Process {
- public:
-  Process() = default;
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-  ~Process() { stop(SIGKILL); }
-
-  bool start(const std::vector<std::string>& args, const std::string& log_path) {
-    std::vector<char*> argv;
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                     0644);
-    posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-    const int rc = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (rc != 0) pid_ = -1;
-    return rc == 0;
-  }
-
-  void stop(int signal_number = SIGTERM) {
-    if (pid_ <= 0) return;
-    kill(pid_, signal_number);
-    int status = 0;
-    for (int i = 0; i < 300; ++i) {
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return;
-      }
-      std::this_thread::sleep_for(10ms);
-    }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
-
-int run_and_wait(const std::vector<std::string>& args) {
-  std::vector<char*> argv;
-  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-struct LoggedFrame {
-  double t_s = 0.0;  // CLOCK_REALTIME, as candump -L stamps
-  tclf::hal::CanFrame frame;
-};
-
-// One candump -L line: "(1702524250.123456) vcan0 100#0102030405060708".
-std::optional<LoggedFrame> parse_candump_line(const std::string& line) {
-  double t = 0.0;
-  char iface[32] = {};
-  char body[64] = {};
-  if (std::sscanf(line.c_str(), "(%lf) %31s %63s", &t, iface, body) != 3) return std::nullopt;
-  const std::string b = body;
-  const std::size_t hash = b.find('#');
-  if (hash == std::string::npos || hash > 3) return std::nullopt;
-  const std::string data = b.substr(hash + 1);
-  if (data.size() % 2 != 0 || data.size() > 16 || data.find('R') != std::string::npos) {
-    return std::nullopt;
-  }
-  LoggedFrame f;
-  f.t_s = t;
-  f.frame.id = static_cast<std::uint32_t>(std::stoul(b.substr(0, hash), nullptr, 16));
-  f.frame.dlc = static_cast<std::uint8_t>(data.size() / 2);
-  for (std::size_t i = 0; i < f.frame.dlc; ++i) {
-    f.frame.data[i] = static_cast<std::uint8_t>(std::stoul(data.substr(2 * i, 2), nullptr, 16));
-  }
-  return f;
-}
-
-std::vector<LoggedFrame> read_bus(const std::string& path) {
-  std::vector<LoggedFrame> frames;
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (auto f = parse_candump_line(line)) frames.push_back(*f);
-  }
-  return frames;
-}
-
-bool is(const LoggedFrame& f, MessageKind kind) {
-  return f.frame.id == tclf::protocol::message_info(kind).can_id;
-}
-
-struct StatusSample {
-  double t_s;
-  tclf::protocol::ControllerStatus status;
-};
-
-std::vector<StatusSample> statuses(const std::vector<LoggedFrame>& frames, double from_s = 0.0) {
-  std::vector<StatusSample> out;
-  for (const LoggedFrame& f : frames) {
-    if (f.t_s < from_s || !is(f, MessageKind::controller_status)) continue;
-    if (auto d = tclf::protocol::decode_controller_status(f.frame)) out.push_back({f.t_s, d->msg});
-  }
-  return out;
-}
-
-struct CommandSample {
-  double t_s;
-  tclf::protocol::DriveCommand command;
-};
-
-std::vector<CommandSample> commands(const std::vector<LoggedFrame>& frames, double from_s) {
-  std::vector<CommandSample> out;
-  for (const LoggedFrame& f : frames) {
-    if (f.t_s < from_s || !is(f, MessageKind::drive_command)) continue;
-    if (auto d = tclf::protocol::decode_drive_command(f.frame)) out.push_back({f.t_s, d->msg});
-  }
-  return out;
-}
-
-bool is_zero(const tclf::protocol::DriveCommand& c) {
-  return !c.enable || (c.left_wheel_radps == 0.0 && c.right_wheel_radps == 0.0);
-}
+const std::string kConfig = vcan_config();
 
 // A second node: random 8-byte payloads on `can_id`, about `rate_hz`, for `duration_s`.
 // Returns the number of frames written.
@@ -275,45 +78,21 @@ class VcanFaults : public ::testing::Test {
     if (if_nametoindex("vcan0") == 0) {
       GTEST_SKIP() << "no vcan0 here: run inside tools/with-vcan (ctest -L vcan)";
     }
-    char dir_template[] = "/tmp/tclf-vcan-faults.XXXXXX";
-    ASSERT_NE(mkdtemp(dir_template), nullptr);
-    dir_ = dir_template;
+    dir_ = make_run_dir("tclf-vcan-faults", "faults.toml", kConfig);
+    ASSERT_FALSE(dir_.empty());
     config_path_ = dir_ + "/faults.toml";
-    std::ofstream(config_path_) << kConfig;
     counter_path_ = dir_ + "/supervisor.counter";
     bus_log_ = dir_ + "/bus.log";
-    std::printf("vcan faults run directory (logs, candump -L bus.log): %s\n", dir_.c_str());
-    ASSERT_TRUE(
-        candump_.start({"/usr/bin/stdbuf", "-oL", "/usr/bin/candump", "-L", "vcan0"}, bus_log_));
-    std::this_thread::sleep_for(300ms);
-    // SCHED_FIFO 90: the simulated drive is its own hardware (see test_vcan_e2e.cpp).
-    ASSERT_TRUE(sim_.start(
-        {TCLF_ROBOT_SIM_BIN, "--config", config_path_, "--can", "vcan0", "--rt-priority", "90"},
-        dir_ + "/sim.log"));
-    ASSERT_TRUE(controller_.start({TCLF_CONTROLLER_BIN, "--config", config_path_, "--can", "vcan0"},
-                                  dir_ + "/controller.log"));
+    ASSERT_TRUE(start_rig(candump_, sim_, controller_, dir_, config_path_));
   }
 
-  void TearDown() override {
-    controller_.stop(SIGTERM);
-    sim_.stop(SIGTERM);
-    candump_.stop(SIGTERM);
-  }
+  void TearDown() override { stop_rig(candump_, sim_, controller_); }
 
-  int supervisor(const std::string& action) {
-    return run_and_wait(
-        {TCLF_SUPERVISOR_BIN, "--can", "vcan0", "--state-file", counter_path_, action});
-  }
+  int supervisor(const std::string& action) { return tclf::e2e::supervisor(counter_path_, action); }
 
   std::optional<double> wait_for_state(ControllerState state, double from_s, double timeout_s) {
-    const double end = realtime_s() + timeout_s;
-    while (realtime_s() < end) {
-      for (const StatusSample& s : statuses(read_bus(bus_log_), from_s)) {
-        if (s.status.state == state) return s.t_s;
-      }
-      std::this_thread::sleep_for(200ms);
-    }
-    return std::nullopt;
+    return tclf::e2e::wait_for_state([this] { return read_candump_log(bus_log_); }, state, from_s,
+                                     timeout_s);
   }
 
   std::string dir_, config_path_, counter_path_, bus_log_;
@@ -342,7 +121,7 @@ TEST_F(VcanFaults, GarbageMixedIntoValidOdometryStopsWithinTheRampAndLatchesFaul
   const double garbage_until = realtime_s();
   ASSERT_GT(garbage, 200) << "could not send on vcan0";
   std::this_thread::sleep_for(1500ms);  // the garbage is over: FAULT must hold by itself
-  const auto frames = read_bus(bus_log_);
+  const auto frames = read_candump_log(bus_log_);
 
   // The valid odometry really was interleaved with the garbage.
   int valid_odometry = 0;
@@ -413,7 +192,7 @@ TEST_F(VcanFaults, GarbageMixedIntoValidOdometryStopsWithinTheRampAndLatchesFaul
   const double enable_at = realtime_s();
   EXPECT_EQ(supervisor("enable"), 3) << "enable without reset was not refused";
   std::this_thread::sleep_for(500ms);
-  for (const StatusSample& s : statuses(read_bus(bus_log_), enable_at)) {
+  for (const StatusSample& s : statuses(read_candump_log(bus_log_), enable_at)) {
     EXPECT_EQ(s.status.state, ControllerState::fault) << "enable without reset left FAULT";
   }
   const double reset_at = realtime_s();
