@@ -115,7 +115,11 @@ void VirtualCanEndpoint::set_bus_state(BusState state) {
 // VirtualCanBus
 
 VirtualCanBus::VirtualCanBus(Clock& clock, const VirtualCanConfig& config)
-    : clock_(clock), config_(config), rng_(config.seed) {}
+    : clock_(clock),
+      config_(config),
+      faults_enabled_(!(config.loss_probability <= 0.0 && config.corruption_probability <= 0.0 &&
+                        config.duplication_probability <= 0.0)),
+      rng_(config.seed) {}
 
 std::expected<VirtualCanEndpoint*, IoResult> VirtualCanBus::attach(
     const VirtualCanEndpointConfig& config) {
@@ -149,12 +153,19 @@ void VirtualCanBus::deliver_from(const VirtualCanEndpoint& sender, const CanFram
         receiver.stats_.bus_state == BusState::bus_off || !receiver.accepts(frame)) {
       continue;
     }
-    // Three draws per delivery, always in the same order, so the trace depends only on the seed
-    // and the sequence of calls.
-    const bool lost = rng_.uniform01() < config_.loss_probability;
-    const bool corrupted = rng_.uniform01() < config_.corruption_probability;
-    const bool duplicated = rng_.uniform01() < config_.duplication_probability;
-    const std::uint64_t bit_draw = rng_.next();
+    // Four draws per delivery, always in the same order, so the trace depends only on the seed
+    // and the sequence of calls. A fault-free bus skips them: no draw can be below 0, and the
+    // generator's state is seen only through these draws.
+    bool lost = false;
+    bool corrupted = false;
+    bool duplicated = false;
+    std::uint64_t bit_draw = 0;
+    if (faults_enabled_) {
+      lost = rng_.uniform01() < config_.loss_probability;
+      corrupted = rng_.uniform01() < config_.corruption_probability;
+      duplicated = rng_.uniform01() < config_.duplication_probability;
+      bit_draw = rng_.next();
+    }
     if (lost) {
       ++fault_stats_.lost;
       continue;

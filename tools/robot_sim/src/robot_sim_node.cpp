@@ -33,7 +33,9 @@ RobotSimNode::RobotSimNode(const SimConfig& config, hal::CanBus& bus, hal::Clock
       command_e2e_(command_e2e_config(config)),
       odometry_period_ns_(period_from_hz(config.odometry_rate_hz)),
       status_period_ns_(period_from_hz(config.drive_status_rate_hz)),
-      truth_period_ns_(period_from_hz(config.ground_truth_rate_hz)) {}
+      truth_period_ns_(period_from_hz(config.ground_truth_rate_hz)),
+      watchdog_ns_(ms_to_ns(config.watchdog_ms)),
+      latency_ns_(ms_to_ns(config.latency_ms)) {}
 
 void RobotSimNode::start() {
   started_ = true;
@@ -93,7 +95,7 @@ void RobotSimNode::update_faults(hal::TimeNs now_ns) {
 void RobotSimNode::advance_to(hal::TimeNs t_ns) {
   if (t_ns <= model_time_ns_) return;
   // The drive's watchdog: no valid command for watchdog_ms -> wheels to rest, at the trip time.
-  const hal::TimeNs watchdog_ns = ms_to_ns(config_.watchdog_ms);
+  const hal::TimeNs watchdog_ns = watchdog_ns_;
   if (have_valid_command_ && !watchdog_stopped_ && t_ns > last_valid_command_ns_ + watchdog_ns) {
     const hal::TimeNs trip_ns = std::max(model_time_ns_, last_valid_command_ns_ + watchdog_ns);
     model_.step(applied_, static_cast<double>(trip_ns - model_time_ns_) * 1e-9);
@@ -206,8 +208,7 @@ void RobotSimNode::send_message(const Msg& msg, protocol::AliveCounter& counter,
     ++stats_.send_failures;  // more in flight than the ring holds: dropped, as a full queue
     return;
   }
-  pending_[(pending_head_ + pending_count_) % kPendingCapacity] = {
-      now_ns + ms_to_ns(config_.latency_ms), frame};
+  pending_[(pending_head_ + pending_count_) % kPendingCapacity] = {now_ns + latency_ns_, frame};
   ++pending_count_;
 }
 

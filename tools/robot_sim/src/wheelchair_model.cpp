@@ -11,7 +11,10 @@ constexpr double kMaxSubstepS = 0.001;
 }
 
 WheelchairModel::WheelchairModel(const WheelchairParams& params, Pose2 initial_pose)
-    : params_(params), pose_(initial_pose), rng_(params.seed) {}
+    : params_(params),
+      pose_(initial_pose),
+      ticks_per_rad_(params.encoder_ticks_per_rev / (2.0 * std::numbers::pi)),
+      rng_(params.seed) {}
 
 void WheelchairModel::set_slip_burst(double left_slip, double right_slip) {
   burst_left_slip_ = std::clamp(left_slip, 0.0, 0.95);
@@ -49,8 +52,13 @@ void WheelchairModel::substep(double left_cmd, double right_cmd, double dt_s) {
   double right_dangle = 0.0;
   const double tau = params_.motor_time_constant_s;
   if (tau > 0.0) {
-    const double decay = std::exp(-dt_s / tau);
-    const double gain = tau * (1.0 - decay);
+    if (dt_s != lag_h_s_) {
+      lag_h_s_ = dt_s;
+      lag_decay_ = std::exp(-dt_s / tau);
+      lag_gain_ = tau * (1.0 - lag_decay_);
+    }
+    const double decay = lag_decay_;
+    const double gain = lag_gain_;
     left_dangle = left_cmd * dt_s + (left_radps_ - left_cmd) * gain;
     right_dangle = right_cmd * dt_s + (right_radps_ - right_cmd) * gain;
     left_radps_ = left_cmd + (left_radps_ - left_cmd) * decay;
@@ -73,7 +81,11 @@ void WheelchairModel::substep(double left_cmd, double right_cmd, double dt_s) {
   const double chord = std::abs(half) < 1e-9 ? ds : ds * std::sin(half) / half;
   pose_.x_m += chord * std::cos(pose_.theta_rad + half);
   pose_.y_m += chord * std::sin(pose_.theta_rad + half);
-  pose_.theta_rad = std::remainder(pose_.theta_rad + dtheta, 2.0 * std::numbers::pi);
+  // remainder(a, 2 pi) is a itself for |a| <= pi (the quotient rounds to 0), so skip the call.
+  const double theta_rad = pose_.theta_rad + dtheta;
+  pose_.theta_rad = std::abs(theta_rad) <= std::numbers::pi
+                        ? theta_rad
+                        : std::remainder(theta_rad, 2.0 * std::numbers::pi);
 
   // Encoders see the wheel rotation (not the ground), plus noise on each increment.
   if (params_.odom_noise > 0.0) {
@@ -82,9 +94,8 @@ void WheelchairModel::substep(double left_cmd, double right_cmd, double dt_s) {
   }
   left_angle_rad_ += left_dangle;
   right_angle_rad_ += right_dangle;
-  const double ticks_per_rad = params_.encoder_ticks_per_rev / (2.0 * std::numbers::pi);
-  left_ticks_ = static_cast<std::int64_t>(std::floor(left_angle_rad_ * ticks_per_rad));
-  right_ticks_ = static_cast<std::int64_t>(std::floor(right_angle_rad_ * ticks_per_rad));
+  left_ticks_ = static_cast<std::int64_t>(std::floor(left_angle_rad_ * ticks_per_rad_));
+  right_ticks_ = static_cast<std::int64_t>(std::floor(right_angle_rad_ * ticks_per_rad_));
 }
 
 }  // namespace tclf::robot_sim

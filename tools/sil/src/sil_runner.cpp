@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 
 #include "tclf/firmware/build.hpp"
@@ -168,6 +169,12 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
   const double trajectory_s = firmware::duration_of(*trajectory);
   double late_sum_m = 0.0;
   std::uint64_t late_cycles = 0;
+  const std::uint32_t drive_command_id =
+      protocol::message_info(protocol::MessageKind::drive_command).can_id;
+  const std::uint32_t lyapunov_id =
+      protocol::message_info(protocol::MessageKind::telemetry_lyapunov).can_id;
+  const std::uint32_t status_id =
+      protocol::message_info(protocol::MessageKind::controller_status).can_id;
 
   for (std::uint64_t k = 0; k < total_cycles; ++k) {
     clock.advance_ns(period_ns);
@@ -189,16 +196,14 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
     bool command_seen = false;
     hal::CanFrame frame;
     while ((*observer_bus)->receive(frame, 0).ok()) {
-      if (frame.id == protocol::message_info(protocol::MessageKind::drive_command).can_id) {
+      if (frame.id == drive_command_id) {
         if (auto decoded = protocol::decode_drive_command(frame)) {
           command = decoded->msg;
           command_seen = true;
         }
-      } else if (frame.id ==
-                 protocol::message_info(protocol::MessageKind::telemetry_lyapunov).can_id) {
+      } else if (frame.id == lyapunov_id) {
         if (auto decoded = protocol::decode_telemetry_lyapunov(frame)) mu = decoded->msg.mu;
-      } else if (frame.id ==
-                 protocol::message_info(protocol::MessageKind::controller_status).can_id) {
+      } else if (frame.id == status_id) {
         if (auto decoded = protocol::decode_controller_status(frame)) {
           status_challenge = decoded->msg.challenge;
         }
@@ -207,7 +212,10 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
     const Vec<3> x_est(report.pose[0], report.pose[1], report.pose[2]);
     const Vec<2> u = firmware::body_velocity_from(
         config->chair, {command.left_wheel_radps, command.right_wheel_radps});
-    const double g = firmware::constraint_value(*constraint, x_est, u);
+    // G and the reference are needed only for a command seen, a tracking cycle or the CSV row.
+    const bool csv_row = csv.file != nullptr;
+    const double g = command_seen || csv_row ? firmware::constraint_value(*constraint, x_est, u)
+                                             : std::numeric_limits<double>::quiet_NaN();
     if (command_seen) {
       ++summary.command_frames;
       summary.max_constraint_value = std::max(summary.max_constraint_value, g);
@@ -215,7 +223,9 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
       if (g > -0.02) ++summary.near_boundary_cycles;
     }
 
-    const Reference<3, 2> ref = firmware::reference_at(*trajectory, report.t_s);
+    const bool tracking = report.state == ControllerState::tracking;
+    Reference<3, 2> ref{};
+    if (tracking || csv_row) ref = firmware::reference_at(*trajectory, report.t_s);
     const robot_sim::Pose2& truth = drive.model().pose();
     const double e_norm =
         std::sqrt(report.error[0] * report.error[0] + report.error[1] * report.error[1] +
@@ -223,7 +233,7 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
     const double tx = truth.x_m - ref.x_d(0);
     const double ty = truth.y_m - ref.x_d(1);
     const double tth = wrap_angle(truth.theta_rad - ref.x_d(2));
-    if (report.state == ControllerState::tracking) {
+    if (tracking) {
       if (!ever_tracking) summary.initial_error_norm = e_norm;
       ever_tracking = true;
       ++summary.tracking_cycles;
@@ -239,7 +249,7 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
       }
     }
 
-    if (csv.file != nullptr) {
+    if (csv_row) {
       std::fprintf(csv.file,
                    "%.3f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,"
                    "%.4f,%.4f,%.6f,%.5f,%.6f,%.1f\n",

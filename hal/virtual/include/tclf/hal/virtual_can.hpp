@@ -146,6 +146,7 @@ class VirtualCanBus {
 
   Clock& clock_;
   VirtualCanConfig config_;
+  bool faults_enabled_;  // any fault probability > 0 (or NaN): draw from rng_ per delivery
   SplitMix64 rng_;
   VirtualCanFaultStats fault_stats_{};
   std::array<VirtualCanEndpoint, kVirtualCanMaxEndpoints> endpoints_{};

@@ -99,6 +99,8 @@ class RobotSimNode {
   hal::TimeNs odometry_period_ns_;
   hal::TimeNs status_period_ns_;
   hal::TimeNs truth_period_ns_;
+  hal::TimeNs watchdog_ns_;  // [sim] watchdog_ms and latency_ms, converted once
+  hal::TimeNs latency_ns_;
   hal::TimeNs next_odometry_ns_ = 0;
   hal::TimeNs next_status_ns_ = 0;
   hal::TimeNs next_truth_ns_ = 0;

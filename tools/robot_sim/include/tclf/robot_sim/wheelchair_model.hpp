@@ -83,6 +83,12 @@ class WheelchairModel {
   double burst_left_slip_ = 0.0;
   double burst_right_slip_ = 0.0;
   std::uint64_t clamped_commands_ = 0;
+  // Per-run constants of the sub-step, computed once instead of every sub-step (the SIL calls
+  // step() with the same few sub-step lengths over and over): same expressions, same values.
+  double ticks_per_rad_ = 0.0;
+  double lag_h_s_ = -1.0;   // sub-step length the two lag factors below are for (-1: none yet)
+  double lag_decay_ = 0.0;  // e^{-h/tau}
+  double lag_gain_ = 0.0;   // tau (1 - e^{-h/tau})
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_{0.0, 1.0};
 };
