@@ -52,8 +52,8 @@ long ptrace(enum __ptrace_request request, ...) {
   void* data = va_arg(args, void*);
   va_end(args);
 
-  if ((request != PTRACE_GETREGSET && request != PTRACE_SETREGSET) ||
-      (long)addr != NT_X86_XSTATE || data == NULL) {
+  if ((request != PTRACE_GETREGSET && request != PTRACE_SETREGSET) || (long)addr != NT_X86_XSTATE ||
+      data == NULL) {
     return real_ptrace()((int)request, pid, addr, data);
   }
   struct iovec* uml = data;

@@ -140,7 +140,8 @@ struct ControlLoop::Impl {
   Impl(const FirmwareConfig& cfg, hal::CanBus& can, hal::Clock& clk, TelemetrySink* telemetry,
        TrajectoryVariant traj, ConstraintVariant u_set, ControllerVariant ctrl,
        const OdometryParams& odom_params, const StateMachineConfig& sm_config,
-       const protocol::StreamHealthConfig& odom_stream, const protocol::StreamHealthConfig& drive_stream,
+       const protocol::StreamHealthConfig& odom_stream,
+       const protocol::StreamHealthConfig& drive_stream,
        const protocol::StreamHealthConfig& supervisor_stream)
       : config(cfg),
         bus(&can),
@@ -694,9 +695,9 @@ std::expected<ControlLoop, tclf::Error> ControlLoop::create(const FirmwareConfig
   const protocol::StreamHealthConfig supervisor_stream =
       stream_config(config, protocol::E2EConfig{}.timeout_ns);
 
-  auto impl = std::make_unique<Impl>(config, bus, clock, sink, *trajectory, *constraint,
-                                     *controller, odom, sm, odom_stream, drive_stream,
-                                     supervisor_stream);
+  auto impl =
+      std::make_unique<Impl>(config, bus, clock, sink, *trajectory, *constraint, *controller, odom,
+                             sm, odom_stream, drive_stream, supervisor_stream);
   impl->telemetry_divider =
       static_cast<std::uint64_t>(std::max(1, 10 / std::max(1, config.loop.period_ms)));
   impl->next_status_ns = clock.now_ns();

@@ -378,13 +378,14 @@ hal::CanFrame encode(const ControllerStatus& msg, std::uint8_t alive_counter) {
   p.put_raw(kCsState, state > kControllerStateMax
                           ? static_cast<std::int64_t>(ControllerState::fault)
                           : std::int64_t{state});
-  const auto status_flags = static_cast<std::uint16_t>(
-      (msg.status_bits & controller_status_flag::kDefinedMask) << controller_status_flag::kFlagShift);
-  p.put_fault_bits(kCsState + 1, kCsE2e,
-                   static_cast<std::uint16_t>(fold_undefined(msg.fault_bits,
-                                                             controller_fault::kDefinedMask,
-                                                             controller_fault::other) |
-                                              status_flags));
+  const auto status_flags =
+      static_cast<std::uint16_t>((msg.status_bits & controller_status_flag::kDefinedMask)
+                                 << controller_status_flag::kFlagShift);
+  p.put_fault_bits(
+      kCsState + 1, kCsE2e,
+      static_cast<std::uint16_t>(
+          fold_undefined(msg.fault_bits, controller_fault::kDefinedMask, controller_fault::other) |
+          status_flags));
   p.put_unsigned_saturating(kCsE2e, msg.e2e_error_count);
   p.put_unsigned_saturating(kCsOverrun, msg.overrun_count);
   p.put_unsigned_saturating(kCsDropped, msg.dropped_log_count);

@@ -96,9 +96,9 @@ inline constexpr std::uint16_t estop = 1U << 5U;             // SupervisorAction
 inline constexpr std::uint16_t nonfinite = 1U << 6U;         // NaN/Inf in state or command
 inline constexpr std::uint16_t constraint_check = 1U << 7U;  // a command failed the input check
 inline constexpr std::uint16_t loop_overrun = 1U << 8U;
-inline constexpr std::uint16_t can_bus = 1U << 9U;  // bus-off / interface down
+inline constexpr std::uint16_t can_bus = 1U << 9U;          // bus-off / interface down
 inline constexpr std::uint16_t supervisor_e2e = 1U << 10U;  // too many bad SupervisorCommand frames
-inline constexpr std::uint16_t trajectory = 1U << 11U;  // a request named an unknown trajectory
+inline constexpr std::uint16_t trajectory = 1U << 11U;      // a request named an unknown trajectory
 // Bit 12 is not a fault: it carries controller_status_flag::outside_certified_region.
 // A WheelOdometry tick jump larger than the wheel-speed limit allows (a glitch, not motion).
 inline constexpr std::uint16_t odometry_implausible = 1U << 13U;
@@ -540,14 +540,12 @@ static_assert(table_is_consistent(),
 static_assert((covered_bits(kMessages[1]) >> 16U & 0xFFFFU) == drive_fault::kDefinedMask,
               "DriveStatus fault signals must match drive_fault::*");
 static_assert((covered_bits(kMessages[4]) >> 16U & 0xFFFFU) ==
-                  (controller_fault::kDefinedMask |
-                   (unsigned{controller_status_flag::kDefinedMask}
-                    << controller_status_flag::kFlagShift)),
+                  (controller_fault::kDefinedMask | (unsigned{controller_status_flag::kDefinedMask}
+                                                     << controller_status_flag::kFlagShift)),
               "ControllerStatus flag signals must match controller_fault::* and "
               "controller_status_flag::*");
-static_assert((controller_fault::kDefinedMask &
-               (unsigned{controller_status_flag::kDefinedMask}
-                << controller_status_flag::kFlagShift)) == 0,
+static_assert((controller_fault::kDefinedMask & (unsigned{controller_status_flag::kDefinedMask}
+                                                 << controller_status_flag::kFlagShift)) == 0,
               "a ControllerStatus flag bit is either a fault or a status");
 }  // namespace detail
 
