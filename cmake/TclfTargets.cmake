@@ -11,6 +11,20 @@ set(TCLF_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conve
                   -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
                   -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough -Werror)
 
+# TCLF_SANITIZE (preset ci: undefined): the sanitizers the code that ships is compiled with, the
+# targets of core/, hal/ and firmware/, stopping at the first report. Test and tool sources are
+# compiled without: at -O2 the instrumentation takes 2 to 2.7 times as long on their Eigen-heavy
+# files (tools/ci/compile-times.py), and what they call of the firmware is instrumented.
+# Everything links the runtime.
+set(TCLF_SANITIZE "" CACHE STRING
+    "-fsanitize= list for the targets of core/, hal/ and firmware/ (e.g. undefined); empty: none")
+set(TCLF_SANITIZE_COMPILE_OPTIONS "")
+if(TCLF_SANITIZE)
+  set(TCLF_SANITIZE_COMPILE_OPTIONS -fsanitize=${TCLF_SANITIZE} -fno-sanitize=vptr
+                                    -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${TCLF_SANITIZE})
+endif()
+
 # Flags for every non-test target: core/, hal/, firmware/ and the tools that link them.
 function(tclf_add_common_flags target)
   get_target_property(type ${target} TYPE)
@@ -18,6 +32,10 @@ function(tclf_add_common_flags target)
     return()
   endif()
   target_compile_options(${target} PRIVATE ${TCLF_WARNINGS} -fno-exceptions -fno-rtti)
+  file(RELATIVE_PATH where "${PROJECT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}")
+  if(where MATCHES "^(core|hal|firmware)(/|$)")
+    target_compile_options(${target} PRIVATE ${TCLF_SANITIZE_COMPILE_OPTIONS})
+  endif()
   set_target_properties(${target} PROPERTIES TCLF_FLAGS common)
 endfunction()
 
