@@ -10,9 +10,14 @@ cd "$top"
 # shellcheck source=tools/lib/deps.sh
 source tools/lib/deps.sh
 
-tclf_ensure_packages "${TCLF_BUILD_PACKAGES[@]}"
+# Every stage's packages at once: the stages below run two at a time, and two apt-gets would
+# fight over dpkg's lock.
+tclf_ensure_packages "${TCLF_BUILD_PACKAGES[@]}" "${TCLF_VCAN_PACKAGES[@]}" \
+  "${TCLF_FUZZ_PACKAGES[@]}" "${TCLF_CROSS_PACKAGES[@]}" "${TCLF_AARCH64_SYSTEM_PACKAGES[@]}"
 
 start=$SECONDS
+TCLF_TEST_T0=$(date +%s)
+export TCLF_TEST_T0
 step() { printf '\n==== tclf test: %s (at %ds, load average %s)\n' "$*" $((SECONDS - start)) \
   "$(cut -d' ' -f1-3 /proc/loadavg)"; }
 
@@ -23,12 +28,55 @@ cmake --build --preset ci -j2
 step "unit tests (everything but the vcan0 tests)"
 ctest --preset ci -j2 -LE vcan
 
-# One after the other: the user-mode Linux guest of the vcan stage stalls for up to 1.5 s when
-# anything else runs on the host, even at nice 19 (measured: 7 of 32 HIL scenarios failed
-# inconclusive twice with the cross build beside it), so nothing runs beside it.
-for stage in tools/ci/vcan.sh tools/ci/fuzz.sh tools/ci/cross.sh tools/ci/aarch64-system.sh; do
-  step "$stage"
-  "$stage"
-done
+# The vcan stage's guest (user-mode Linux, one CPU) keeps about half a core busy, and stalls for
+# up to seconds when another process shares its core (docs/results/hil-load.md). So it gets
+# CPU 0 to itself, and the other stages run beside it on the other CPUs; once the guest is done,
+# they get every CPU. On one CPU: one stage after the other.
+side_stages=(tools/ci/fuzz.sh tools/ci/cross.sh tools/ci/aarch64-system.sh)
+cpus=$(nproc)
+if [ "$cpus" -lt 2 ]; then
+  for stage in tools/ci/vcan.sh "${side_stages[@]}"; do
+    step "$stage"
+    "$stage"
+  done
+  step "all stages passed"
+  exit 0
+fi
 
+side_log=build/ci/side-stages.log
+step "tools/ci/vcan.sh on CPU 0; beside it on CPUs 1-$((cpus - 1)): ${side_stages[*]} (log: $side_log)"
+# Its own process group (job control on for this job), so that its processes can be moved to
+# every CPU below, and stopped if this script ends first.
+set -m
+# shellcheck disable=SC2016  # the loop's variables are the inner shell's
+taskset -c "1-$((cpus - 1))" bash -c '
+  for stage in "$@"; do
+    printf "\n==== tclf test (beside the vcan stage): %s (at %ds)\n" "$stage" \
+      $(($(date +%s) - TCLF_TEST_T0))
+    "$stage" || { echo "tclf test: FAIL: $stage"; exit 1; }
+  done' side-stages "${side_stages[@]}" >"$side_log" 2>&1 &
+side=$!
+set +m
+trap 'kill -- -"$side" 2>/dev/null' EXIT
+vcan_status=0
+taskset -c 0 tools/ci/vcan.sh || vcan_status=$?
+
+step "vcan stage done (status $vcan_status); ${side_stages[*]} go on on every CPU"
+for stat in /proc/[0-9]*/stat; do
+  # Field 5 of /proc/PID/stat is the process group (the command name, field 2, is in parentheses).
+  read -r pid rest <"$stat" 2>/dev/null || continue
+  read -r -a fields <<<"${rest##*) }"
+  if [ "${fields[2]:-}" = "$side" ]; then
+    taskset -a -p -c "0-$((cpus - 1))" "$pid" >/dev/null 2>&1 || true  # it may have ended
+  fi
+done
+side_status=0
+wait "$side" || side_status=$?
+trap - EXIT
+step "${side_stages[*]} done (status $side_status); their output:"
+cat "$side_log"
+if [ "$vcan_status" != 0 ] || [ "$side_status" != 0 ]; then
+  echo "tclf test: FAIL: tools/ci/vcan.sh status $vcan_status, ${side_stages[*]} status $side_status"
+  exit 1
+fi
 step "all stages passed"

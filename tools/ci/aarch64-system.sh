@@ -23,9 +23,7 @@ cd "$top"
 # shellcheck source=tools/lib/deps.sh
 source tools/lib/deps.sh
 
-tclf_ensure_packages cmake make g++-aarch64-linux-gnu binutils-aarch64-linux-gnu libeigen3-dev \
-  libtomlplusplus-dev libboost-dev qemu-system-arm cpio kmod file python3 python3-numpy \
-  python3-matplotlib
+tclf_ensure_packages "${TCLF_AARCH64_SYSTEM_PACKAGES[@]}"
 
 start=$SECONDS
 step() { printf '\n---- aarch64 system: %s (at %ds)\n' "$*" $((SECONDS - start)); }

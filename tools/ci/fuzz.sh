@@ -8,7 +8,7 @@ top=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 cd "$top"
 # shellcheck source=tools/lib/deps.sh
 source tools/lib/deps.sh
-tclf_ensure_packages clang libclang-rt-14-dev
+tclf_ensure_packages "${TCLF_FUZZ_PACKAGES[@]}"
 
 seconds=${TCLF_FUZZ_SECONDS:-60}
 build=build/fuzz

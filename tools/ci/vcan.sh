@@ -12,8 +12,7 @@ top=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 cd "$top"
 # shellcheck source=tools/lib/deps.sh
 source tools/lib/deps.sh
-# python3-can: tools/tclf-hil (the HIL scenario library runs as a vcan test).
-tclf_ensure_packages user-mode-linux kmod iproute2 can-utils python3-can
+tclf_ensure_packages "${TCLF_VCAN_PACKAGES[@]}"
 
 build=${TCLF_VCAN_BUILD_DIR:-build/ci}
 case "$build" in /*) ;; *) build="$PWD/$build" ;; esac

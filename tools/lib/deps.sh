@@ -33,3 +33,12 @@ TCLF_BUILD_PACKAGES=(cmake g++ make lld libeigen3-dev libtomlplusplus-dev libboo
 TCLF_CROSS_PACKAGES=(cmake make lld g++-aarch64-linux-gnu g++-arm-linux-gnueabihf
                      binutils-aarch64-linux-gnu qemu-user googletest libeigen3-dev
                      libtomlplusplus-dev libboost-dev help2man dpkg-dev xz-utils lintian)
+
+# Packages of tools/ci/vcan.sh (the vcan0 tests in a user-mode Linux guest; python3-can: the HIL
+# scenario library tools/tclf-hil), tools/ci/fuzz.sh (libFuzzer) and tools/ci/aarch64-system.sh
+# (the stripped aarch64 binaries in qemu-system-aarch64).
+TCLF_VCAN_PACKAGES=(user-mode-linux kmod iproute2 can-utils python3-can)
+TCLF_FUZZ_PACKAGES=(clang libclang-rt-14-dev)
+TCLF_AARCH64_SYSTEM_PACKAGES=(cmake make g++-aarch64-linux-gnu binutils-aarch64-linux-gnu
+                              libeigen3-dev libtomlplusplus-dev libboost-dev qemu-system-arm cpio
+                              kmod file python3 python3-numpy python3-matplotlib)
