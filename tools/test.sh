@@ -25,17 +25,31 @@ step "native build (preset ci)"
 cmake --preset ci >/dev/null
 cmake --build --preset ci -j2
 
-# The vcan stage's guest (user-mode Linux, one CPU) keeps about half a CPU busy, and stalls when
-# another process takes the CPU it wants (docs/results/hil-load.md). The other stages run beside
-# it at SCHED_IDLE (chrt --idle): on the CPU time the guest leaves, and set aside the moment it
-# wakes; once it is done, they have every CPU.
-side_stages=(tools/ci/unit.sh tools/ci/fuzz.sh tools/ci/cross.sh tools/ci/aarch64-system.sh)
+step "unit tests (everything but the vcan0 tests)"
+ctest --preset ci -j2 -LE vcan
+
+# The vcan stage's guest (user-mode Linux, one CPU) keeps about half a core busy, and stalls for
+# up to seconds when another process shares its core (docs/results/hil-load.md). So it gets
+# CPU 0 to itself, and the other stages run beside it on the other CPUs; once the guest is done,
+# they get every CPU. On one CPU: one stage after the other.
+side_stages=(tools/ci/fuzz.sh tools/ci/cross.sh tools/ci/aarch64-system.sh)
+cpus=$(nproc)
+if [ "$cpus" -lt 2 ]; then
+  for stage in tools/ci/vcan.sh "${side_stages[@]}"; do
+    step "$stage"
+    "$stage"
+  done
+  step "all stages passed"
+  exit 0
+fi
+
 side_log=build/ci/side-stages.log
-step "tools/ci/vcan.sh; beside it at SCHED_IDLE: ${side_stages[*]} (log: $side_log)"
-# Its own process group (job control on for this job), stopped if this script ends first.
+step "tools/ci/vcan.sh on CPU 0; beside it on CPUs 1-$((cpus - 1)): ${side_stages[*]} (log: $side_log)"
+# Its own process group (job control on for this job), so that its processes can be moved to
+# every CPU below, and stopped if this script ends first.
 set -m
 # shellcheck disable=SC2016  # the loop's variables are the inner shell's
-chrt --idle 0 bash -c '
+taskset -c "1-$((cpus - 1))" bash -c '
   for stage in "$@"; do
     printf "\n==== tclf test (beside the vcan stage): %s (at %ds)\n" "$stage" \
       $(($(date +%s) - TCLF_TEST_T0))
@@ -45,9 +59,17 @@ side=$!
 set +m
 trap 'kill -- -"$side" 2>/dev/null' EXIT
 vcan_status=0
-tools/ci/vcan.sh || vcan_status=$?
+taskset -c 0 tools/ci/vcan.sh || vcan_status=$?
 
-step "vcan stage done (status $vcan_status); waiting for ${side_stages[*]}"
+step "vcan stage done (status $vcan_status); ${side_stages[*]} go on on every CPU"
+for stat in /proc/[0-9]*/stat; do
+  # Field 5 of /proc/PID/stat is the process group (the command name, field 2, is in parentheses).
+  read -r pid rest <"$stat" 2>/dev/null || continue
+  read -r -a fields <<<"${rest##*) }"
+  if [ "${fields[2]:-}" = "$side" ]; then
+    taskset -a -p -c "0-$((cpus - 1))" "$pid" >/dev/null 2>&1 || true  # it may have ended
+  fi
+done
 side_status=0
 wait "$side" || side_status=$?
 trap - EXIT
