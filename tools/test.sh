@@ -30,9 +30,9 @@ ctest --preset ci -j2 -LE vcan
 
 # The vcan stage's guest (user-mode Linux, one CPU) keeps about half a core busy, and stalls for
 # up to seconds when another process shares its core, even one at SCHED_IDLE
-# (docs/results/ci-run-time.md). So it gets
-# CPU 0 to itself, and the other stages run beside it on the other CPUs; once the guest is done,
-# they get every CPU. On one CPU: one stage after the other.
+# (docs/results/ci-run-time.md). So it gets CPU 0 to itself, and the other stages run beside it
+# on the other CPUs; once the guest is done, they get every CPU. On one CPU: one stage after the
+# other.
 side_stages=(tools/ci/fuzz.sh tools/ci/cross.sh tools/ci/aarch64-system.sh)
 cpus=$(nproc)
 if [ "$cpus" -lt 2 ]; then
