@@ -534,21 +534,22 @@ TEST(Config, DottedVersionsAreThreeBytes) {
   }
 }
 
-// validate_config remembers the last config that passed (the SIL validates the same config at
-// parse_config, in the simulator's parse and in ControlLoop::create): a config changed after it
-// passed, the same object included, is checked again, down to Assumption 2.
-TEST(ValidateConfig, AConfigChangedAfterItPassedIsCheckedAgain) {
-  FirmwareConfig config;
-  ASSERT_TRUE(validate_config(config).has_value());
-  ASSERT_TRUE(validate_config(config).has_value());
-  config.loop.period_ms = 0;
-  EXPECT_EQ(validation_error(config), "loop.period_ms = 0 is outside [1, 100]");
-  config = FirmwareConfig{};
-  ASSERT_TRUE(validate_config(config).has_value());
-  config.trajectory.radius_m = 3.0;  // 2.4 m/s, beyond the 1.667 m/s forward limit
-  config.trajectory.angular_rate_radps = 0.8;
-  EXPECT_NE(validation_error(config).find("Assumption 2"), std::string::npos);
-  EXPECT_NE(validation_error(config).find("Assumption 2"), std::string::npos);
+// read_config_text is the parser without the cross-key rules (bootstrap() validates once after
+// it); check_config_text is the same with them.
+TEST(ConfigCheck, ReadingLeavesTheCrossKeyRulesToValidation) {
+  const std::string text = "[loop]\nperiod_ms = 10\nstatus_period_ms = 5\n";
+  const ConfigCheck read = read_config_text(text, "c.toml", ConfigUse::library);
+  ASSERT_TRUE(read.config.has_value());
+  EXPECT_EQ(read.config->loop.status_period_ms, 5);
+  const ConfigCheck checked = check_config_text(text, "c.toml", ConfigUse::library);
+  ASSERT_FALSE(checked.config.has_value());
+  ASSERT_EQ(checked.errors.size(), 1u);
+  EXPECT_EQ(checked.errors[0],
+            "c.toml: loop.status_period_ms = 5 is shorter than loop.period_ms = 10");
+  // Key errors are the reader's: the same with or without the rules.
+  const std::string bad = "[loop]\nperiod_ms = 0\n";
+  EXPECT_EQ(read_config_text(bad, "c.toml", ConfigUse::library).errors,
+            check_config_text(bad, "c.toml", ConfigUse::library).errors);
 }
 
 }  // namespace

@@ -501,7 +501,11 @@ std::vector<std::string> defaulted_keys(const toml::table& root, std::string_vie
 
 }  // namespace
 
-ConfigCheck check_config_text(std::string_view toml_text, std::string_view source, ConfigUse use) {
+namespace {
+
+// Every key of the text against its schema row; with the rules, then validate_config.
+ConfigCheck check_text(std::string_view toml_text, std::string_view source, ConfigUse use,
+                       bool rules) {
   ConfigCheck check;
   toml::parse_result parsed = toml::parse(toml_text);
   if (!parsed) {
@@ -521,7 +525,7 @@ ConfigCheck check_config_text(std::string_view toml_text, std::string_view sourc
   for (Located& e : errors) check.errors.push_back(std::move(e.text));
   // The cross-key rules need every key read: they run on a config without key errors.
   if (!check.errors.empty()) return check;
-  if (auto valid = validate_config(config); !valid) {
+  if (auto valid = rules ? validate_config(config) : std::expected<void, Error>{}; !valid) {
     check.errors.push_back(std::string(source) + ": " + std::string(valid.error().message()));
     return check;
   }
@@ -530,13 +534,21 @@ ConfigCheck check_config_text(std::string_view toml_text, std::string_view sourc
   return check;
 }
 
-ConfigCheck check_config_file(const char* path, ConfigUse use) {
-  ConfigCheck check;
+}  // namespace
+
+ConfigCheck check_config_text(std::string_view toml_text, std::string_view source, ConfigUse use) {
+  return check_text(toml_text, source, use, /*rules=*/true);
+}
+
+ConfigCheck read_config_text(std::string_view toml_text, std::string_view source, ConfigUse use) {
+  return check_text(toml_text, source, use, /*rules=*/false);
+}
+
+std::expected<std::string, tclf::Error> read_config_file_text(const char* path) {
   std::FILE* file = std::fopen(path, "rb");
   if (file == nullptr) {
-    check.errors.push_back(std::string("cannot open config file ") + path + ": " +
-                           std::strerror(errno));
-    return check;
+    return Unexpected(
+        Error::make(ErrorCode::io, "cannot open config file %s: %s", path, std::strerror(errno)));
   }
   std::string text;
   char buffer[4096];
@@ -546,10 +558,19 @@ ConfigCheck check_config_file(const char* path, ConfigUse use) {
   }
   std::fclose(file);
   if (text.size() > (1U << 20)) {
-    check.errors.push_back(std::string("config file ") + path + " is larger than 1 MiB");
+    return Unexpected(Error::make(ErrorCode::io, "config file %s is larger than 1 MiB", path));
+  }
+  return text;
+}
+
+ConfigCheck check_config_file(const char* path, ConfigUse use) {
+  auto text = read_config_file_text(path);
+  if (!text) {
+    ConfigCheck check;
+    check.errors.emplace_back(text.error().message());
     return check;
   }
-  return check_config_text(text, path, use);
+  return check_config_text(*text, path, use);
 }
 
 namespace {
@@ -702,35 +723,6 @@ std::expected<void, tclf::Error> validate_odrive(const DriveConfig& d) {
 
 namespace {
 
-// validate_config is a pure function of the config's bytes, and the same config is validated
-// several times at start-up (parse_config, then ControlLoop::create; the simulator parses the
-// same file again), each time sampling the whole trajectory for Assumption 2. The last config
-// that passed is remembered byte for byte: equal bytes are equal values, so the answer is the
-// same. Anything else (another value, or only other padding bytes) is validated in full.
-static_assert(std::is_trivially_copyable_v<FirmwareConfig>);
-struct LastValidConfig {
-  bool present = false;
-  std::array<unsigned char, sizeof(FirmwareConfig)> bytes{};
-};
-thread_local LastValidConfig last_valid_config;
-
-std::expected<void, tclf::Error> validate_config_in_full(const FirmwareConfig& config);
-
-}  // namespace
-
-std::expected<void, tclf::Error> validate_config(const FirmwareConfig& config) {
-  LastValidConfig& last = last_valid_config;
-  if (last.present && std::memcmp(last.bytes.data(), &config, sizeof config) == 0) return {};
-  auto valid = validate_config_in_full(config);
-  if (valid) {
-    std::memcpy(last.bytes.data(), &config, sizeof config);
-    last.present = true;
-  }
-  return valid;
-}
-
-namespace {
-
 // [envelope]: off accepts nothing at run time and checks nothing more; otherwise E must lie
 // inside U with the certificate's margin (its four corners, core check_envelope_inside), and
 // an uncertified E claims no alpha_max.
@@ -755,14 +747,11 @@ std::expected<void, tclf::Error> validate_envelope(const EnvelopeConfig& envelop
   return {};
 }
 
-std::expected<void, tclf::Error> validate_config_in_full(const FirmwareConfig& config) {
-  // Every key against its row: a config built in code gets the parser's checks and messages.
-  for (const ConfigKey& row : config_schema()) {
-    if (auto valid = check_row(row, config); !valid) return valid;
-  }
+// The rules between the keys of [loop], [timeouts], [limits], [trajectory] and [safety], each
+// naming both keys.
+std::expected<void, tclf::Error> check_cross_keys(const FirmwareConfig& config) {
   const LoopConfig& loop = config.loop;
   const TimeoutConfig& t = config.timeouts;
-  // Cross-key rules, each naming both keys.
   if (loop.status_period_ms < loop.period_ms) {
     return Unexpected(Error::make(ErrorCode::invalid_argument,
                                   "loop.status_period_ms = %d is shorter than loop.period_ms = %d",
@@ -815,10 +804,44 @@ std::expected<void, tclf::Error> validate_config_in_full(const FirmwareConfig& c
                                   "with tools/estimate-region --certify",
                                   safety.alpha_max));
   }
+  return {};
+}
 
-  if (auto drive = validate_drive(config.drive, loop); !drive) return drive;
-  if (auto odrive = validate_odrive(config.drive); !odrive) return odrive;
+// Assumption 2 along the whole trajectory, and a start that does not face backwards.
+std::expected<void, tclf::Error> check_reference(const FirmwareConfig& config,
+                                                 const TrajectoryVariant& trajectory,
+                                                 const ConstraintVariant& constraint) {
+  // Assumption 2: u_r(t) inside U (with a margin) along the whole trajectory, u1r > 0.
+  std::expected<void, Error> assumption2 = std::visit(
+      [](const auto& traj, const auto& u) {
+        return validate_reference(traj, u, /*gamma_mps=*/1e-3, /*margin=*/0.01, /*dt_s=*/0.01);
+      },
+      trajectory, constraint);
+  if (!assumption2) {
+    return Unexpected(Error::make(ErrorCode::assumption_violated,
+                                  "trajectory (type \"%s\") against constraint.model = \"%s\" "
+                                  "(Assumption 2): %s",
+                                  to_string(config.trajectory.type),
+                                  to_string(config.constraint.model),
+                                  assumption2.error().text.data()));
+  }
+  // The TCLF is local in the heading error: a start facing backwards converges to reverse
+  // tracking (V (87) and Q vanish at e = (0, 0, ±π)). Refuse it at load time.
+  const Reference<3, 2> start = reference_at(trajectory, 0.0);
+  const double e3 = wrap_angle(config.trajectory.initial_pose[2] - start.x_d(2));
+  if (std::abs(e3) >= config.safety.reverse_heading_rad) {
+    return Unexpected(Error::make(
+        ErrorCode::assumption_violated,
+        "trajectory.initial_pose heading error |e3| = %.3f rad is at or above "
+        "safety.reverse_heading_rad = %.3f: the chair would track the path in reverse; turn it "
+        "around first",
+        std::abs(e3), config.safety.reverse_heading_rad));
+  }
+  return {};
+}
 
+// The trajectory and U as the config builds them, the envelope inside U, and Assumption 2.
+std::expected<ConfigObjects, tclf::Error> build_and_check(const FirmwareConfig& config) {
   if (config.controller.type == ControllerType::norm_constrained &&
       config.constraint.model != ConstraintModel::ball) {
     return Unexpected(Error::make(ErrorCode::invalid_argument,
@@ -840,38 +863,34 @@ std::expected<void, tclf::Error> validate_config_in_full(const FirmwareConfig& c
   if (auto envelope =
           validate_envelope(config.envelope, *constraint, to_string(config.constraint.model));
       !envelope) {
-    return envelope;
+    return Unexpected(envelope.error());
   }
-  // Assumption 2: u_r(t) inside U (with a margin) along the whole trajectory, u1r > 0.
-  std::expected<void, Error> assumption2 = std::visit(
-      [](const auto& traj, const auto& u) {
-        return validate_reference(traj, u, /*gamma_mps=*/1e-3, /*margin=*/0.01, /*dt_s=*/0.01);
-      },
-      *trajectory, *constraint);
-  if (!assumption2) {
-    return Unexpected(Error::make(ErrorCode::assumption_violated,
-                                  "trajectory (type \"%s\") against constraint.model = \"%s\" "
-                                  "(Assumption 2): %s",
-                                  to_string(config.trajectory.type),
-                                  to_string(config.constraint.model),
-                                  assumption2.error().text.data()));
+  if (auto start = check_reference(config, *trajectory, *constraint); !start) {
+    return Unexpected(start.error());
   }
-  // The TCLF is local in the heading error: a start facing backwards converges to reverse
-  // tracking (V (87) and Q vanish at e = (0, 0, ±π)). Refuse it at load time.
-  const Reference<3, 2> start = reference_at(*trajectory, 0.0);
-  const double e3 = wrap_angle(config.trajectory.initial_pose[2] - start.x_d(2));
-  if (std::abs(e3) >= config.safety.reverse_heading_rad) {
-    return Unexpected(Error::make(
-        ErrorCode::assumption_violated,
-        "trajectory.initial_pose heading error |e3| = %.3f rad is at or above "
-        "safety.reverse_heading_rad = %.3f: the chair would track the path in reverse; turn it "
-        "around first",
-        std::abs(e3), config.safety.reverse_heading_rad));
-  }
-  return {};
+  return ConfigObjects{*trajectory, *constraint};
 }
 
 }  // namespace
+
+std::expected<ConfigObjects, tclf::Error> check_config_rules(const FirmwareConfig& config) {
+  // Every key against its row: a config built in code gets the parser's checks and messages.
+  for (const ConfigKey& row : config_schema()) {
+    if (auto valid = check_row(row, config); !valid) return Unexpected(valid.error());
+  }
+  if (auto cross = check_cross_keys(config); !cross) return Unexpected(cross.error());
+  if (auto drive = validate_drive(config.drive, config.loop); !drive) {
+    return Unexpected(drive.error());
+  }
+  if (auto odrive = validate_odrive(config.drive); !odrive) return Unexpected(odrive.error());
+  return build_and_check(config);
+}
+
+std::expected<void, tclf::Error> validate_config(const FirmwareConfig& config) {
+  auto rules = check_config_rules(config);
+  if (!rules) return Unexpected(rules.error());
+  return {};
+}
 
 std::expected<FirmwareConfig, tclf::Error> load_config(const char* path) {
   ConfigCheck check = check_config_file(path, ConfigUse::library);

@@ -48,6 +48,14 @@ double duration_of(const TrajectoryVariant& trajectory);
 // G(x, u) of the configured constraint.
 double constraint_value(const ConstraintVariant& constraint, const Vec<3>& x, const Vec<2>& u);
 
+// What validate_config checks, keeping the trajectory and U it builds on the way (Assumption 2
+// is checked on them): validate() (bootstrap.hpp) hands them on, so nothing is built twice.
+struct ConfigObjects {
+  TrajectoryVariant trajectory;
+  ConstraintVariant constraint;
+};
+std::expected<ConfigObjects, tclf::Error> check_config_rules(const FirmwareConfig& config);
+
 // The chair's wheel geometry and wheel-speed limit, for the kinematics of
 // core/robots/diff_drive.hpp.
 DifferentialDriveGeometry geometry_of(const FirmwareConfig& config);

@@ -304,6 +304,11 @@ struct ConfigCheck {
 };
 ConfigCheck check_config_text(std::string_view toml_text, std::string_view source, ConfigUse use);
 ConfigCheck check_config_file(const char* path, ConfigUse use);
+// The keys alone (the same errors, positions and defaulted keys, without the cross-key rules):
+// what bootstrap() reads before validate() checks the rest, once (bootstrap.hpp).
+ConfigCheck read_config_text(std::string_view toml_text, std::string_view source, ConfigUse use);
+// The text of a config file (at most 1 MiB), or why it cannot be read.
+std::expected<std::string, tclf::Error> read_config_file_text(const char* path);
 
 // base with every key of overlay's tables set over it, as TOML text (comments dropped): how a
 // deployer's [drive] table replaces the shipped file's. Start-up and tools only.
@@ -311,8 +316,10 @@ std::expected<std::string, tclf::Error> overlay_config_text(std::string_view bas
                                                             std::string_view overlay);
 
 // Every key against its schema row (the same ranges and messages as the parser), then the
-// cross-key rules; parse_config calls it, and so must anything that builds a config in code
-// (ControlLoop::create does). Also builds the trajectory and constraint and checks Assumption 2.
+// cross-key rules; also builds the trajectory and constraint and checks Assumption 2
+// (check_config_rules of build.hpp, which keeps what it built). parse_config calls it, for tools
+// that read a file; start-up validates through validate() (bootstrap.hpp), which adds the drives'
+// ID plan and gives the ValidatedConfig the loop is built from.
 std::expected<void, tclf::Error> validate_config(const FirmwareConfig& config);
 
 // Set the CAN interface name (e.g. from --can); rejects names that do not fit IFNAMSIZ.
