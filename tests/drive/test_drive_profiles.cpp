@@ -3,6 +3,7 @@
 // each profile owns (position sample period and resolution, stream-health rules).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <numbers>
 #include <string>
 #include <utility>
@@ -36,7 +37,7 @@ TEST(DriveProfiles, EachProfileIsBuiltFromItsConfig) {
 
 // SupervisorCommand is 0x180: ODrive node 12 owns 0x180..0x19F (node << 5 | cmd).
 TEST(DriveProfiles, AnOdriveNodeOverTheSupervisorsIdIsRefused) {
-  const auto refused = make_drive_profile(with_profile(DriveProfileType::odrive, 1, 12));
+  const auto refused = check_id_plan(with_profile(DriveProfileType::odrive, 1, 12));
   ASSERT_FALSE(refused.has_value());
   const std::string message(refused.error().message());
   EXPECT_NE(message.find("0x180"), std::string::npos) << message;
@@ -73,10 +74,28 @@ TEST(DriveProfiles, AMasterHeartbeatOnADrivesIdIsRefused) {
   const std::string message(refused.error().message());
   EXPECT_NE(message.find("drive.master_node_id = 127"), std::string::npos) << message;
   EXPECT_NE(message.find("0x77F"), std::string::npos) << message;
-  EXPECT_FALSE(make_drive_profile(config).has_value());
   FirmwareConfig moved = config;
   moved.drive.master_node_id = 126;
   EXPECT_TRUE(check_id_plan(moved).has_value());
+}
+
+// The bus's acceptance filters come from the profile's receive IDs: IDs that do not all fit the
+// table are an error that says so, never a shorter list (the controller would miss frames).
+TEST(DriveProfiles, ReceiveIdsThatDoNotFitAreAnErrorNotAShorterList) {
+  const auto profile = make_drive_profile(with_profile(DriveProfileType::cia402, 1, 2));
+  ASSERT_TRUE(profile.has_value());
+  std::array<std::uint32_t, 8> all{};
+  const auto n = receive_ids(*profile, all);
+  ASSERT_TRUE(n.has_value()) << n.error().message();
+  EXPECT_EQ(*n, 8U);  // EMCY, TPDO1, SDO response and heartbeat of two nodes
+  EXPECT_EQ(all[1], 0x181U);
+  std::array<std::uint32_t, 3> few{};
+  const auto refused = receive_ids(*profile, few);
+  ASSERT_FALSE(refused.has_value()) << "wrote " << *refused << " of 8 IDs";
+  const std::string message(refused.error().message());
+  EXPECT_NE(message.find("drive.profile = \"cia402\" receives 8 CAN IDs"), std::string::npos)
+      << message;
+  EXPECT_NE(message.find("room for 3"), std::string::npos) << message;
 }
 
 // ---- The facts each profile owns (drive_profile.hpp, DriveProfile) ------------------------------

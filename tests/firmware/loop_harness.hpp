@@ -13,6 +13,7 @@
 #include <optional>
 #include <random>
 
+#include "start_loop.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/control_loop.hpp"
 #include "tclf/firmware/odometry.hpp"
@@ -179,7 +180,7 @@ class LoopHarness {
     deaf.filter_count = 1;
     intruder_ep_ = *bus_.attach(deaf);
     drive_ = std::make_unique<DriveStub>(drive_ep_, config_);
-    auto created = ControlLoop::create(config_, *controller_ep_, clock_, sink);
+    auto created = test::start_loop(config_, *controller_ep_, clock_, sink);
     EXPECT_TRUE(created.has_value()) << (created ? "" : created.error().message());
     loop_.emplace(std::move(*created));
   }

@@ -486,7 +486,7 @@ TEST(Loop, OverrunsAreCountedAndFaultAfterTheConfiguredNumberInARow) {
   std::atomic<bool> stop{false};
   SlowClock clock(stop);
   SlowBus bus(clock);
-  auto loop = ControlLoop::create(test_config(), bus, clock, nullptr);
+  auto loop = test::start_loop(test_config(), bus, clock);
   ASSERT_TRUE(loop.has_value());
   loop->run(stop);
   EXPECT_GE(loop->stats().overruns, 20u);
@@ -777,7 +777,7 @@ TEST(Loop, EveryBusFaultBitFiresThroughTheLoopAndStatusesAreStatuses) {
     std::atomic<bool> stop{false};
     SlowClock clock(stop);
     SlowRecordingBus bus(clock);
-    auto loop = ControlLoop::create(test_config(), bus, clock, nullptr);
+    auto loop = test::start_loop(test_config(), bus, clock);
     ASSERT_TRUE(loop.has_value());
     loop->run(stop);
     EXPECT_NE(bus.faults & cf::loop_overrun, 0u) << "loop_overrun";
@@ -818,16 +818,15 @@ TEST(DurationHistogram, QuantilesMaxAndMean) {
   EXPECT_EQ(h.count(), 102u);
 }
 
-TEST(Loop, CreateRejectsAnInvalidConfig) {
+// A loop is made only from a ValidatedConfig, and validate() refuses a config that breaks
+// Assumption 2 (there is no config to build a loop from).
+TEST(Loop, AnInvalidConfigGivesNoLoop) {
+  static_assert(!std::is_constructible_v<ValidatedConfig, FirmwareConfig>);
   FirmwareConfig config = test_config();
   config.trajectory.angular_rate_radps = 2.0;  // 4 m/s on a 2 m circle
-  hal::SimulatedClock clock;
-  hal::VirtualCanBus bus(clock, {});
-  auto ep = bus.attach();
-  ASSERT_TRUE(ep.has_value());
-  auto loop = ControlLoop::create(config, **ep, clock, nullptr);
-  ASSERT_FALSE(loop.has_value());
-  EXPECT_NE(loop.error().message().find("Assumption 2"), std::string_view::npos);
+  const auto validated = validate(config);
+  ASSERT_FALSE(validated.has_value());
+  EXPECT_NE(validated.error().message().find("Assumption 2"), std::string_view::npos);
 }
 
 }  // namespace

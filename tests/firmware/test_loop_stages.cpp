@@ -28,11 +28,18 @@ drive::DriveInputs standing_drive(hal::TimeNs now_ns, bool ready, double angle_r
   return d;
 }
 
+// The update stage of a config built in code, through validate() and build().
+UpdateStage create_stage(const FirmwareConfig& config) {
+  const auto validated = validate(config);
+  EXPECT_TRUE(validated.has_value()) << validated.error().message();
+  const auto plant = build(*validated);
+  EXPECT_TRUE(plant.has_value()) << plant.error().message();
+  return UpdateStage::create(*validated, *plant, /*challenge_seed=*/7);
+}
+
 class UpdateStageTest : public ::testing::Test {
  protected:
-  UpdateStageTest()
-      : stage_(*UpdateStage::create(test_config(), *drive::make_drive_profile(test_config()),
-                                    /*challenge_seed=*/7)) {}
+  UpdateStageTest() : stage_(create_stage(test_config())) {}
 
   UpdateOutput step(bool ready, bool enable = false) {
     LoopInputs in;
@@ -95,10 +102,7 @@ TEST(UpdateStageFacts, OdometryFollowsTheCia402SyncPeriod) {
   FirmwareConfig config = test_config();
   config.drive.profile = DriveProfileType::cia402;
   config.drive.sync_period_ms = 50;
-  const auto profile = drive::make_drive_profile(config);
-  ASSERT_TRUE(profile.has_value()) << profile.error().message();
-  auto stage = UpdateStage::create(config, *profile, /*challenge_seed=*/7);
-  ASSERT_TRUE(stage.has_value());
+  UpdateStage stage = create_stage(config);
 
   const double wheel_radps = 0.8 * config.limits.wheel_speed_radps;
   const hal::TimeNs t0_ns = 1000 * kMs;
@@ -111,12 +115,12 @@ TEST(UpdateStageFacts, OdometryFollowsTheCia402SyncPeriod) {
     in.drive = standing_drive(in.now_ns, /*ready=*/false,
                               wheel_radps * static_cast<double>(sampled_ms) * 1e-3);
     in.supervisor_stream = {true, true, false, 0};
-    (void)stage->update(in, 0);
+    (void)stage.update(in, 0);
   }
-  EXPECT_EQ(stage->odometry().rejected_count(), 0U)
+  EXPECT_EQ(stage.odometry().rejected_count(), 0U)
       << "a 50 ms step received 10 ms after the previous one was taken for a glitch";
   // Never over less than one SYNC period: the late pair gives the true speed, not 5 times it.
-  EXPECT_NEAR(stage->odometry().left_wheel_radps(), wheel_radps, 1e-6);
+  EXPECT_NEAR(stage.odometry().left_wheel_radps(), wheel_radps, 1e-6);
 }
 
 TEST_F(UpdateStageTest, FaultAsksForTheDrivesQuickStop) {

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "start_loop.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
 #include "tclf/hal/monotonic_clock.hpp"
@@ -420,7 +421,7 @@ TEST_F(SocketCanVcan, LoopAliveCountersGoOnAcrossALinkDownUp) {
   config.trajectory.radius_m = 2.0;
   config.trajectory.angular_rate_radps = 0.25;
   MonotonicClock clock;
-  auto loop = firmware::ControlLoop::create(config, *bus, clock, nullptr);
+  auto loop = test::start_loop(config, *bus, clock);
   ASSERT_TRUE(loop.has_value()) << loop.error().message();
 
   std::vector<can_frame> frames;

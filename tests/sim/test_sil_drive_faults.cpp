@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
 #include "tclf/hal/simulated_clock.hpp"
@@ -58,26 +59,33 @@ class Bench {
   };
 
   explicit Bench(const Options& options) : bus_(clock_, hal::VirtualCanConfig{}) {
-    auto config = firmware::load_config(wheelchair_toml().c_str());
-    auto sim = robot_sim::load_sim_config(wheelchair_toml().c_str());
-    if (!config || !sim) {
-      ADD_FAILURE() << "cannot load " << wheelchair_toml();
+    // The SIL's start-up (tools/sil): the profile override, validated once, the certificate.
+    firmware::StartupRequest request;
+    const std::string path = wheelchair_toml();
+    request.config_path = path.c_str();
+    request.drive_profile = firmware::to_string(options.profile);
+    firmware::Startup startup = firmware::bootstrap(request);
+    if (!startup.ok()) {
+      ADD_FAILURE() << startup.message();
       return;
     }
-    const char* name = firmware::to_string(options.profile);
-    if (!firmware::set_drive_profile(config->drive, name)) ADD_FAILURE() << name;
-    sim->drive = config->drive;
+    auto sim = robot_sim::sim_config_of(startup.config->config(), startup.text);
+    if (!sim) {
+      ADD_FAILURE() << sim.error().message();
+      return;
+    }
     sim->watchdog_ms = options.sim_watchdog_ms;
     for (const robot_sim::FaultEvent& fault : options.faults) {
       const auto added = robot_sim::add_fault(*sim, fault);
       if (!added) ADD_FAILURE() << added.error().message();
     }
-    config_ = *config;
+    config_ = startup.config->config();
     controller_bus_ = *bus_.attach();
     drive_bus_ = *bus_.attach();
     supervisor_bus_ = *bus_.attach();
     observer_bus_ = *bus_.attach();
-    auto loop = firmware::ControlLoop::create(config_, *controller_bus_, clock_, nullptr);
+    auto loop = firmware::ControlLoop::create(*startup.config, std::move(*startup.plant),
+                                              *controller_bus_, clock_, nullptr);
     if (!loop) {
       ADD_FAILURE() << loop.error().message();
       return;

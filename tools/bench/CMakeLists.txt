@@ -15,7 +15,7 @@ tclf_add_library(tclf_bench_scenarios INTERFACE)
 target_include_directories(tclf_bench_scenarios INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tclf_bench_scenarios INTERFACE tclf_core tclf_paper_setup)
 # The wheelchair scenario is firmware/deploy/wheelchair.toml, read through the firmware's schema.
-target_link_libraries(tclf_bench_scenarios INTERFACE tclf_config)
+target_link_libraries(tclf_bench_scenarios INTERFACE tclf_bootstrap tclf_config)
 target_compile_definitions(tclf_bench_scenarios
                            INTERFACE TCLF_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/firmware/deploy")
 

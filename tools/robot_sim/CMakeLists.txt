@@ -18,5 +18,5 @@ target_link_libraries(tclf_robot_sim PUBLIC tclf_wheelchair_model tclf_protocol 
 tclf_add_executable(tclf_robot_sim_tool src/main.cpp)
 set_target_properties(tclf_robot_sim_tool PROPERTIES OUTPUT_NAME tclf-robot-sim
                                                      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
-target_link_libraries(tclf_robot_sim_tool PRIVATE tclf_robot_sim tclf_hal_socketcan tclf_hal_clock
-                                                  tclf_version)
+target_link_libraries(tclf_robot_sim_tool PRIVATE tclf_robot_sim tclf_bootstrap tclf_hal_socketcan
+                                                  tclf_hal_clock tclf_version)

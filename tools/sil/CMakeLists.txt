@@ -2,7 +2,7 @@
 # Binaries go to <build>/bin, next to tclf-controller, which execs its sibling tclf-sil for --sil.
 tclf_add_library(tclf_sil STATIC src/sil_runner.cpp)
 target_include_directories(tclf_sil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(tclf_sil PUBLIC tclf_core PRIVATE tclf_loop tclf_config tclf_robot_sim
+target_link_libraries(tclf_sil PUBLIC tclf_core PRIVATE tclf_loop tclf_bootstrap tclf_config tclf_robot_sim
                                                       tclf_hal_virtual tclf_hal_clock tclf_protocol)
 
 tclf_add_executable(tclf_sil_tool src/main.cpp)

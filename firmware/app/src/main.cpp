@@ -15,17 +15,15 @@
 #include <optional>
 #include <string>
 
-#include "tclf/firmware/certificate.hpp"
+#include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
-#include "tclf/firmware/drive/profiles.hpp"
 #include "tclf/firmware/runner.hpp"
 #include "tclf/firmware/service_log.hpp"
 #include "tclf/firmware/service_notify.hpp"
 #include "tclf/firmware/telemetry.hpp"
 #include "tclf/hal/monotonic_clock.hpp"
 #include "tclf/hal/socketcan_bus.hpp"
-#include "tclf/protocol/messages.hpp"
 #include "tclf/version.hpp"
 
 namespace {
@@ -183,48 +181,75 @@ int parse_arguments(int argc, char** argv, Options& o) {
   return 0;
 }
 
-// The config as the chair runs it: every error printed, the overrides applied, the certificate
-// of W checked; the keys the chair should state but left to a default are warned about once.
-std::optional<tclf::firmware::FirmwareConfig> load_checked(const Options& o) {
+// The chair's start-up (bootstrap.hpp) through the plant: every error printed, the overrides
+// applied, the certificate of W checked before anything opens or moves; the warnings (keys left
+// to a default the file should state, W unknown) printed once. --check-config stops after the
+// certificate.
+std::optional<tclf::firmware::Startup> start_up(const Options& o) {
   namespace fw = tclf::firmware;
   using fw::LogPriority;
-  fw::ConfigCheck check = fw::check_config_file(o.config_path, fw::ConfigUse::deployment);
-  for (const std::string& error : check.errors) {
-    fw::log_line(LogPriority::err, "tclf-controller: error: %s", error.c_str());
+  fw::StartupRequest request;
+  request.config_path = o.config_path;
+  request.use = fw::ConfigUse::deployment;
+  request.can_interface = o.can_override;
+  request.drive_profile = o.profile_override;
+  request.through = o.check_only ? fw::StartupStage::certified : fw::StartupStage::built;
+  fw::Startup startup = fw::bootstrap(request);
+  for (const std::string& warning : startup.warnings) {
+    fw::log_line(LogPriority::warning, "tclf-controller: warning: %s", warning.c_str());
   }
-  if (!check.config) return std::nullopt;
-  for (const std::string& key : check.defaulted) {
-    fw::log_line(LogPriority::warning,
-                 "tclf-controller: warning: %s (the default; state it in the file)", key.c_str());
+  const bool certificate = startup.failed_at == fw::StartupStage::certified;
+  for (const std::string& error : startup.errors) {
+    fw::log_line(LogPriority::err, "tclf-controller: %s%s",
+                 certificate ? "refusing to start: " : "error: ", error.c_str());
   }
-  fw::FirmwareConfig& config = *check.config;
-  if (o.can_override != nullptr) {
-    if (auto set = fw::set_can_interface(config.can, o.can_override); !set) {
-      fw::log_line(LogPriority::err, "tclf-controller: --can: %s", set.error().text.data());
-      return std::nullopt;
-    }
+  if (!startup.ok()) return std::nullopt;
+  return startup;
+}
+
+// The SocketCAN set-up of the plan: the drive profile's frames and the supervisor's only, and
+// the native DriveCommand held latest-wins.
+tclf::hal::SocketCanConfig socketcan_config(const tclf::firmware::FirmwareConfig& config,
+                                            const tclf::firmware::BusPlan& plan) {
+  static_assert(tclf::firmware::kMaxBusFilters <= tclf::hal::kSocketCanMaxFilters);
+  tclf::hal::SocketCanConfig can;
+  (void)can.set_interface(config.can.interface_name());
+  for (std::size_t i = 0; i < plan.filter_count; ++i) (void)can.add_filter(plan.filters[i]);
+  for (std::size_t i = 0; i < plan.cyclic_id_count; ++i) {
+    (void)can.add_cyclic_id({plan.cyclic_ids[i], false});
   }
-  if (o.profile_override != nullptr) {
-    auto set = fw::set_drive_profile(config.drive, o.profile_override);
-    if (auto valid = set ? fw::validate_config(config) : set; !valid) {
-      fw::log_line(LogPriority::err, "tclf-controller: --drive-profile: %s",
-                   valid.error().text.data());
-      return std::nullopt;
-    }
-  }
-  // The certificate of W must be for this config: a stale alpha_max would report "inside W" for
-  // a trajectory the chair does not follow. Checked before anything opens or moves.
-  if (auto certified = fw::check_region_certificate(config, o.config_path); !certified) {
-    fw::log_line(LogPriority::err, "tclf-controller: refusing to start: %s",
-                 certified.error().text.data());
-    return std::nullopt;
-  }
-  if (config.safety.region == fw::RegionMode::uncertified) {
-    fw::log_line(LogPriority::warning,
-                 "tclf-controller: [safety] region = \"uncertified\": W is unknown; only "
-                 "safety.max_error_norm is reported");
-  }
-  return config;
+  return can;
+}
+
+// Until SIGINT/SIGTERM, then the controlled stop (ControlLoop::run), real-time and watched by
+// systemd.
+void run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock,
+                      const tclf::firmware::FirmwareConfig& config) {
+  struct sigaction action {};
+  action.sa_handler = on_signal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+
+  // systemd (Type=notify, WatchdogSec=): READY=1 after the first cycle on time, then WATCHDOG=1
+  // while the cycles meet their deadlines (tclf/firmware/service_notify.hpp). Started before
+  // go_realtime(), so the thread keeps SCHED_OTHER; the loop thread only stores a time.
+  const tclf::firmware::ServiceNotifier notifier;
+  tclf::firmware::DeadlineHeartbeat heartbeat;
+  tclf::firmware::ServiceWatchdog watchdog(notifier, heartbeat, clock);
+  watchdog.start();
+
+  const tclf::firmware::RealTimeSetup realtime = go_realtime(config.loop);
+  tclf::firmware::log_line(tclf::firmware::LogPriority::info,
+                           "tclf-controller: running on %s, period %d ms (%s / %s / %s)",
+                           config.can.interface_name(), config.loop.period_ms,
+                           tclf::firmware::to_string(config.trajectory.type),
+                           tclf::firmware::to_string(config.constraint.model),
+                           tclf::firmware::to_string(config.controller.type));
+
+  loop.run(g_stop, &heartbeat);
+  (void)notifier.send("STOPPING=1");
+  watchdog.stop();
 }
 
 }  // namespace
@@ -235,8 +260,9 @@ int main(int argc, char** argv) {
   }
   Options options;
   if (const int rc = parse_arguments(argc, argv, options); rc != 0) return rc < 0 ? 0 : rc;
-  auto config = load_checked(options);
-  if (!config) return 2;
+  auto startup = start_up(options);
+  if (!startup) return 2;
+  const tclf::firmware::FirmwareConfig* config = &startup->config->config();
   if (options.check_only) {
     std::printf("tclf-controller: %s is valid (%s profile on %s)\n", options.config_path,
                 tclf::firmware::to_string(config->drive.profile), config->can.interface_name());
@@ -258,22 +284,7 @@ int main(int argc, char** argv) {
     }
   }
 
-  namespace protocol = tclf::protocol;
-  tclf::hal::SocketCanConfig can;
-  (void)can.set_interface(config->can.interface_name());
-  // Receive only the drive profile's frames and the supervisor's.
-  std::array<std::uint32_t, tclf::hal::kSocketCanMaxFilters - 1> drive_ids{};
-  const std::size_t drive_id_count = tclf::firmware::drive::receive_ids(*config, drive_ids);
-  for (std::size_t i = 0; i < drive_id_count; ++i) {
-    (void)can.add_filter({drive_ids[i], 0x7FF, false});
-  }
-  (void)can.add_filter(
-      {protocol::message_info(protocol::MessageKind::supervisor_command).can_id, 0x7FF, false});
-  if (config->drive.profile == tclf::firmware::DriveProfileType::tclf) {
-    (void)can.add_cyclic_id(
-        {protocol::message_info(protocol::MessageKind::drive_command).can_id, false});
-  }
-  auto bus = tclf::hal::SocketCanBus::open(can);
+  auto bus = tclf::hal::SocketCanBus::open(socketcan_config(*config, startup->bus));
   if (!bus) {
     tclf::firmware::log_line(tclf::firmware::LogPriority::err, "tclf-controller: %.*s",
                              static_cast<int>(bus.error().message().size()),
@@ -282,39 +293,15 @@ int main(int argc, char** argv) {
   }
 
   tclf::hal::MonotonicClock clock;
-  auto loop = tclf::firmware::ControlLoop::create(*config, *bus, clock, sink.get());
+  auto loop = tclf::firmware::ControlLoop::create(*startup->config, std::move(*startup->plant),
+                                                  *bus, clock, sink.get());
   if (!loop) {
     tclf::firmware::log_line(tclf::firmware::LogPriority::err, "tclf-controller: %s",
                              loop.error().text.data());
     return 2;
   }
 
-  struct sigaction action {};
-  action.sa_handler = on_signal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-
-  // systemd (Type=notify, WatchdogSec=): READY=1 after the first cycle on time, then WATCHDOG=1
-  // while the cycles meet their deadlines (tclf/firmware/service_notify.hpp). Started before
-  // go_realtime(), so the thread keeps SCHED_OTHER; the loop thread only stores a time.
-  const tclf::firmware::ServiceNotifier notifier;
-  tclf::firmware::DeadlineHeartbeat heartbeat;
-  tclf::firmware::ServiceWatchdog watchdog(notifier, heartbeat, clock);
-  watchdog.start();
-
-  const tclf::firmware::RealTimeSetup realtime = go_realtime(config->loop);
-  tclf::firmware::log_line(tclf::firmware::LogPriority::info,
-                           "tclf-controller: running on %s, period %d ms (%s / %s / %s)",
-                           config->can.interface_name(), config->loop.period_ms,
-                           tclf::firmware::to_string(config->trajectory.type),
-                           tclf::firmware::to_string(config->constraint.model),
-                           tclf::firmware::to_string(config->controller.type));
-
-  loop->run(g_stop, &heartbeat);
-  (void)notifier.send("STOPPING=1");
-  watchdog.stop();
-
+  run_until_signal(*loop, clock, *config);
   logger.stop();
   loop->print_stats(stdout);
   return loop->state() == tclf::firmware::ControllerState::fault ? 1 : 0;

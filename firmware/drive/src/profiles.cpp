@@ -1,10 +1,21 @@
 #include "tclf/firmware/drive/profiles.hpp"
 
+#include <algorithm>
 #include <array>
 
 #include "tclf/protocol/messages.hpp"
 
 namespace tclf::firmware::drive {
+
+// kDriveProfileNames names the alternatives by index.
+static_assert(
+    std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(DriveProfileType::cia402),
+                                              DriveProfileVariant>,
+                   Cia402Profile>);
+static_assert(
+    std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(DriveProfileType::odrive),
+                                              DriveProfileVariant>,
+                   OdriveProfile>);
 
 namespace {
 
@@ -70,7 +81,6 @@ std::expected<void, tclf::Error> check_id_plan(const FirmwareConfig& config) {
 }
 
 std::expected<DriveProfileVariant, tclf::Error> make_drive_profile(const FirmwareConfig& config) {
-  if (auto plan = check_id_plan(config); !plan) return std::unexpected(plan.error());
   switch (config.drive.profile) {
     case DriveProfileType::tclf:
       return DriveProfileVariant{std::in_place_type<TclfProfile>, config};
@@ -83,10 +93,21 @@ std::expected<DriveProfileVariant, tclf::Error> make_drive_profile(const Firmwar
                                      static_cast<int>(config.drive.profile)));
 }
 
-std::size_t receive_ids(const FirmwareConfig& config, std::span<std::uint32_t> out) {
-  const auto profile = make_drive_profile(config);
-  if (!profile) return 0;
-  return std::visit([&](const DriveProfile auto& p) { return p.receive_ids(out); }, *profile);
+std::expected<std::size_t, tclf::Error> receive_ids(const DriveProfileVariant& profile,
+                                                    std::span<std::uint32_t> out) {
+  std::array<std::uint32_t, kMaxReceiveIds> all{};
+  const std::size_t n =
+      std::visit([&](const DriveProfile auto& p) { return p.receive_ids(all); }, profile);
+  if (n >= all.size() || n > out.size()) {
+    return std::unexpected(Error::make(
+        ErrorCode::invalid_argument,
+        "drive.profile = \"%s\" receives %s%zu CAN IDs, but the bus's acceptance filter table "
+        "has room for %zu of them: the controller would miss the drives' frames: enlarge the "
+        "table (kMaxBusFilters, tclf/firmware/plant.hpp)",
+        kDriveProfileNames[profile.index()], n >= all.size() ? "at least " : "", n, out.size()));
+  }
+  std::copy_n(all.begin(), n, out.begin());
+  return n;
 }
 
 void print_notes(const DriveProfileVariant& profile, std::FILE* out) {

@@ -121,18 +121,14 @@ ControlLoop::ControlLoop(ControlLoop&&) noexcept = default;
 ControlLoop& ControlLoop::operator=(ControlLoop&&) noexcept = default;
 ControlLoop::~ControlLoop() = default;
 
-std::expected<ControlLoop, tclf::Error> ControlLoop::create(const FirmwareConfig& config,
-                                                            hal::CanBus& bus, hal::Clock& clock,
+std::expected<ControlLoop, tclf::Error> ControlLoop::create(const ValidatedConfig& validated,
+                                                            Plant&& plant, hal::CanBus& bus,
+                                                            hal::Clock& clock,
                                                             TelemetrySink* sink) {
-  if (auto valid = validate_config(config); !valid) {
-    return std::unexpected(valid.error());
-  }
-  auto drive = drive::make_drive_profile(config);
-  if (!drive) return std::unexpected(drive.error());
-  auto update = UpdateStage::create(config, *drive, start_up_challenge_seed(clock.now_ns()));
-  if (!update) return std::unexpected(update.error());
-  return ControlLoop(
-      std::make_unique<Impl>(config, bus, clock, sink, std::move(*drive), std::move(*update)));
+  UpdateStage update =
+      UpdateStage::create(validated, plant, start_up_challenge_seed(clock.now_ns()));
+  return ControlLoop(std::make_unique<Impl>(validated.config(), bus, clock, sink,
+                                            std::move(plant.drive()), std::move(update)));
 }
 
 CycleReport ControlLoop::cycle() { return impl_->cycle(); }

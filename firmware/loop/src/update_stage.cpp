@@ -20,45 +20,9 @@ bool is_zero(const Vec<2>& u) { return u(0) == 0.0 && u(1) == 0.0; }
 
 }  // namespace
 
-std::expected<ControllerVariant, Error> make_controller(const FirmwareConfig& config,
-                                                        const ConstraintVariant& constraint) {
-  const Tclf tclf(tclf_params_of(config.controller));
-  // c_gain and the solver's iteration budget ([controller] solver_max_iterations).
-  const ProposedParams params = proposed_params_of(config.controller);
-  switch (config.controller.type) {
-    case ControllerType::proposed:
-      return std::visit(
-          [&](const auto& c) {
-            return ControllerVariant{Proposed<std::decay_t<decltype(c)>>(tclf, c, params)};
-          },
-          constraint);
-    case ControllerType::scaled_sontag:
-      return std::visit(
-          [&](const auto& c) {
-            return ControllerVariant{Scaled<std::decay_t<decltype(c)>>(tclf, c)};
-          },
-          constraint);
-    case ControllerType::norm_constrained:
-      if (const auto* ball = std::get_if<BallU>(&constraint); ball != nullptr) {
-        return ControllerVariant{NormConstrainedController<Tclf>(tclf, ball->beta, params)};
-      }
-      return std::unexpected(Error::make(ErrorCode::invalid_argument,
-                                         "controller.type = \"norm_constrained\" needs "
-                                         "constraint.model = \"ball\""));
-  }
-  return std::unexpected(Error::make(ErrorCode::invalid_argument, "unknown controller.type"));
-}
-
-std::expected<UpdateStage, Error> UpdateStage::create(const FirmwareConfig& config,
-                                                      const drive::DriveProfileVariant& drive,
-                                                      std::uint16_t challenge_seed) {
-  auto trajectory = make_trajectory(config.trajectory);
-  if (!trajectory) return std::unexpected(trajectory.error());
-  auto constraint = make_constraint(config);
-  if (!constraint) return std::unexpected(constraint.error());
-  auto controller = make_controller(config, *constraint);
-  if (!controller) return std::unexpected(controller.error());
-
+UpdateStage UpdateStage::create(const ValidatedConfig& validated, const Plant& plant,
+                                std::uint16_t challenge_seed) {
+  const FirmwareConfig& config = validated.config();
   OdometryParams odometry;
   odometry.wheel_radius_m = config.chair.wheel_radius_m;
   odometry.track_m = config.chair.track_m;
@@ -69,24 +33,23 @@ std::expected<UpdateStage, Error> UpdateStage::create(const FirmwareConfig& conf
         odometry.position_resolution_rad = p.position_resolution_rad();
         odometry.sample_period_s = static_cast<double>(p.position_sample_period_ns()) * 1e-9;
       },
-      drive);
+      plant.drive());
 
   StateMachineConfig sm;
   sm.reverse_hold_ns = static_cast<std::int64_t>(config.safety.reverse_hold_ms) * kNsPerMs;
   sm.overruns_to_fault = static_cast<std::uint32_t>(config.safety.overruns_to_fault);
   sm.challenge_seed = challenge_seed;
-  return UpdateStage(config, *trajectory, *constraint, *controller, odometry, sm);
+  return UpdateStage(config, plant, odometry, sm);
 }
 
-UpdateStage::UpdateStage(const FirmwareConfig& config, TrajectoryVariant trajectory,
-                         ConstraintVariant constraint, ControllerVariant controller,
+UpdateStage::UpdateStage(const FirmwareConfig& config, const Plant& plant,
                          const OdometryParams& odometry, const StateMachineConfig& sm)
     : config_(config),
-      trajectory_(trajectory),
+      trajectory_(plant.trajectory()),
       channel_(std::make_unique<ReferenceChannel>()),
       switch_(*channel_),
-      constraint_(constraint),
-      controller_(controller),
+      constraint_(plant.constraint()),
+      controller_(plant.controller()),
       odometry_(odometry),
       sm_(sm),
       lag_predictor_(config.controller.motor_lag_s),  // [controller] motor_lag_s

@@ -119,7 +119,8 @@ Estimate run_envelope(const C& constraint, const fw::FirmwareConfig& config, con
 
 }  // namespace
 
-int envelope_mode(const Options& opt, const fw::FirmwareConfig& config) {
+int envelope_mode(const Options& opt, const fw::ValidatedConfig& validated) {
+  const fw::FirmwareConfig& config = validated.config();
   if (opt.mode == Mode::check) {
     if (auto ok = fw::check_envelope_certificate(config, opt.config.c_str()); !ok) {
       std::fprintf(stderr, "tclf-estimate-region: %s: %s\n", opt.config.c_str(),
@@ -130,22 +131,18 @@ int envelope_mode(const Options& opt, const fw::FirmwareConfig& config) {
                 opt.config.c_str(), fw::to_string(config.envelope.mode));
     return 0;
   }
-  auto constraint = fw::make_constraint(config);
-  if (!constraint) {
-    std::fprintf(stderr, "tclf-estimate-region: %s: cannot build U\n", opt.config.c_str());
-    return 2;
-  }
+  const fw::ConstraintVariant& constraint = validated.constraint();
   // E inside int U with the margin (validate_config checks it only when mode != "off").
   const ReferenceEnvelope e = fw::envelope_of(config.envelope);
   const auto inside =
-      std::visit([&](const auto& u) { return check_envelope_inside(e, u); }, *constraint);
+      std::visit([&](const auto& u) { return check_envelope_inside(e, u); }, constraint);
   if (!inside) {
     std::fprintf(stderr, "tclf-estimate-region: %s: [envelope]: %s\n", opt.config.c_str(),
                  inside.error().text.data());
     return 2;
   }
   const Estimate estimate =
-      std::visit([&](const auto& u) { return run_envelope(u, config, opt); }, *constraint);
+      std::visit([&](const auto& u) { return run_envelope(u, config, opt); }, constraint);
   if (opt.mode == Mode::alpha_only) {
     std::printf("alpha_max = %.6g\n", rounded_down(estimate.alpha_max));
     return 0;

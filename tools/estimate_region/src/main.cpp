@@ -1,8 +1,8 @@
 // tclf-estimate-region: alpha_max of Definition 4 for a firmware config, slice data for the plots,
 // a closed-loop validation, and the certificate of W. See include/tclf/region/region.hpp and
 // envelope_region.hpp for the maths. The config is read through the firmware's schema
-// (tclf::firmware::load_config), and the trajectory, U, Q and C are the objects the controller
-// builds from it. Options and exit status: kUsage.
+// (tclf::firmware::bootstrap, as far as validate()), and the trajectory, U, Q and C are the
+// objects the controller is built from. Options and exit status: kUsage.
 #include <getopt.h>
 
 #include <cmath>
@@ -12,6 +12,7 @@
 #include <string>
 
 #include "tclf/cli.hpp"
+#include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tool.hpp"
 
@@ -191,18 +192,26 @@ int parse_options(int argc, char** argv, Options& opt) {
 int main(int argc, char** argv) {
   Options opt;
   if (const int rc = parse_options(argc, argv, opt); rc != 0) return rc < 0 ? 0 : rc;
-  // The same reading as the firmware's: the schema's ranges, the cross-key rules, Assumption 2.
-  auto config = fw::load_config(opt.config.c_str());
-  if (!config) {
-    std::fprintf(stderr, "tclf-estimate-region: %s\n", config.error().text.data());
+  // The firmware's start-up as far as the validated config (the schema's ranges, the cross-key
+  // rules, the ID plan, Assumption 2): the certificate is what this tool writes, so it is not
+  // checked here, and the trajectory and U are the ones validation built.
+  fw::StartupRequest request;
+  request.config_path = opt.config.c_str();
+  request.use = fw::ConfigUse::library;
+  request.through = fw::StartupStage::validated;
+  const fw::Startup startup = fw::bootstrap(request);
+  if (!startup.ok()) {
+    std::fprintf(stderr, "tclf-estimate-region: %s\n", startup.message().c_str());
     return 2;
   }
-  if (opt.mode != Mode::check && config->controller.type != fw::ControllerType::proposed) {
+  const fw::ValidatedConfig& validated = *startup.config;
+  const fw::FirmwareConfig& config = validated.config();
+  if (opt.mode != Mode::check && config.controller.type != fw::ControllerType::proposed) {
     std::fprintf(stderr,
                  "tclf-estimate-region: %s: controller.type = \"%s\"; W is certified for the "
                  "minimizing input k̄ of the proposed controller (62) only\n",
-                 opt.config.c_str(), fw::to_string(config->controller.type));
+                 opt.config.c_str(), fw::to_string(config.controller.type));
     return 2;
   }
-  return opt.envelope ? envelope_mode(opt, *config) : trajectory_mode(opt, *config);
+  return opt.envelope ? envelope_mode(opt, validated) : trajectory_mode(opt, validated);
 }

@@ -11,6 +11,7 @@
 
 #include "tclf/firmware/certificate.hpp"
 #include "tclf/firmware/config.hpp"
+#include "tclf/firmware/validated_config.hpp"
 #include "tclf/region/envelope_region.hpp"
 #include "tclf/region/region.hpp"
 
@@ -120,7 +121,7 @@ struct CertifyTarget {
 // firmware does, and only then writes the file. 0, or 1 with the reason printed.
 int certify_into(const Options& opt, double alpha_max, const CertifyTarget& target);
 
-int trajectory_mode(const Options& opt, const fw::FirmwareConfig& config);
-int envelope_mode(const Options& opt, const fw::FirmwareConfig& config);
+int trajectory_mode(const Options& opt, const fw::ValidatedConfig& validated);
+int envelope_mode(const Options& opt, const fw::ValidatedConfig& validated);
 
 }  // namespace tclf::region::tool

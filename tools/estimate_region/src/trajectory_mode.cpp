@@ -144,7 +144,8 @@ int check(const fw::FirmwareConfig& config, const Options& opt) {
 
 }  // namespace
 
-int trajectory_mode(const Options& opt, const fw::FirmwareConfig& config) {
+int trajectory_mode(const Options& opt, const fw::ValidatedConfig& validated) {
+  const fw::FirmwareConfig& config = validated.config();
   if (opt.mode == Mode::check) return check(config, opt);
   const fw::TrajectoryType type = config.trajectory.type;
   if (type != fw::TrajectoryType::circle && type != fw::TrajectoryType::lemniscate) {
@@ -152,13 +153,6 @@ int trajectory_mode(const Options& opt, const fw::FirmwareConfig& config) {
                  "tclf-estimate-region: %s: trajectory.type = \"%s\"; W needs a periodic "
                  "reference: use \"circle\" or \"lemniscate\"\n",
                  opt.config.c_str(), fw::to_string(type));
-    return 2;
-  }
-  auto trajectory = fw::make_trajectory(config.trajectory);
-  auto constraint = fw::make_constraint(config);
-  if (!trajectory || !constraint) {
-    std::fprintf(stderr, "tclf-estimate-region: %s: cannot build the trajectory or U\n",
-                 opt.config.c_str());
     return 2;
   }
   // One period of the reference: 2π / angular_rate for both the circle (99) and the lemniscate.
@@ -173,7 +167,7 @@ int trajectory_mode(const Options& opt, const fw::FirmwareConfig& config) {
           return {};
         }
       },
-      *trajectory, *constraint);
+      validated.trajectory(), validated.constraint());
   if (opt.mode == Mode::alpha_only) {
     std::printf("alpha_max = %.6g\n", rounded_down(estimate.alpha_max));
     return 0;

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "tclf/cli.hpp"
+#include "tclf/firmware/bootstrap.hpp"
 #include "tclf/hal/monotonic_clock.hpp"
 #include "tclf/hal/socketcan_bus.hpp"
 #include "tclf/protocol/protocol.hpp"
@@ -159,16 +160,29 @@ int main(int argc, char** argv) {
   const char* const* faults = o.faults;
   const int fault_count = o.fault_count;
 
-  auto config = tclf::robot_sim::load_sim_config(config_path);
-  if (!config) {
-    std::fprintf(stderr, "tclf-robot-sim: %s\n", config.error().text.data());
-    return 1;
-  }
   if (profile != nullptr) {
-    if (auto set = tclf::firmware::set_drive_profile(config->drive, profile); !set) {
+    tclf::firmware::DriveConfig probe;
+    if (auto set = tclf::firmware::set_drive_profile(probe, profile); !set) {
       std::fprintf(stderr, "tclf-robot-sim: --drive-profile: %s\n", set.error().text.data());
       return 2;
     }
+  }
+  // The firmware's start-up as far as the config (the simulator runs no loop): read, the
+  // override applied, validated once; then [sim] from the same text.
+  tclf::firmware::StartupRequest request;
+  request.config_path = config_path;
+  request.use = tclf::firmware::ConfigUse::library;
+  request.drive_profile = profile;
+  request.through = tclf::firmware::StartupStage::validated;
+  const tclf::firmware::Startup startup = tclf::firmware::bootstrap(request);
+  if (!startup.ok()) {
+    std::fprintf(stderr, "tclf-robot-sim: %s\n", startup.message().c_str());
+    return 1;
+  }
+  auto config = tclf::robot_sim::sim_config_of(startup.config->config(), startup.text);
+  if (!config) {
+    std::fprintf(stderr, "tclf-robot-sim: %s\n", config.error().text.data());
+    return 1;
   }
   for (int i = 0; i < fault_count; ++i) {
     auto fault = tclf::robot_sim::parse_fault(faults[i]);

@@ -262,6 +262,11 @@ std::expected<SimConfig, Error> parse_sim_config(std::string_view toml_text) {
   // same messages, and a config the controller would refuse is refused here too.
   auto shared = firmware::parse_config(toml_text);
   if (!shared) return std::unexpected(shared.error());
+  return sim_config_of(*shared, toml_text);
+}
+
+std::expected<SimConfig, Error> sim_config_of(const firmware::FirmwareConfig& shared,
+                                              std::string_view toml_text) {
   toml::parse_result parsed = toml::parse(toml_text);
   if (!parsed) {
     return std::unexpected(Error::make(ErrorCode::parse, "config: %.*s",
@@ -270,14 +275,14 @@ std::expected<SimConfig, Error> parse_sim_config(std::string_view toml_text) {
   }
   const toml::table& root = parsed.table();
   SimConfig config;
-  config.drive = shared->drive;  // before [sim].faults: which faults exist depends on it
+  config.drive = shared.drive;  // before [sim].faults: which faults exist depends on it
   WheelchairParams& m = config.model;
-  m.wheel_radius_m = shared->chair.wheel_radius_m;
-  m.track_m = shared->chair.track_m;
-  m.encoder_ticks_per_rev = static_cast<std::uint32_t>(shared->chair.encoder_ticks_per_rev);
+  m.wheel_radius_m = shared.chair.wheel_radius_m;
+  m.track_m = shared.chair.track_m;
+  m.encoder_ticks_per_rev = static_cast<std::uint32_t>(shared.chair.encoder_ticks_per_rev);
   // The drive's own clamp defaults to the configured per-wheel limit.
-  m.max_wheel_speed_radps = shared->limits.wheel_speed_radps;
-  const std::array<double, 3>& pose = shared->trajectory.initial_pose;
+  m.max_wheel_speed_radps = shared.limits.wheel_speed_radps;
+  const std::array<double, 3>& pose = shared.trajectory.initial_pose;
   config.initial_pose_true = {pose[0], pose[1], pose[2]};
 
   const toml::table* sim = root["sim"].as_table();
@@ -367,20 +372,6 @@ std::expected<SimConfig, Error> parse_sim_config(std::string_view toml_text) {
     }
   }
   return config;
-}
-
-std::expected<SimConfig, Error> load_sim_config(const char* path) {
-  std::FILE* file = std::fopen(path, "rb");
-  if (file == nullptr) {
-    return std::unexpected(
-        Error::make(ErrorCode::io, "cannot open config '%s': check the path", path));
-  }
-  std::string text;
-  std::array<char, 4096> buffer{};
-  std::size_t n = 0;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), file)) > 0) text.append(buffer.data(), n);
-  std::fclose(file);
-  return parse_sim_config(text);
 }
 
 }  // namespace tclf::robot_sim

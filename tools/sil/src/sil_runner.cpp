@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "tclf/core/angle.hpp"
+#include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
@@ -93,6 +94,8 @@ void write_candump_line(std::FILE* file, const hal::CanFrame& frame, hal::TimeNs
   std::fputc('\n', file);
 }
 
+SilError failure(const Error& error) { return SilError{std::string(error.message())}; }
+
 }  // namespace
 
 std::string to_json(const SilSummary& s) {
@@ -116,22 +119,19 @@ std::string to_json(const SilSummary& s) {
   return out;
 }
 
-std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
-  auto config = firmware::load_config(options.config_path.c_str());
-  if (!config) return std::unexpected(config.error());
-  auto sim_config = robot_sim::load_sim_config(options.config_path.c_str());
-  if (!sim_config) return std::unexpected(sim_config.error());
-  if (!options.drive_profile.empty()) {
-    // The controller and the simulated drives speak the same profile.
-    if (auto set = firmware::set_drive_profile(config->drive, options.drive_profile); !set) {
-      return std::unexpected(set.error());
-    }
-    sim_config->drive = config->drive;
-  }
-  auto trajectory = firmware::make_trajectory(config->trajectory);
-  if (!trajectory) return std::unexpected(trajectory.error());
-  auto constraint = firmware::make_constraint(*config);
-  if (!constraint) return std::unexpected(constraint.error());
+std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
+  firmware::StartupRequest request;
+  request.config_path = options.config_path.c_str();
+  // The controller and the simulated drives speak the same profile.
+  if (!options.drive_profile.empty()) request.drive_profile = options.drive_profile.c_str();
+  firmware::Startup startup = firmware::bootstrap(request);
+  if (!startup.ok()) return std::unexpected(SilError{startup.message()});
+  const firmware::ValidatedConfig& validated = *startup.config;
+  const firmware::FirmwareConfig* config = &validated.config();
+  auto sim_config = robot_sim::sim_config_of(*config, startup.text);
+  if (!sim_config) return std::unexpected(failure(sim_config.error()));
+  const firmware::TrajectoryVariant* trajectory = &validated.trajectory();
+  const firmware::ConstraintVariant* constraint = &validated.constraint();
 
   SilSummary summary;
   summary.scenario = options.scenario.empty() ? stem_of(options.config_path) : options.scenario;
@@ -143,15 +143,21 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
   constexpr hal::TimeNs kStartNs = 1'000'000'000;
   hal::SimulatedClock clock(kStartNs);
   hal::VirtualCanBus bus(clock, hal::VirtualCanConfig{});
-  auto controller_bus = bus.attach();
+  // The controller's endpoint passes what its SocketCAN socket would (bootstrap's BusPlan).
+  hal::VirtualCanEndpointConfig controller_endpoint;
+  for (std::size_t i = 0; i < startup.bus.filter_count; ++i) {
+    controller_endpoint.filters[controller_endpoint.filter_count++] = startup.bus.filters[i];
+  }
+  auto controller_bus = bus.attach(controller_endpoint);
   auto drive_bus = bus.attach();
   auto supervisor_bus = bus.attach();
   auto observer_bus = bus.attach();
   if (!controller_bus || !drive_bus || !supervisor_bus || !observer_bus) {
-    return std::unexpected(Error::make(ErrorCode::io, "virtual bus: cannot attach 4 endpoints"));
+    return std::unexpected(SilError{"virtual bus: cannot attach 4 endpoints"});
   }
-  auto loop = firmware::ControlLoop::create(*config, **controller_bus, clock, nullptr);
-  if (!loop) return std::unexpected(loop.error());
+  auto loop = firmware::ControlLoop::create(validated, std::move(*startup.plant), **controller_bus,
+                                            clock, nullptr);
+  if (!loop) return std::unexpected(failure(loop.error()));
   robot_sim::RobotSimNode drive(*sim_config, **drive_bus, clock);
   drive.start();
 
@@ -161,8 +167,8 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
     summary.json_path = options.out_dir + "/" + summary.scenario + ".json";
     csv.file = std::fopen(summary.csv_path.c_str(), "w");
     if (csv.file == nullptr) {
-      return std::unexpected(Error::make(
-          ErrorCode::io, "cannot write %s: does the directory exist?", summary.csv_path.c_str()));
+      return std::unexpected(
+          SilError{"cannot write " + summary.csv_path + ": does the directory exist?"});
     }
     std::fprintf(csv.file,
                  "t_s,state,x_est,y_est,theta_est,x_true,y_true,theta_true,x_d,y_d,theta_d,e1,e2,"
@@ -177,9 +183,8 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
   if (!options.candump_path.empty()) {
     candump.file = std::fopen(options.candump_path.c_str(), "w");
     if (candump.file == nullptr) {
-      return std::unexpected(
-          Error::make(ErrorCode::io, "cannot write the candump log %s: does the directory exist?",
-                      options.candump_path.c_str()));
+      return std::unexpected(SilError{"cannot write the candump log " + options.candump_path +
+                                      ": does the directory exist?"});
     }
   }
 
@@ -325,8 +330,7 @@ std::expected<SilSummary, Error> run_scenario(const SilOptions& options) {
   if (!summary.json_path.empty()) {
     std::FILE* json = std::fopen(summary.json_path.c_str(), "w");
     if (json == nullptr) {
-      return std::unexpected(
-          Error::make(ErrorCode::io, "cannot write %s", summary.json_path.c_str()));
+      return std::unexpected(SilError{"cannot write " + summary.json_path});
     }
     std::fprintf(json, "%s\n", to_json(summary).c_str());
     std::fclose(json);

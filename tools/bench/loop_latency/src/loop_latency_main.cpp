@@ -34,6 +34,7 @@
 
 #include "tclf/bench/json_text.hpp"
 #include "tclf/cli.hpp"
+#include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
 #include "tclf/firmware/runner.hpp"
@@ -194,9 +195,15 @@ std::optional<OurBlock> measure_block(const LoopInputs& in, int period_ms, std::
                                       Samples& samples) {
   tclf::firmware::FirmwareConfig config = in.config;
   config.loop.period_ms = period_ms;
-  if (auto valid = tclf::firmware::validate_config(config); !valid) {
+  // The config with this period, validated and built as start-up does (bootstrap.hpp stages).
+  auto validated = tclf::firmware::validate(config);
+  auto plant =
+      validated
+          ? tclf::firmware::build(*validated)
+          : std::expected<tclf::firmware::Plant, tclf::Error>(std::unexpected(validated.error()));
+  if (!plant) {
     std::fprintf(stderr, "tclf-loop-latency: period %d ms: %s\n", period_ms,
-                 valid.error().text.data());
+                 plant.error().text.data());
     return std::nullopt;
   }
   tclf::hal::MonotonicClock clock;
@@ -208,7 +215,8 @@ std::optional<OurBlock> measure_block(const LoopInputs& in, int period_ms, std::
     std::fprintf(stderr, "tclf-loop-latency: virtual bus: cannot attach 3 endpoints\n");
     return std::nullopt;
   }
-  auto loop = tclf::firmware::ControlLoop::create(config, **controller_bus, clock, nullptr);
+  auto loop = tclf::firmware::ControlLoop::create(*validated, std::move(*plant), **controller_bus,
+                                                  clock, nullptr);
   if (!loop) {
     std::fprintf(stderr, "tclf-loop-latency: %s\n", loop.error().text.data());
     return std::nullopt;
@@ -573,17 +581,21 @@ int main(int argc, char** argv) {
 
   LoopInputs inputs;
   {
-    auto config = tclf::firmware::load_config(config_path.c_str());
-    if (!config) {
-      std::fprintf(stderr, "tclf-loop-latency: %s\n", config.error().text.data());
+    tclf::firmware::StartupRequest request;
+    request.config_path = config_path.c_str();
+    request.use = tclf::firmware::ConfigUse::library;
+    request.through = tclf::firmware::StartupStage::validated;
+    const tclf::firmware::Startup startup = tclf::firmware::bootstrap(request);
+    if (!startup.ok()) {
+      std::fprintf(stderr, "tclf-loop-latency: %s\n", startup.message().c_str());
       return 1;
     }
-    auto sim_config = tclf::robot_sim::load_sim_config(config_path.c_str());
+    auto sim_config = tclf::robot_sim::sim_config_of(startup.config->config(), startup.text);
     if (!sim_config) {
       std::fprintf(stderr, "tclf-loop-latency: %s\n", sim_config.error().text.data());
       return 1;
     }
-    inputs.config = *config;
+    inputs.config = startup.config->config();
     inputs.sim = *sim_config;
     if (cpu_override) inputs.config.loop.cpu = *cpu_override;
   }

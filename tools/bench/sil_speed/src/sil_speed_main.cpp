@@ -33,6 +33,7 @@
 
 #include "tclf/bench/json_text.hpp"
 #include "tclf/cli.hpp"
+#include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/sil/sil_runner.hpp"
@@ -65,13 +66,17 @@ bool write_file(const std::string& path, const std::string& text) {
   return std::fclose(file) == 0 && ok;
 }
 
-// A copy of the scenario TOML with [controller] type, [trajectory] initial_pose (the odometry's
-// start), [sim] initial_pose_true (the chair's true start, the same pose), [sim] odom_noise and
-// [sim] seed replaced. Line based: the deploy files keep one key per line.
+// A copy of the scenario TOML with [controller] type (and for another controller than proposed
+// [safety] region = "uncertified"), [trajectory] initial_pose (the odometry's start), [sim]
+// initial_pose_true (the chair's true start, the same pose), [sim] odom_noise and [sim] seed
+// replaced. Line based: the deploy files keep one key per line.
 std::string variant_toml(const std::string& base, const char* controller, const double pose[3],
                          double odom_noise, std::uint64_t seed) {
   char pose_text[128];
   std::snprintf(pose_text, sizeof pose_text, "[%.9g, %.9g, %.9g]", pose[0], pose[1], pose[2]);
+  // W is certified for the proposed controller only (the file's certificate covers its
+  // [controller]): the others run with W unknown, as tclf-controller would require.
+  const bool uncertified = std::string_view(controller) != "proposed";
   std::string out;
   std::string section;
   std::size_t begin = 0;
@@ -90,6 +95,8 @@ std::string variant_toml(const std::string& base, const char* controller, const 
     if (trimmed.starts_with("[")) {
       section = std::string(trimmed.substr(0, trimmed.find(']') + 1));
       out += line + "\n";
+      if (section == "[safety]" && uncertified)
+        out += "region = \"uncertified\"\nalpha_max = 0.0\n";
       if (section == "[sim]") {
         char sim_keys[320];
         std::snprintf(sim_keys, sizeof sim_keys,
@@ -101,6 +108,9 @@ std::string variant_toml(const std::string& base, const char* controller, const 
     }
     if (section == "[controller]" && key_is("type")) {
       out += std::string("type = \"") + controller + "\"\n";
+    } else if (section == "[safety]" && uncertified &&
+               (key_is("region") || key_is("alpha_max") || key_is("certificate"))) {
+      // written right after the [safety] header
     } else if (section == "[trajectory]" && key_is("initial_pose")) {
       out += std::string("initial_pose = ") + pose_text + "\n";
     } else if (section == "[sim]" &&
@@ -118,6 +128,16 @@ std::string variant_toml(const std::string& base, const char* controller, const 
     out += sim_table;
   }
   return out;
+}
+
+// A scenario file through the firmware's start-up as far as validate(): its config and the
+// trajectory validation built.
+tclf::firmware::Startup validated_scenario(const std::string& path) {
+  tclf::firmware::StartupRequest request;
+  request.config_path = path.c_str();
+  request.use = tclf::firmware::ConfigUse::library;
+  request.through = tclf::firmware::StartupStage::validated;
+  return tclf::firmware::bootstrap(request);
 }
 
 // splitmix64: deterministic directions and signs for the initial errors.
@@ -277,6 +297,9 @@ int main(int argc, char** argv) {
   std::vector<double> cpu_speeds;  // simulated s per thread-CPU s
   double cycles_per_s = 0.0;
   double sim_s_per_run = 0.0;
+  const auto wheelchair = validated_scenario(wheelchair_path);
+  const double period_s =
+      wheelchair.ok() ? wheelchair.config->config().loop.period_ms * 1e-3 : 0.01;
   for (int r = 0; r < throughput_runs; ++r) {
     tclf::sil::SilOptions options;
     options.config_path = wheelchair_path;
@@ -291,8 +314,6 @@ int main(int argc, char** argv) {
                    summary.error().text.data());
       return 1;
     }
-    auto config = tclf::firmware::load_config(wheelchair_path.c_str());
-    const double period_s = config ? config->loop.period_ms * 1e-3 : 0.01;
     sim_s_per_run = static_cast<double>(summary->cycles) * period_s;
     speeds.push_back(sim_s_per_run / wall_s);
     cpu_speeds.push_back(sim_s_per_run / cpu_s);
@@ -323,18 +344,12 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "tclf-sil-speed: cannot read %s\n", s.path.c_str());
       return 1;
     }
-    auto config = tclf::firmware::load_config(s.path.c_str());
-    if (!config) {
-      std::fprintf(stderr, "tclf-sil-speed: %s: %s\n", s.path.c_str(), config.error().text.data());
+    auto startup = validated_scenario(s.path);
+    if (!startup.ok()) {
+      std::fprintf(stderr, "tclf-sil-speed: %s\n", startup.message().c_str());
       return 1;
     }
-    auto trajectory = tclf::firmware::make_trajectory(config->trajectory);
-    if (!trajectory) {
-      std::fprintf(stderr, "tclf-sil-speed: %s: %s\n", s.path.c_str(),
-                   trajectory.error().text.data());
-      return 1;
-    }
-    const auto ref = tclf::firmware::reference_at(*trajectory, 0.0);
+    const auto ref = tclf::firmware::reference_at(startup.config->trajectory(), 0.0);
     s.x_d0 = {ref.x_d(0), ref.x_d(1), ref.x_d(2)};
   }
   if (quick) {

@@ -14,9 +14,11 @@
 
 #include "tclf/core/error.hpp"
 #include "tclf/firmware/config.hpp"
+#include "tclf/firmware/plant.hpp"
 #include "tclf/firmware/reference/reference_channel.hpp"
 #include "tclf/firmware/state_machine.hpp"
 #include "tclf/firmware/telemetry.hpp"
+#include "tclf/firmware/validated_config.hpp"
 #include "tclf/hal/can_bus.hpp"
 #include "tclf/hal/clock.hpp"
 
@@ -90,10 +92,11 @@ struct CycleReport {
 
 class ControlLoop {
  public:
-  // Start-up: validates the config, builds trajectory, constraint, controller, buffers.
-  static std::expected<ControlLoop, tclf::Error> create(const FirmwareConfig& config,
-                                                        hal::CanBus& bus, hal::Clock& clock,
-                                                        TelemetrySink* sink);
+  // Start-up: the stages and their buffers around the plant build() made from the validated
+  // config (bootstrap.hpp); the loop takes the plant's drive profile over. Validates nothing.
+  static std::expected<ControlLoop, tclf::Error> create(const ValidatedConfig& validated,
+                                                        Plant&& plant, hal::CanBus& bus,
+                                                        hal::Clock& clock, TelemetrySink* sink);
   ControlLoop(ControlLoop&&) noexcept;
   ControlLoop& operator=(ControlLoop&&) noexcept;
   ControlLoop(const ControlLoop&) = delete;

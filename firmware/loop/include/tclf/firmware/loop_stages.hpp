@@ -17,9 +17,6 @@
 #include <variant>
 
 #include "tclf/core/controllers/lag_predictor.hpp"
-#include "tclf/core/controllers/norm_constrained.hpp"
-#include "tclf/core/controllers/proposed.hpp"
-#include "tclf/core/controllers/scaled_sontag.hpp"
 #include "tclf/core/error.hpp"
 #include "tclf/core/robots/diff_drive.hpp"
 #include "tclf/firmware/build.hpp"
@@ -27,6 +24,7 @@
 #include "tclf/firmware/control_loop.hpp"
 #include "tclf/firmware/drive/profiles.hpp"
 #include "tclf/firmware/odometry.hpp"
+#include "tclf/firmware/plant.hpp"
 #include "tclf/firmware/reference/reference_channel.hpp"
 #include "tclf/firmware/state_machine.hpp"
 #include "tclf/firmware/telemetry.hpp"
@@ -113,22 +111,6 @@ class ReadStage {
 // ---------------------------------------------------------------------------------------------
 // update
 
-using Tclf = UnicycleTclf;
-template <class C>
-using Proposed = ProposedController<Tclf, C>;
-template <class C>
-using Scaled = ScaledSontagController<Tclf, C>;
-
-// Every configured constraint × controller combination, chosen at start-up (no RTTI, no heap).
-using ControllerVariant =
-    std::variant<std::monostate, Proposed<BallU>, Proposed<EllipseU>, Proposed<AsymmetricU>,
-                 Proposed<WheelSpeedU>, Proposed<WheelchairU>, Scaled<BallU>, Scaled<EllipseU>,
-                 Scaled<AsymmetricU>, Scaled<WheelSpeedU>, Scaled<WheelchairU>,
-                 NormConstrainedController<Tclf>>;
-
-std::expected<ControllerVariant, Error> make_controller(const FirmwareConfig& config,
-                                                        const ConstraintVariant& constraint);
-
 // What the update stage decided this cycle.
 struct UpdateOutput {
   ControllerState state = ControllerState::idle;
@@ -152,10 +134,10 @@ struct UpdateOutput {
 
 class UpdateStage {
  public:
-  // The odometry's position resolution and sample period are the drive profile's.
-  static std::expected<UpdateStage, Error> create(const FirmwareConfig& config,
-                                                  const drive::DriveProfileVariant& drive,
-                                                  std::uint16_t challenge_seed);
+  // The plant's trajectory, U and controller; the odometry's position resolution and sample
+  // period are its drive profile's.
+  static UpdateStage create(const ValidatedConfig& validated, const Plant& plant,
+                            std::uint16_t challenge_seed);
 
   UpdateOutput update(const LoopInputs& in, std::uint32_t overruns_in_row);
   // After the write stage: the command as the drives will apply it (inside U).
@@ -174,9 +156,8 @@ class UpdateStage {
   [[nodiscard]] ReferenceChannel& reference_channel() { return *channel_; }
 
  private:
-  UpdateStage(const FirmwareConfig& config, TrajectoryVariant trajectory,
-              ConstraintVariant constraint, ControllerVariant controller,
-              const OdometryParams& odometry, const StateMachineConfig& sm);
+  UpdateStage(const FirmwareConfig& config, const Plant& plant, const OdometryParams& odometry,
+              const StateMachineConfig& sm);
 
   void integrate_odometry(const drive::DriveInputs& drive);
   [[nodiscard]] StateMachineInputs machine_inputs(const LoopInputs& in, double e3) const;

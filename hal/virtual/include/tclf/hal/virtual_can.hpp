@@ -26,7 +26,7 @@ namespace tclf::hal {
 inline constexpr std::size_t kVirtualCanMaxEndpoints = 8;
 inline constexpr std::size_t kVirtualCanRxCapacity = 256;  // frames per endpoint receive queue
 inline constexpr std::size_t kVirtualCanTxCapacity = 64;   // frames in flight per endpoint
-inline constexpr std::size_t kVirtualCanMaxFilters = 8;
+inline constexpr std::size_t kVirtualCanMaxFilters = 16;   // as many as SocketCAN's table
 
 struct VirtualCanConfig {
   TimeNs latency_ns = 0;                 // delivery time = send time + latency

@@ -3,10 +3,11 @@
 // run and the region estimate use the same numbers.
 //   paper:      Sec. 6.3: circle (99) r = 2 m, ω = π/4 rad/s, ‖u‖ <= β = 6 (82),
 //               e(0) = (−3, −2, π/3), 20 s; the constants are tclf/paper/sec63.hpp's.
-//   wheelchair: firmware/deploy/wheelchair.toml, read through the firmware's config schema
-//               (tclf::firmware::load_config) and built by the firmware's own make_trajectory /
-//               make_constraint: the lemniscate, U = asymmetric speed limits ∩ wheel-speed p-norm
-//               (κ of build.hpp), Q and C of [controller], e(0) from [trajectory] initial_pose.
+//   wheelchair: firmware/deploy/wheelchair.toml, through the firmware's start-up as far as
+//               validate() (tclf::firmware::bootstrap), which builds the trajectory and U with the
+//               firmware's own make_trajectory / make_constraint: the lemniscate, U = asymmetric
+//               speed limits ∩ wheel-speed p-norm (κ of build.hpp), Q and C of [controller], e(0)
+//               from [trajectory] initial_pose.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -23,6 +24,7 @@
 #include "tclf/core/robots/unicycle.hpp"
 #include "tclf/core/trajectories/circle.hpp"
 #include "tclf/core/trajectories/lemniscate.hpp"
+#include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/paper/sec63.hpp"
@@ -111,22 +113,29 @@ struct PaperScenario {
   [[nodiscard]] NmpcConstraint nmpc_constraint() const { return nmpc_ball(constraint.beta); }
 };
 
-// firmware/deploy/wheelchair.toml as the firmware reads it (once; a bad file ends the program with
-// the parser's message).
-inline const firmware::FirmwareConfig& deploy_wheelchair_config() {
-  static const firmware::FirmwareConfig config = [] {
-    auto loaded = firmware::load_config(TCLF_DEPLOY_DIR "/wheelchair.toml");
-    if (!loaded || loaded->trajectory.type != firmware::TrajectoryType::lemniscate ||
-        loaded->constraint.model != firmware::ConstraintModel::wheelchair) {
+// firmware/deploy/wheelchair.toml through the firmware's start-up as far as validate() (once; a
+// bad file ends the program with the firmware's message): the config and the trajectory and U
+// validation built.
+inline const firmware::ValidatedConfig& deploy_wheelchair() {
+  static const firmware::ValidatedConfig validated = [] {
+    firmware::StartupRequest request;
+    request.config_path = TCLF_DEPLOY_DIR "/wheelchair.toml";
+    request.use = firmware::ConfigUse::library;
+    request.through = firmware::StartupStage::validated;
+    const firmware::Startup startup = firmware::bootstrap(request);
+    if (!startup.ok() ||
+        startup.config->config().trajectory.type != firmware::TrajectoryType::lemniscate ||
+        startup.config->config().constraint.model != firmware::ConstraintModel::wheelchair) {
       std::fprintf(stderr, "tclf bench: %s\n",
-                   loaded ? "firmware/deploy/wheelchair.toml: the wheelchair scenario needs "
-                            "trajectory.type = \"lemniscate\" and constraint.model = \"wheelchair\""
-                          : loaded.error().text.data());
+                   startup.ok() ? "firmware/deploy/wheelchair.toml: the wheelchair scenario needs "
+                                  "trajectory.type = \"lemniscate\" and constraint.model = "
+                                  "\"wheelchair\""
+                                : startup.message().c_str());
       std::abort();
     }
-    return *loaded;
+    return *startup.config;
   }();
-  return config;
+  return validated;
 }
 
 [[nodiscard]] inline WheelchairLimits wheelchair_limits_of(const firmware::FirmwareConfig& c) {
@@ -143,23 +152,21 @@ inline const firmware::FirmwareConfig& deploy_wheelchair_config() {
 }
 
 // e(0) = x(0) − x_d(0) for the configured start pose (heading wrapped).
-[[nodiscard]] inline Vec<3> initial_error_of(const firmware::FirmwareConfig& c) {
-  const auto trajectory = firmware::make_trajectory(c.trajectory);
-  const Vec<3> x_d = firmware::reference_at(*trajectory, 0.0).x_d;
-  const auto& pose = c.trajectory.initial_pose;
+[[nodiscard]] inline Vec<3> initial_error_of(const firmware::ValidatedConfig& c) {
+  const Vec<3> x_d = firmware::reference_at(c.trajectory(), 0.0).x_d;
+  const auto& pose = c.config().trajectory.initial_pose;
   return {pose[0] - x_d(0), pose[1] - x_d(1), wrap_angle(pose[2] - x_d(2))};
 }
 
 struct WheelchairScenario {
-  const firmware::FirmwareConfig& config = deploy_wheelchair_config();
-  LemniscateTrajectory trajectory =
-      std::get<LemniscateTrajectory>(*firmware::make_trajectory(config.trajectory));
+  const firmware::ValidatedConfig& validated = deploy_wheelchair();
+  const firmware::FirmwareConfig& config = validated.config();
+  LemniscateTrajectory trajectory = std::get<LemniscateTrajectory>(validated.trajectory());
   WheelchairLimits limits = wheelchair_limits_of(config);
-  WheelchairConstraint constraint =
-      std::get<firmware::WheelchairU>(*firmware::make_constraint(config));
+  WheelchairConstraint constraint = std::get<firmware::WheelchairU>(validated.constraint());
   UnicycleTclf tclf{firmware::tclf_params_of(config.controller)};
   ProposedParams params = firmware::proposed_params_of(config.controller);
-  Vec<3> e0 = initial_error_of(config);
+  Vec<3> e0 = initial_error_of(validated);
   double duration_s = config.trajectory.duration_s;
   double period_s = 2.0 * std::numbers::pi / config.trajectory.angular_rate_radps;  // one lap
   [[nodiscard]] NmpcConstraint nmpc_constraint() const { return nmpc_wheelchair(limits); }

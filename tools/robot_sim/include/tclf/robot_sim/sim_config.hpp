@@ -78,11 +78,15 @@ struct SimConfig {
   std::size_t fault_count = 0;
 };
 
-// Parses the whole file as the controller does (firmware::parse_config: every shared table, its
-// ranges and rules), takes [chair], [limits].wheel_speed_radps and [trajectory].initial_pose from
-// it, then reads [sim]; unknown keys inside [sim] are rejected.
+// The simulator's settings of a config the firmware has read: [chair], [limits]
+// wheel_speed_radps, [trajectory] initial_pose and [drive] from shared (what bootstrap()
+// validated, tclf/firmware/bootstrap.hpp), then [sim] from the file's text; unknown keys inside
+// [sim] are rejected.
+std::expected<SimConfig, tclf::Error> sim_config_of(const firmware::FirmwareConfig& shared,
+                                                    std::string_view toml_text);
+// The same from the text alone, read as the controller reads it (firmware::parse_config: every
+// shared table, its ranges and rules): for tests and tools that have no file.
 std::expected<SimConfig, tclf::Error> parse_sim_config(std::string_view toml_text);
-std::expected<SimConfig, tclf::Error> load_sim_config(const char* path);
 
 // "kind@at_s[:duration_s[:value]]", e.g. "freeze_odometry@5:1".
 std::expected<FaultEvent, tclf::Error> parse_fault(std::string_view spec);

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <expected>
 #include <string>
+#include <string_view>
 
 #include "tclf/core/error.hpp"
 
@@ -53,10 +54,19 @@ struct SilSummary {
   std::string json_path;
 };
 
-// Runs one scenario. Writes out_dir/<scenario>.csv, <scenario>.json (the summary object) and
-// <scenario>_boundary.csv (the boundary of U in the (v, ω) plane at the start pose).
-// With candump_path, also the bus log (see SilOptions::candump_path).
-std::expected<SilSummary, tclf::Error> run_scenario(const SilOptions& options);
+// Why a scenario did not run: the start-up's message in full (a certificate's names the
+// command that re-certifies the file, longer than a tclf::Error holds), or an I/O error.
+struct SilError {
+  std::string text;
+  [[nodiscard]] std::string_view message() const { return text; }
+};
+
+// Runs one scenario. The controller starts as tclf-controller does (firmware bootstrap(): the
+// chair's config rules, the certificate of W, the bus's acceptance filters). Writes
+// out_dir/<scenario>.csv, <scenario>.json (the summary object) and <scenario>_boundary.csv (the
+// boundary of U in the (v, ω) plane at the start pose). With candump_path, also the bus log (see
+// SilOptions::candump_path).
+std::expected<SilSummary, SilError> run_scenario(const SilOptions& options);
 
 // The summary as one JSON object (no trailing newline).
 std::string to_json(const SilSummary& summary);

@@ -24,13 +24,19 @@ inline constexpr bool kEveryDriveProfile<std::variant<P...>> = (DriveProfile<P> 
 static_assert(kEveryDriveProfile<DriveProfileVariant>);
 
 // Refuses a config whose drives would use a CAN ID of the controller's own messages
-// (messages.hpp, "The ID plan"); make_drive_profile checks it first.
+// (messages.hpp, "The ID plan"); part of validate() (validated_config.hpp).
 std::expected<void, tclf::Error> check_id_plan(const FirmwareConfig& config);
+// The configured profile. The config must have passed validate() (build() in plant.hpp calls
+// this with the ValidatedConfig's): the profiles rely on its rules and the ID plan.
 std::expected<DriveProfileVariant, tclf::Error> make_drive_profile(const FirmwareConfig& config);
 
-// The CAN IDs the configured profile receives, for the bus's acceptance filters (start-up only);
-// returns how many it wrote into out.
-std::size_t receive_ids(const FirmwareConfig& config, std::span<std::uint32_t> out);
+// The most CAN IDs a profile may receive (cia402 and odrive have 8).
+inline constexpr std::size_t kMaxReceiveIds = 32;
+
+// The CAN IDs the profile receives, for the bus's acceptance filters (start-up only): how many
+// it wrote into out, or an error when they do not all fit.
+std::expected<std::size_t, tclf::Error> receive_ids(const DriveProfileVariant& profile,
+                                                    std::span<std::uint32_t> out);
 
 // What the profile saw that the log should tell and that is no fault (ODrive: start-up watchdog
 // expiries cleared, the axes' firmware versions, why an axis was refused), one line each; nothing
