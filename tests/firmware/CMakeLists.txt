@@ -16,6 +16,9 @@ if(NOT CMAKE_CROSSCOMPILING)
                    $<TARGET_FILE:tclf_config_doc_tool> --markdown)
   set_tests_properties(config_readme_table PROPERTIES LABELS firmware)
 endif()
+# The one start-up path: validate() once, the ID plan, the certificate, the plant and the bus plan.
+tclf_add_gtest(test_bootstrap.cpp LINKLIBS tclf_bootstrap tclf_protocol LABELS firmware
+               DEFINITIONS TCLF_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/firmware/deploy")
 tclf_add_gtest(test_telemetry.cpp LINKLIBS tclf_telemetry LABELS firmware)
 tclf_add_gtest(test_loop.cpp LINKLIBS tclf_loop tclf_hal_virtual LABELS firmware)
 tclf_add_gtest(test_loop_challenge.cpp LINKLIBS tclf_loop tclf_hal_virtual LABELS firmware)

@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "tclf/firmware/validated_config.hpp"
 #include "tclf/protocol/protocol.hpp"
 #include "tclf/sil/sil_runner.hpp"
 
@@ -154,6 +155,47 @@ TEST(Sil, SilentDriveLeadsToFault) {
   EXPECT_EQ(s.violating_cycles, 0u);
   EXPECT_LT(s.tracking_cycles, 500u);
   std::filesystem::remove_all(dir);
+}
+
+// The SIL starts as tclf-controller does (firmware bootstrap()): a trajectory changed after its
+// certificate of W was written is refused, with the section and the re-certify command, and
+// nothing runs.
+TEST(Sil, RefusesAStaleCertificateAsTheChairDoes) {
+  const std::string dir = make_temp_dir();
+  const std::string config = dir + "/stale.toml";
+  std::string text = slurp(deploy("wheelchair.toml"));
+  const std::size_t at = text.find("\nangular_rate_radps = ");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at + 1, text.find('\n', at + 1) - at - 1, "angular_rate_radps = 0.157");
+  std::ofstream(config) << text;
+  SilOptions options;
+  options.config_path = config;
+  options.out_dir = dir;
+  options.quiet = true;
+  const auto summary = run_scenario(options);
+  ASSERT_FALSE(summary.has_value()) << "the SIL ran a config tclf-controller refuses";
+  const std::string_view message = summary.error().message();
+  EXPECT_NE(message.find("refusing to start: the certificate of W is stale; it fails on "
+                         "[trajectory]"),
+            std::string_view::npos)
+      << message;
+  EXPECT_NE(message.find("tools/estimate-region --config " + config + " --out DIR --certify"),
+            std::string_view::npos)
+      << message;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/stale.csv"));
+  std::filesystem::remove_all(dir);
+}
+
+// One validation per SIL run: the controller's and the simulated chair's config are the same
+// ValidatedConfig, not a file read and checked again.
+TEST(Sil, ValidatesTheConfigOncePerRun) {
+  const std::uint64_t before = firmware::validations_run();
+  SilOptions options;
+  options.config_path = deploy("paper.toml");
+  options.duration_s = 1.0;
+  options.quiet = true;
+  ASSERT_TRUE(run_scenario(options).has_value());
+  EXPECT_EQ(firmware::validations_run() - before, 1U);
 }
 
 }  // namespace
