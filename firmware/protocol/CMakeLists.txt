@@ -2,7 +2,8 @@
 tclf_add_library(tclf_protocol STATIC src/codec.cpp src/e2e.cpp)
 add_library(tclf::protocol ALIAS tclf_protocol)
 target_include_directories(tclf_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(tclf_protocol PUBLIC tclf_hal)
+# tclf_core: the refusal reasons of ReferenceStatus (reference_reason.hpp, header only).
+target_link_libraries(tclf_protocol PUBLIC tclf_hal tclf_core)
 
 # Generator of tclf.dbc and the Markdown protocol table from kMessages (host tool, uses the heap).
 tclf_add_library(tclf_protocol_doc STATIC src/protocol_doc.cpp)

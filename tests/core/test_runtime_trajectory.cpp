@@ -11,6 +11,7 @@
 #include <numbers>
 #include <random>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
@@ -453,6 +454,9 @@ TEST(Refusals, EveryReasonHasAStableValueAndAUniqueName) {
       EXPECT_NE(kReferenceReasons[i].reason, kReferenceReasons[j].reason) << i << " " << j;
       EXPECT_STRNE(kReferenceReasons[i].name, kReferenceReasons[j].name);
     }
+    // What to do about it: the status decoders print it next to the name.
+    EXPECT_GT(std::string_view(kReferenceReasons[i].action).size(), 20U)
+        << kReferenceReasons[i].name;
     if (i > 0) {
       EXPECT_LT(kReferenceReasons[i - 1].reason, kReferenceReasons[i].reason);
     }

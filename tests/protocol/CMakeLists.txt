@@ -25,4 +25,10 @@ if(NOT CMAKE_CROSSCOMPILING)
                    ${TCLF_DOC_PROTOCOL} fault-table
                    $<TARGET_FILE:tclf_protocol_doc_tool> --faults-markdown)
   set_tests_properties(fault_readme_table PROPERTIES LABELS protocol)
+  # ... and its refusal table (kReferenceReasons, tclf-protocol-doc --reasons-markdown).
+  add_test(NAME reason_readme_table
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/support/check_readme_section.sh
+                   ${TCLF_DOC_PROTOCOL} reason-table
+                   $<TARGET_FILE:tclf_protocol_doc_tool> --reasons-markdown)
+  set_tests_properties(reason_readme_table PROPERTIES LABELS protocol)
 endif()

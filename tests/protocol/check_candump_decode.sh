@@ -26,4 +26,7 @@ expect "x=3 m y=-2 m theta=1.0472 rad"
 expect "FirmwareVersion [ok] crc=132 alive_counter=8 page=firmware version_major=1 version_minor=2 version_patch=3"
 expect "alive_counter=9 page=git git_known=known git_dirty=1 git_hash=4111986913"
 expect "alive_counter=10 page=config config_hash=2309737967"
-[ "$(grep -c '\[ok\]' <<<"$out")" -eq 12 ] || { echo "not every frame decoded [ok]" >&2; exit 1; }
+expect "page=progress runtime_active=runtime staged=0 last_refused=1 last_refusal=replace_too_far progress=12.34 s remaining=saturated"
+expect "page=request runtime_active=runtime staged=0 last_refused=1 last_refusal=replace_too_far last_sequence=70000"
+expect "alive_counter=13 page=trajectory runtime_active=runtime staged=0 last_refused=1 last_refusal=replace_too_far active_id=12648430"
+[ "$(grep -c '\[ok\]' <<<"$out")" -eq 15 ] || { echo "not every frame decoded [ok]" >&2; exit 1; }

@@ -453,7 +453,11 @@ TEST(DecodeAny, EncodeAnyIsTheInverse) {
         encode(DriveCommand{1, 2, true}, 3), encode(SupervisorCommand{}, 4),
         encode(ControllerStatus{}, 5), encode(TelemetryError{}, 6), encode(TelemetryLyapunov{}, 7),
         encode(SimGroundTruth{1, 2, 3}, 8),
-        encode(FirmwareVersion{VersionPage::git, 0, 0, 0, true, false, 0xDEADBEEF, 0}, 9)}) {
+        encode(FirmwareVersion{VersionPage::git, 0, 0, 0, true, false, 0xDEADBEEF, 0}, 9),
+        encode(
+            reference_page(ReferenceReport{true, true, true, ReferenceReason::busy, 1.5, 2.5, 7, 8},
+                           ReferencePage::progress),
+            10)}) {
     const auto d = decode_any(f);
     ASSERT_TRUE(d);
     const hal::CanFrame again = encode_any(d->msg, d->alive_counter);
@@ -562,6 +566,150 @@ TEST(FirmwareVersion, EveryPageRoundTripsAndCarriesOnlyItsFields) {
   EXPECT_EQ(d->msg.major, 0);
   EXPECT_EQ(d->msg.git_hash, 0U);
   EXPECT_EQ(d->msg.config_hash, 0xCAFEU);
+}
+
+// --- ReferenceStatus --------------------------------------------------------------------------
+
+// A run-time reference 12.34 s in, 700 s left (more than the 655.35 s the field holds), request
+// 70000 answered and refused as replace_too_far (61), trajectory 0xC0FFEE active.
+ReferenceReport sample_reference_report() {
+  ReferenceReport r;
+  r.runtime_active = true;
+  r.last_refused = true;
+  r.last_refusal = ReferenceReason::replace_too_far;
+  r.t_s = 12.34;
+  r.remaining_s = 700.0;
+  r.last_sequence = 70000;
+  r.active_id = 0xC0FFEEU;
+  return r;
+}
+
+// Golden frames, worked out by hand from the table:
+//   byte 1  alive counter (bits 8..11) | page << 4 (bits 12..15): 0x01, 0x12, 0x23
+//   byte 2  runtime_active (bit 16) = 1, staged (17) = 0, last_refused (18) = 1: 0b101 = 0x05
+//   byte 3  last_refusal = replace_too_far = 61 = 0x3D
+//   page 0  progress 12.34 s / 0.01 = 1234 = 0x04D2 -> D2 04; remaining 700 s >= 655.35 s
+//           saturates at 65535 -> FF FF
+//   page 1  last_sequence 70000 = 0x00011170 -> 70 11 01 00
+//   page 2  active_id 0x00C0FFEE -> EE FF C0 00
+//   byte 0  CRC-8 SAE J1850 over Data ID 0xA280 (0x80, 0xA2) and bytes 1..7, computed
+//           independently of the codec.
+constexpr std::array<std::array<std::uint8_t, 8>, 3> kReferenceGolden = {{
+    {0x18, 0x01, 0x05, 0x3D, 0xD2, 0x04, 0xFF, 0xFF},
+    {0x46, 0x12, 0x05, 0x3D, 0x70, 0x11, 0x01, 0x00},
+    {0xDE, 0x23, 0x05, 0x3D, 0xEE, 0xFF, 0xC0, 0x00},
+}};
+
+TEST(ReferenceStatus, PagesEncodeToTheGoldenFrames) {
+  const auto pages = reference_frames(sample_reference_report());
+  ASSERT_EQ(pages.size(), 3U);
+  for (std::size_t i = 0; i < pages.size(); ++i) {
+    const hal::CanFrame f = encode(pages[i], static_cast<std::uint8_t>(1 + i));
+    EXPECT_EQ(f.id, 0x280U);
+    EXPECT_EQ(f.dlc, 8);
+    EXPECT_EQ(f.data, kReferenceGolden[i]) << "page " << i;
+  }
+}
+
+TEST(ReferenceStatus, GoldenFramesDecodeAndMergeIntoTheReport) {
+  ReferenceReport merged;
+  for (std::size_t i = 0; i < kReferenceGolden.size(); ++i) {
+    hal::CanFrame f;
+    f.id = 0x280;
+    f.dlc = 8;
+    f.data = kReferenceGolden[i];
+    const auto d = decode_reference_status(f);
+    ASSERT_TRUE(d) << to_string(d.error());
+    EXPECT_EQ(static_cast<std::size_t>(d->msg.page), i);
+    EXPECT_EQ(d->alive_counter, 1 + i);
+    EXPECT_TRUE(merge_reference_page(d->msg, merged));
+  }
+  EXPECT_TRUE(merged.runtime_active);
+  EXPECT_FALSE(merged.staged);
+  EXPECT_TRUE(merged.last_refused);
+  EXPECT_EQ(merged.last_refusal, ReferenceReason::replace_too_far);
+  EXPECT_DOUBLE_EQ(merged.t_s, 12.34);
+  EXPECT_DOUBLE_EQ(merged.remaining_s, kReferenceTimeMaxS);  // saturated
+  EXPECT_EQ(merged.last_sequence, 70000U);
+  EXPECT_EQ(merged.active_id, 0xC0FFEEU);
+}
+
+// 10 ms steps; 65535 means "655.35 s or more", never a value rounded up to it.
+TEST(ReferenceStatus, TimesQuantiseTo10MsAndSaturate) {
+  const auto raw_progress = [](double t_s) {
+    ReferenceReport r;
+    r.t_s = t_s;
+    const hal::CanFrame f = encode(reference_page(r, ReferencePage::progress), 0);
+    return static_cast<unsigned>(f.data[4] | (f.data[5] << 8U));
+  };
+  EXPECT_EQ(raw_progress(0.0), 0U);
+  EXPECT_EQ(raw_progress(0.004), 0U);
+  EXPECT_EQ(raw_progress(0.006), 1U);
+  EXPECT_EQ(raw_progress(-3.0), 0U);
+  EXPECT_EQ(raw_progress(std::nan("")), 0U);
+  EXPECT_EQ(raw_progress(655.34), 65534U);
+  EXPECT_EQ(raw_progress(655.346), 65534U);
+  EXPECT_EQ(raw_progress(655.35), 65535U);
+  EXPECT_EQ(raw_progress(1e9), 65535U);
+  EXPECT_EQ(raw_progress(std::numeric_limits<double>::infinity()), 65535U);
+}
+
+// Every code of kReferenceReasons goes on the bus and decodes to itself; a value that is no
+// reason is never sent (ok instead) and is out of range when received.
+TEST(ReferenceStatus, EveryRefusalReasonRoundTripsAndOthersAreRejected) {
+  for (const ReferenceReasonInfo& info : kReferenceReasons) {
+    ReferenceReport r;
+    r.last_refusal = info.reason;
+    const auto d = decode_reference_status(encode(reference_page(r, ReferencePage::request), 3));
+    ASSERT_TRUE(d) << info.name;
+    EXPECT_EQ(d->msg.last_refusal, info.reason) << info.name;
+  }
+  ReferenceReport unknown;
+  unknown.last_refusal = static_cast<ReferenceReason>(12);  // a gap in the table
+  hal::CanFrame f = encode(reference_page(unknown, ReferencePage::request), 0);
+  EXPECT_EQ(f.data[3], 0);
+  for (const std::uint8_t raw : {std::uint8_t{12}, std::uint8_t{71}, std::uint8_t{255}}) {
+    f.data[3] = raw;
+    refresh_crc(f);
+    EXPECT_EQ(decode_reference_status(f).error(), DecodeError::out_of_range) << int{raw};
+  }
+}
+
+TEST(ReferenceStatus, FieldsOfAnotherPageAndUnknownPagesAreRejected) {
+  const MessageInfo& info = message_info(MessageKind::reference_status);
+  for (std::uint8_t page = 0; page < kReferencePageCount; ++page) {
+    const std::uint64_t reserved = ~covered_bits(info, page);
+    ReferenceStatus msg;
+    msg.page = static_cast<ReferencePage>(page);
+    int tested = 0;
+    for (int bit = 16; bit < 64; ++bit) {
+      if (((reserved >> bit) & 1U) == 0) continue;
+      hal::CanFrame f = encode(msg, 1);
+      f.data[bit / 8] = static_cast<std::uint8_t>(f.data[bit / 8] | (1U << (bit % 8)));
+      refresh_crc(f);
+      EXPECT_EQ(decode_reference_status(f).error(), DecodeError::reserved_bits_set)
+          << "page " << int{page} << " bit " << bit;
+      ++tested;
+    }
+    EXPECT_EQ(tested, 5) << "page " << int{page};  // bits 19..23
+  }
+  for (const unsigned page : {3U, 15U}) {
+    hal::CanFrame f = encode(ReferenceStatus{}, 0);
+    f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0x0F) | (page << 4U));
+    refresh_crc(f);
+    EXPECT_EQ(decode_reference_status(f).error(), DecodeError::out_of_range) << page;
+  }
+  // Fields given for another page are not sent.
+  ReferenceStatus trajectory_page;
+  trajectory_page.page = ReferencePage::trajectory;
+  trajectory_page.t_s = 5.0;
+  trajectory_page.last_sequence = 9;
+  trajectory_page.active_id = 77;
+  const auto d = decode_reference_status(encode(trajectory_page, 0));
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->msg.t_s, 0.0);
+  EXPECT_EQ(d->msg.last_sequence, 0U);
+  EXPECT_EQ(d->msg.active_id, 77U);
 }
 
 // --- decode_any and stats ---------------------------------------------------------------------

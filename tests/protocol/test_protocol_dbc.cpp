@@ -333,6 +333,56 @@ TEST(Dbc, FirmwareVersionPagesDecodedWithTheDbcMatchTheCodec) {
   EXPECT_EQ(decoded[2].at("alive_counter"), 2);
 }
 
+// The multiplexed ReferenceStatus: each page read with the DBC gives what the codec decodes, and
+// every refusal code has its name in the DBC's value table.
+TEST(Dbc, ReferenceStatusPagesDecodedWithTheDbcMatchTheCodec) {
+  ReferenceReport report;
+  report.runtime_active = true;
+  report.staged = true;
+  report.last_refusal = ReferenceReason::stale_sequence;
+  report.t_s = 3.21;
+  report.remaining_s = 1000.0;
+  report.last_sequence = 0xFFFFFFF0U;
+  report.active_id = 42;
+  std::uint8_t counter = 0;
+  std::vector<std::map<std::string, double>> decoded;
+  for (const ReferenceStatus& page : reference_frames(report)) {
+    const hal::CanFrame f = encode(page, counter++);
+    ASSERT_TRUE(decode_reference_status(f));
+    decoded.push_back(dbc_values(f));
+  }
+  ASSERT_EQ(decoded.size(), 3U);
+  for (std::size_t i = 0; i < decoded.size(); ++i) {
+    EXPECT_EQ(decoded[i].at("page"), static_cast<double>(i));
+    EXPECT_EQ(decoded[i].at("runtime_active"), 1);
+    EXPECT_EQ(decoded[i].at("staged"), 1);
+    EXPECT_EQ(decoded[i].at("last_refused"), 0);
+    EXPECT_EQ(decoded[i].at("last_refusal"), 69);
+  }
+  EXPECT_DOUBLE_EQ(decoded[0].at("progress"), 3.21);
+  EXPECT_DOUBLE_EQ(decoded[0].at("remaining"), 655.35);
+  EXPECT_FALSE(decoded[0].contains("last_sequence"));
+  EXPECT_EQ(decoded[1].at("last_sequence"), 0xFFFFFFF0U);
+  EXPECT_FALSE(decoded[1].contains("active_id"));
+  EXPECT_EQ(decoded[2].at("active_id"), 42);
+  EXPECT_FALSE(decoded[2].contains("progress"));
+  const auto& names = committed(0x280).values.at("last_refusal");
+  ASSERT_EQ(names.size(), kReferenceReasons.size());
+  for (const ReferenceReasonInfo& info : kReferenceReasons) {
+    EXPECT_EQ(names.at(static_cast<long>(info.reason)), info.name);
+  }
+}
+
+TEST(Markdown, TheRefusalTableHasARowPerReason) {
+  const std::string md = generate_reason_markdown();
+  for (const ReferenceReasonInfo& info : kReferenceReasons) {
+    EXPECT_NE(md.find("| " + std::to_string(static_cast<int>(info.reason)) + " | `" + info.name +
+                      "` | " + info.action + " |"),
+              std::string::npos)
+        << info.name;
+  }
+}
+
 TEST(Markdown, HasARowPerMessageAndATablePerMessage) {
   const std::string md = generate_markdown();
   for (const MessageInfo& info : kMessages) {

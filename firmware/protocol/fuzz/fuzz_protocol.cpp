@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <string_view>
 #include <variant>
 
 #include "fuzz_input.hpp"
@@ -59,6 +60,13 @@ void check_ranges(const protocol::AnyMessageValue& value) {
     if (v->page != protocol::VersionPage::firmware) require(v->major == 0 && v->patch == 0);
     if (v->page != protocol::VersionPage::git) require(v->git_hash == 0 && !v->git_known);
     if (v->page != protocol::VersionPage::config) require(v->config_hash == 0);
+  } else if (const auto* r = std::get_if<protocol::ReferenceStatus>(&value)) {
+    require(static_cast<std::uint8_t>(r->page) < protocol::kReferencePageCount);
+    require_in_range(r->t_s, 0.0, protocol::kReferenceTimeMaxS, false);
+    require_in_range(r->remaining_s, 0.0, protocol::kReferenceTimeMaxS, false);
+    if (r->page != protocol::ReferencePage::request) require(r->last_sequence == 0);
+    if (r->page != protocol::ReferencePage::trajectory) require(r->active_id == 0);
+    require(std::string_view(tclf::to_string(r->last_refusal)) != "unknown");
   } else if (const auto* o = std::get_if<protocol::WheelOdometry>(&value)) {
     require(o->left_ticks <= protocol::kTickCounterMask &&
             o->right_ticks <= protocol::kTickCounterMask);
@@ -76,7 +84,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::array<protocol::E2EChecker, protocol::kMessageKindCount> checkers{
       protocol::E2EChecker(config), protocol::E2EChecker(config), protocol::E2EChecker(config),
       protocol::E2EChecker(config), protocol::E2EChecker(config), protocol::E2EChecker(config),
-      protocol::E2EChecker(config), protocol::E2EChecker(config), protocol::E2EChecker(config)};
+      protocol::E2EChecker(config), protocol::E2EChecker(config), protocol::E2EChecker(config),
+      protocol::E2EChecker(config)};
   protocol::DecodeStats stats;
   hal::TimeNs now_ns = 1'000'000'000;
 

@@ -49,6 +49,15 @@ hal::CanFrame frame_of(MessageKind kind, int i, std::uint8_t counter) {
                                     static_cast<std::uint32_t>(i * 2654435761U),
                                     0x12345678U})[i % kVersionPageCount],
                     counter);
+    case MessageKind::reference_status:
+      return encode(
+          reference_frames(
+              {i % 2 == 0, i % 3 == 0, i % 4 == 0,
+               tclf::kReferenceReasons[static_cast<std::size_t>(i) % tclf::kReferenceReasons.size()]
+                   .reason,
+               0.37 * i, 700.0 - 0.37 * i, static_cast<std::uint32_t>(i),
+               static_cast<std::uint32_t>(i * 2654435761U)})[i % kReferencePageCount],
+          counter);
   }
   return {};
 }

@@ -696,6 +696,152 @@ bool merge_version_page(const FirmwareVersion& page, FirmwareIdentity& identity)
   return false;
 }
 
+// --- ReferenceStatus -------------------------------------------------------------------------
+
+namespace {
+constexpr std::size_t kRsPage = kFirstSignal;
+constexpr std::size_t kRsRuntime = kFirstSignal + 1;
+constexpr std::size_t kRsStaged = kFirstSignal + 2;
+constexpr std::size_t kRsRefused = kFirstSignal + 3;
+constexpr std::size_t kRsRefusal = kFirstSignal + 4;
+constexpr std::size_t kRsProgress = kFirstSignal + 5;
+constexpr std::size_t kRsRemaining = kFirstSignal + 6;
+constexpr std::size_t kRsSequence = kFirstSignal + 7;
+constexpr std::size_t kRsActiveId = kFirstSignal + 8;
+static_assert(detail::kReferenceStatusSignals.size() == kRsActiveId + 1);
+static_assert(detail::kReferenceStatusSignals[kRsPage].maximum == kReferencePageCount - 1);
+static_assert(detail::kReferenceStatusSignals[kRsProgress].maximum == kReferenceTimeMaxS);
+static_assert(detail::kReferenceStatusSignals[kRsSequence].length == 32 &&
+              detail::kReferenceStatusSignals[kRsActiveId].length == 32);
+
+constexpr bool is_reference_reason(std::int64_t raw) {
+  for (const ReferenceReasonInfo& info : kReferenceReasons) {
+    if (static_cast<std::int64_t>(info.reason) == raw) return true;
+  }
+  return false;
+}
+
+// A time in 10 ms steps; raw 65535 only for kReferenceTimeMaxS or more, so it always means
+// "saturated" (rounding alone would give it to 655.345 s). The threshold is what decode() makes
+// of raw 65535, so a decoded frame re-encodes to the same bits.
+std::int64_t reference_time_raw(const SignalInfo& s, const SignalLimits& l, double t_s) {
+  if (t_s >= static_cast<double>(l.raw_max) * s.scale + s.offset) return l.raw_max;
+  return std::min(quantize(s, l, t_s), l.raw_max - 1);
+}
+}  // namespace
+
+hal::CanFrame encode(const ReferenceStatus& msg, std::uint8_t alive_counter) {
+  Packer p(MessageKind::reference_status);
+  // A page outside the table is sent as the progress page.
+  const auto page = static_cast<std::uint8_t>(msg.page) < kReferencePageCount
+                        ? msg.page
+                        : ReferencePage::progress;
+  p.put_raw(kRsPage, static_cast<std::int64_t>(page));
+  p.put_bool(kRsRuntime, msg.runtime_active);
+  p.put_bool(kRsStaged, msg.staged);
+  p.put_bool(kRsRefused, msg.last_refused);
+  // A reason the table does not know would not decode: never sent.
+  const auto reason = static_cast<std::int64_t>(msg.last_refusal);
+  p.put_raw(kRsRefusal, is_reference_reason(reason) ? reason : 0);
+  const MessageLimits& limits = limits_of(message_info(MessageKind::reference_status));
+  switch (page) {
+    case ReferencePage::progress:
+      p.put_raw(kRsProgress, reference_time_raw(detail::kReferenceStatusSignals[kRsProgress],
+                                                limits.signals[kRsProgress], msg.t_s));
+      p.put_raw(kRsRemaining, reference_time_raw(detail::kReferenceStatusSignals[kRsRemaining],
+                                                 limits.signals[kRsRemaining], msg.remaining_s));
+      break;
+    case ReferencePage::request:
+      p.put_raw(kRsSequence, msg.last_sequence);
+      break;
+    case ReferencePage::trajectory:
+      p.put_raw(kRsActiveId, msg.active_id);
+      break;
+  }
+  return p.finish(alive_counter);
+}
+
+std::expected<Decoded<ReferenceStatus>, DecodeError> decode_reference_status(
+    const hal::CanFrame& f) {
+  const MessageInfo& info = message_info(MessageKind::reference_status);
+  const auto checked = check_frame(f, info);
+  if (!checked) {
+    return std::unexpected(checked.error());
+  }
+  const Unpacker u(info, checked->bits);
+  if (!u.in_range(kRsPage) || !is_reference_reason(u.raw(kRsRefusal))) {
+    return std::unexpected(DecodeError::out_of_range);
+  }
+  ReferenceStatus msg;
+  msg.page = static_cast<ReferencePage>(u.raw(kRsPage));
+  msg.runtime_active = u.flag(kRsRuntime);
+  msg.staged = u.flag(kRsStaged);
+  msg.last_refused = u.flag(kRsRefused);
+  msg.last_refusal = static_cast<ReferenceReason>(u.raw(kRsRefusal));
+  switch (msg.page) {
+    case ReferencePage::progress:
+      (void)u.physical(kRsProgress, msg.t_s);  // every raw value is in range
+      (void)u.physical(kRsRemaining, msg.remaining_s);
+      break;
+    case ReferencePage::request:
+      msg.last_sequence = static_cast<std::uint32_t>(u.raw(kRsSequence));
+      break;
+    case ReferencePage::trajectory:
+      msg.active_id = static_cast<std::uint32_t>(u.raw(kRsActiveId));
+      break;
+  }
+  return Decoded<ReferenceStatus>{msg, checked->alive_counter};
+}
+
+ReferenceStatus reference_page(const ReferenceReport& report, ReferencePage page) {
+  ReferenceStatus msg;
+  msg.page = page;
+  msg.runtime_active = report.runtime_active;
+  msg.staged = report.staged;
+  msg.last_refused = report.last_refused;
+  msg.last_refusal = report.last_refusal;
+  switch (page) {
+    case ReferencePage::progress:
+      msg.t_s = report.t_s;
+      msg.remaining_s = report.remaining_s;
+      break;
+    case ReferencePage::request:
+      msg.last_sequence = report.last_sequence;
+      break;
+    case ReferencePage::trajectory:
+      msg.active_id = report.active_id;
+      break;
+  }
+  return msg;
+}
+
+std::array<ReferenceStatus, kReferencePageCount> reference_frames(const ReferenceReport& report) {
+  return {reference_page(report, ReferencePage::progress),
+          reference_page(report, ReferencePage::request),
+          reference_page(report, ReferencePage::trajectory)};
+}
+
+bool merge_reference_page(const ReferenceStatus& page, ReferenceReport& report) {
+  if (static_cast<std::uint8_t>(page.page) >= kReferencePageCount) return false;
+  switch (page.page) {
+    case ReferencePage::progress:
+      report.t_s = page.t_s;
+      report.remaining_s = page.remaining_s;
+      break;
+    case ReferencePage::request:
+      report.last_sequence = page.last_sequence;
+      break;
+    case ReferencePage::trajectory:
+      report.active_id = page.active_id;
+      break;
+  }
+  report.runtime_active = page.runtime_active;
+  report.staged = page.staged;
+  report.last_refused = page.last_refused;
+  report.last_refusal = page.last_refusal;
+  return true;
+}
+
 // --- decode_any, DecodeStats ------------------------------------------------------------------
 
 namespace {
@@ -739,6 +885,8 @@ std::expected<AnyMessage, AnyDecodeError> decode_any(const hal::CanFrame& frame)
       return wrap(info->kind, decode_sim_ground_truth(frame));
     case MessageKind::firmware_version:
       return wrap(info->kind, decode_firmware_version(frame));
+    case MessageKind::reference_status:
+      return wrap(info->kind, decode_reference_status(frame));
   }
   return std::unexpected(AnyDecodeError{DecodeError::unknown_id, false, info->kind});
 }
@@ -766,6 +914,9 @@ hal::CanFrame encode_any(const AnyMessageValue& msg, std::uint8_t alive_counter)
     return encode(*m, alive_counter);
   }
   if (const auto* m = std::get_if<FirmwareVersion>(&msg)) {
+    return encode(*m, alive_counter);
+  }
+  if (const auto* m = std::get_if<ReferenceStatus>(&msg)) {
     return encode(*m, alive_counter);
   }
   return encode(std::get<SimGroundTruth>(msg), alive_counter);

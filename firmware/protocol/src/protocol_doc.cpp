@@ -177,4 +177,15 @@ std::string generate_fault_markdown() {
   return out;
 }
 
+std::string generate_reason_markdown() {
+  std::string out;
+  out += "| Code | Name | What to do |\n";
+  out += "|---|---|---|\n";
+  for (const ReferenceReasonInfo& row : kReferenceReasons) {
+    out += "| " + integer(static_cast<long long>(row.reason)) + " | `" + row.name + "` | " +
+           row.action + " |\n";
+  }
+  return out;
+}
+
 }  // namespace tclf::protocol

@@ -1,7 +1,8 @@
-// tclf-protocol-doc --dbc | --markdown | --faults-markdown | --sample-log: print the DBC or the
-// Markdown protocol table generated from kMessages, the fault table of docs/protocol.md from
-// kFaultTable, or one encoded frame of every message as `candump -L` lines (for checking DBC-based
-// decoders). Regenerate the committed DBC with
+// tclf-protocol-doc --dbc | --markdown | --faults-markdown | --reasons-markdown | --sample-log:
+// print the DBC or the Markdown protocol table generated from kMessages, the fault table of
+// docs/protocol.md from kFaultTable, its refusal table from kReferenceReasons, or one encoded frame
+// of every message as `candump -L` lines (for checking DBC-based decoders). Regenerate the
+// committed DBC with
 //   build/<dir>/firmware/protocol/tclf-protocol-doc --dbc > firmware/protocol/tclf.dbc
 #include <getopt.h>
 
@@ -15,14 +16,17 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: tclf-protocol-doc --dbc | --markdown | --faults-markdown | --sample-log\n"
+    "usage: tclf-protocol-doc --dbc | --markdown | --faults-markdown | --reasons-markdown |\n"
+    "                         --sample-log\n"
     "Prints what is generated from the message table (firmware/protocol/include/tclf/protocol/\n"
-    "messages.hpp) and the fault table (faults.hpp).\n"
+    "messages.hpp), the fault table (faults.hpp) and the refusal reasons (core/include/tclf/\n"
+    "core/trajectories/reference_reason.hpp).\n"
     "\n"
     "      --dbc              the DBC (firmware/protocol/tclf.dbc)\n"
     "      --markdown         the message table of docs/protocol.md and one signal table per\n"
     "                         message\n"
     "      --faults-markdown  the fault table of docs/protocol.md\n"
+    "      --reasons-markdown the refusal table of docs/protocol.md (ReferenceStatus)\n"
     "      --sample-log       one encoded frame of every message, as candump -L lines\n"
     "  -h, --help             this text\n"
     "  -V, --version          print the version and exit\n"
@@ -62,15 +66,27 @@ void print_sample_log() {
   for (const FirmwareVersion& page : version_frames(identity)) {
     print_candump_line(encode(page, counter++));
   }
+  ReferenceReport report;
+  report.runtime_active = true;
+  report.last_refused = true;
+  report.last_refusal = tclf::ReferenceReason::replace_too_far;
+  report.t_s = 12.34;
+  report.remaining_s = 700.0;  // saturates
+  report.last_sequence = 70000;
+  report.active_id = 0xC0FFEEU;
+  for (const ReferenceStatus& page : reference_frames(report)) {
+    print_candump_line(encode(page, counter++));
+  }
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  enum Output { none, dbc, markdown, faults, sample };
+  enum Output { none, dbc, markdown, faults, reasons, sample };
   static const option kOptions[] = {{"dbc", no_argument, nullptr, 'd'},
                                     {"markdown", no_argument, nullptr, 'm'},
                                     {"faults-markdown", no_argument, nullptr, 'f'},
+                                    {"reasons-markdown", no_argument, nullptr, 'r'},
                                     {"sample-log", no_argument, nullptr, 's'},
                                     {"help", no_argument, nullptr, 'h'},
                                     {"version", no_argument, nullptr, 'V'},
@@ -81,6 +97,7 @@ int main(int argc, char** argv) {
     const Output chosen = opt == 'd'   ? dbc
                           : opt == 'm' ? markdown
                           : opt == 'f' ? faults
+                          : opt == 'r' ? reasons
                           : opt == 's' ? sample
                                        : none;
     if (opt == 'h') {
@@ -93,7 +110,8 @@ int main(int argc, char** argv) {
     }
     if (chosen == none) return usage_error("unknown option");
     if (output != none)
-      return usage_error("give one of --dbc, --markdown, --faults-markdown, --sample-log");
+      return usage_error(
+          "give one of --dbc, --markdown, --faults-markdown, --reasons-markdown, --sample-log");
     output = chosen;
   }
   if (optind < argc) return usage_error("unexpected argument");
@@ -107,11 +125,15 @@ int main(int argc, char** argv) {
     case faults:
       std::fputs(tclf::protocol::generate_fault_markdown().c_str(), stdout);
       return 0;
+    case reasons:
+      std::fputs(tclf::protocol::generate_reason_markdown().c_str(), stdout);
+      return 0;
     case sample:
       print_sample_log();
       return 0;
     case none:
       break;
   }
-  return usage_error("give one of --dbc, --markdown, --faults-markdown, --sample-log");
+  return usage_error(
+      "give one of --dbc, --markdown, --faults-markdown, --reasons-markdown, --sample-log");
 }

@@ -60,49 +60,115 @@ enum class ReferenceReason : std::uint8_t {
 struct ReferenceReasonInfo {
   ReferenceReason reason;
   const char* name;
+  const char* action;  // what the sender does about it (the status decoders and docs print it)
 };
 
-// Every reason with its name, in value order; to_string() and the tests read this table.
+// Every reason with its name and action, in value order: to_string(), the ReferenceStatus DBC
+// value table, the refusal table of docs/protocol.md and the tests read this table.
 inline constexpr std::array kReferenceReasons{
-    ReferenceReasonInfo{ReferenceReason::ok, "ok"},
-    ReferenceReasonInfo{ReferenceReason::empty, "empty"},
-    ReferenceReasonInfo{ReferenceReason::too_few_points, "too_few_points"},
-    ReferenceReasonInfo{ReferenceReason::too_many_points, "too_many_points"},
-    ReferenceReasonInfo{ReferenceReason::non_finite, "non_finite"},
-    ReferenceReasonInfo{ReferenceReason::time_not_increasing, "time_not_increasing"},
-    ReferenceReasonInfo{ReferenceReason::time_not_starting_at_zero, "time_not_starting_at_zero"},
-    ReferenceReasonInfo{ReferenceReason::zero_length, "zero_length"},
-    ReferenceReasonInfo{ReferenceReason::reverses, "reverses"},
-    ReferenceReasonInfo{ReferenceReason::heading_inconsistent, "heading_inconsistent"},
-    ReferenceReasonInfo{ReferenceReason::spline_ill_conditioned, "spline_ill_conditioned"},
-    ReferenceReasonInfo{ReferenceReason::turn_too_sharp, "turn_too_sharp"},
-    ReferenceReasonInfo{ReferenceReason::speed_below_envelope, "speed_below_envelope"},
-    ReferenceReasonInfo{ReferenceReason::speed_above_envelope, "speed_above_envelope"},
-    ReferenceReasonInfo{ReferenceReason::yaw_rate_outside_envelope, "yaw_rate_outside_envelope"},
-    ReferenceReasonInfo{ReferenceReason::accel_outside_envelope, "accel_outside_envelope"},
-    ReferenceReasonInfo{ReferenceReason::outside_input_set, "outside_input_set"},
-    ReferenceReasonInfo{ReferenceReason::cruise_speed_outside_envelope,
-                        "cruise_speed_outside_envelope"},
-    ReferenceReasonInfo{ReferenceReason::curvature_outside_envelope, "curvature_outside_envelope"},
-    ReferenceReasonInfo{ReferenceReason::path_too_short, "path_too_short"},
-    ReferenceReasonInfo{ReferenceReason::reference_inconsistent, "reference_inconsistent"},
-    ReferenceReasonInfo{ReferenceReason::envelope_invalid, "envelope_invalid"},
-    ReferenceReasonInfo{ReferenceReason::join_position, "join_position"},
-    ReferenceReasonInfo{ReferenceReason::join_heading, "join_heading"},
-    ReferenceReasonInfo{ReferenceReason::join_input, "join_input"},
-    ReferenceReasonInfo{ReferenceReason::time_outside_reference, "time_outside_reference"},
-    ReferenceReasonInfo{ReferenceReason::cancel_infeasible, "cancel_infeasible"},
-    ReferenceReasonInfo{ReferenceReason::not_idle, "not_idle"},
-    ReferenceReasonInfo{ReferenceReason::replace_too_far, "replace_too_far"},
-    ReferenceReasonInfo{ReferenceReason::replace_heading, "replace_heading"},
-    ReferenceReasonInfo{ReferenceReason::replace_outside_region, "replace_outside_region"},
-    ReferenceReasonInfo{ReferenceReason::envelope_off, "envelope_off"},
-    ReferenceReasonInfo{ReferenceReason::busy, "busy"},
-    ReferenceReasonInfo{ReferenceReason::malformed_request, "malformed_request"},
-    ReferenceReasonInfo{ReferenceReason::not_tracking, "not_tracking"},
-    ReferenceReasonInfo{ReferenceReason::not_runtime_reference, "not_runtime_reference"},
-    ReferenceReasonInfo{ReferenceReason::stale_sequence, "stale_sequence"},
-    ReferenceReasonInfo{ReferenceReason::superseded, "superseded"},
+    ReferenceReasonInfo{ReferenceReason::ok, "ok", "Not a refusal: no request has been refused"},
+    ReferenceReasonInfo{ReferenceReason::empty, "empty",
+                        "The request has no points: send at least 2"},
+    ReferenceReasonInfo{ReferenceReason::too_few_points, "too_few_points",
+                        "One point is not a reference: send at least 2"},
+    ReferenceReasonInfo{
+        ReferenceReason::too_many_points, "too_many_points",
+        "More than 512 points: split the reference into legs and send them with append"},
+    ReferenceReasonInfo{ReferenceReason::non_finite, "non_finite",
+                        "NaN or Inf in a point, time, speed or heading: fix the sender"},
+    ReferenceReasonInfo{ReferenceReason::time_not_increasing, "time_not_increasing",
+                        "Timed: each time must be after the previous one; remove duplicates"},
+    ReferenceReasonInfo{ReferenceReason::time_not_starting_at_zero, "time_not_starting_at_zero",
+                        "Timed: times are relative to the start; make the first one 0"},
+    ReferenceReasonInfo{
+        ReferenceReason::zero_length, "zero_length",
+        "Two consecutive points coincide, or the path has no length: drop the repeated point"},
+    ReferenceReasonInfo{
+        ReferenceReason::reverses, "reverses",
+        "The path turns back on itself (over 170 degrees): send the reversal as its own leg"},
+    ReferenceReasonInfo{
+        ReferenceReason::heading_inconsistent, "heading_inconsistent",
+        "A given heading is not the direction of travel: omit headings or fix them"},
+    ReferenceReasonInfo{
+        ReferenceReason::spline_ill_conditioned, "spline_ill_conditioned",
+        "The spline cannot be fitted to this spacing: space the points more evenly"},
+    ReferenceReasonInfo{
+        ReferenceReason::turn_too_sharp, "turn_too_sharp",
+        "The spline turns over 160 degrees between two points: add points in the turn"},
+    ReferenceReasonInfo{ReferenceReason::speed_below_envelope, "speed_below_envelope",
+                        "The reference speed drops below [envelope] v_min_mps: bring the times "
+                        "closer together"},
+    ReferenceReasonInfo{
+        ReferenceReason::speed_above_envelope, "speed_above_envelope",
+        "The reference speed exceeds [envelope] v_max_mps: space the times further apart"},
+    ReferenceReasonInfo{
+        ReferenceReason::yaw_rate_outside_envelope, "yaw_rate_outside_envelope",
+        "The yaw rate exceeds [envelope] yaw_rate_max_radps: widen the turn or slow down"},
+    ReferenceReasonInfo{ReferenceReason::accel_outside_envelope, "accel_outside_envelope",
+                        "The acceleration exceeds [envelope] accel_max_mps2 / decel_max_mps2: "
+                        "change speed more gently"},
+    ReferenceReasonInfo{ReferenceReason::outside_input_set, "outside_input_set",
+                        "u_r comes within the certificate's margin of the edge of U: slow down"},
+    ReferenceReasonInfo{
+        ReferenceReason::cruise_speed_outside_envelope, "cruise_speed_outside_envelope",
+        "Path: the cruise or end speed is outside [envelope] v_min_mps .. v_max_mps"},
+    ReferenceReasonInfo{ReferenceReason::curvature_outside_envelope, "curvature_outside_envelope",
+                        "Path: a turn tighter than v_min_mps / yaw_rate_max_radps: widen it"},
+    ReferenceReasonInfo{
+        ReferenceReason::path_too_short, "path_too_short",
+        "Path: too short to reach and leave the requested speeds: lengthen it or lower the speeds"},
+    ReferenceReasonInfo{
+        ReferenceReason::reference_inconsistent, "reference_inconsistent",
+        "The heading is not the direction of travel (2): fix the headings or omit them"},
+    ReferenceReasonInfo{
+        ReferenceReason::envelope_invalid, "envelope_invalid",
+        "[envelope] itself is invalid (bounds out of order or not inside U): fix the config"},
+    ReferenceReasonInfo{
+        ReferenceReason::join_position, "join_position",
+        "Append: the new leg does not start where the current one ends: start it there"},
+    ReferenceReasonInfo{ReferenceReason::join_heading, "join_heading",
+                        "Append: the new leg does not start with the current one's end heading"},
+    ReferenceReasonInfo{
+        ReferenceReason::join_input, "join_input",
+        "Append: the new leg's start speed and yaw rate differ from the current one's end"},
+    ReferenceReasonInfo{
+        ReferenceReason::time_outside_reference, "time_outside_reference",
+        "The join or cancel time is outside the active reference: the leg has ended"},
+    ReferenceReasonInfo{
+        ReferenceReason::cancel_infeasible, "cancel_infeasible",
+        "Cancel: no stop inside [envelope] from here along the path: disable stops instead"},
+    ReferenceReasonInfo{
+        ReferenceReason::not_idle, "not_idle",
+        "This start mode needs the controller in IDLE: disable first, or use append"},
+    ReferenceReasonInfo{
+        ReferenceReason::replace_too_far, "replace_too_far",
+        "Replace: the chair is farther than [envelope] replace_distance_m from the start"},
+    ReferenceReasonInfo{
+        ReferenceReason::replace_heading, "replace_heading",
+        "Replace: the chair's heading is beyond [envelope] replace_heading_rad of the start"},
+    ReferenceReasonInfo{
+        ReferenceReason::replace_outside_region, "replace_outside_region",
+        "Replace: the chair would start outside the certified region W: start nearer"},
+    ReferenceReasonInfo{
+        ReferenceReason::envelope_off, "envelope_off",
+        "[envelope] mode is off: set it to certified to accept run-time references"},
+    ReferenceReasonInfo{
+        ReferenceReason::busy, "busy",
+        "The previous request is still being handed over: resend after the next status"},
+    ReferenceReasonInfo{ReferenceReason::malformed_request, "malformed_request",
+                        "Kind and start mode disagree, or unknown: cancel goes with cancel only"},
+    ReferenceReasonInfo{
+        ReferenceReason::not_tracking, "not_tracking",
+        "Append and cancel need the controller in TRACKING: send enable first, or replace"},
+    ReferenceReasonInfo{
+        ReferenceReason::not_runtime_reference, "not_runtime_reference",
+        "Cancel needs a run-time reference: the config's [trajectory] is active; send disable"},
+    ReferenceReasonInfo{
+        ReferenceReason::stale_sequence, "stale_sequence",
+        "The sequence number is not newer than the last one: increase it for every request"},
+    ReferenceReasonInfo{
+        ReferenceReason::superseded, "superseded",
+        "Accepted, then dropped: the active reference or state changed first; check it and resend"},
 };
 
 // The reason's name ("unknown" for a value not in the table, e.g. one read off the bus).
@@ -111,6 +177,14 @@ inline constexpr std::array kReferenceReasons{
     if (info.reason == reason) return info.name;
   }
   return "unknown";
+}
+
+// What to do about the reason ("" for a value not in the table).
+[[nodiscard]] constexpr const char* action_of(ReferenceReason reason) {
+  for (const ReferenceReasonInfo& info : kReferenceReasons) {
+    if (info.reason == reason) return info.action;
+  }
+  return "";
 }
 
 // A refusal: the reason and what to do about it.

@@ -42,6 +42,7 @@ hal::CanFrame encode(const TelemetryError& msg, std::uint8_t alive_counter);
 hal::CanFrame encode(const TelemetryLyapunov& msg, std::uint8_t alive_counter);
 hal::CanFrame encode(const SimGroundTruth& msg, std::uint8_t alive_counter);
 hal::CanFrame encode(const FirmwareVersion& msg, std::uint8_t alive_counter);
+hal::CanFrame encode(const ReferenceStatus& msg, std::uint8_t alive_counter);
 
 std::expected<Decoded<WheelOdometry>, DecodeError> decode_wheel_odometry(const hal::CanFrame& f);
 std::expected<Decoded<DriveStatus>, DecodeError> decode_drive_status(const hal::CanFrame& f);
@@ -56,6 +57,8 @@ std::expected<Decoded<TelemetryLyapunov>, DecodeError> decode_telemetry_lyapunov
 std::expected<Decoded<SimGroundTruth>, DecodeError> decode_sim_ground_truth(const hal::CanFrame& f);
 std::expected<Decoded<FirmwareVersion>, DecodeError> decode_firmware_version(
     const hal::CanFrame& f);
+std::expected<Decoded<ReferenceStatus>, DecodeError> decode_reference_status(
+    const hal::CanFrame& f);
 
 // The FirmwareVersion pages that together say `identity`, in page order: what the controller
 // sends (each with the message's next alive counter).
@@ -63,15 +66,22 @@ std::array<FirmwareVersion, kVersionPageCount> version_frames(const FirmwareIden
 // A receiver's side: the fields of one received page into identity; false for an unknown page.
 bool merge_version_page(const FirmwareVersion& page, FirmwareIdentity& identity);
 
+// The ReferenceStatus pages that together say `report`, in page order.
+std::array<ReferenceStatus, kReferencePageCount> reference_frames(const ReferenceReport& report);
+// One page of `report` (the fields of every page, and those of `page`).
+ReferenceStatus reference_page(const ReferenceReport& report, ReferencePage page);
+// A receiver's side: the fields of one received page into report; false for an unknown page.
+bool merge_reference_page(const ReferenceStatus& page, ReferenceReport& report);
+
 // What the drive will see: decode(encode(cmd)). Check *this* against the input constraint.
 DriveCommand quantized(const DriveCommand& cmd);
 // One wheel speed as it arrives after quantisation (0 for NaN/Inf).
 double quantized_wheel_speed_radps(double speed_radps);
 
 // Whatever arrives: kind + counter + the decoded value (std::get_if on msg; no RTTI, no heap).
-using AnyMessageValue =
-    std::variant<WheelOdometry, DriveStatus, DriveCommand, SupervisorCommand, ControllerStatus,
-                 TelemetryError, TelemetryLyapunov, SimGroundTruth, FirmwareVersion>;
+using AnyMessageValue = std::variant<WheelOdometry, DriveStatus, DriveCommand, SupervisorCommand,
+                                     ControllerStatus, TelemetryError, TelemetryLyapunov,
+                                     SimGroundTruth, FirmwareVersion, ReferenceStatus>;
 struct AnyMessage {
   MessageKind kind;
   std::uint8_t alive_counter;

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <span>
 
+#include "tclf/core/trajectories/reference_reason.hpp"
 #include "tclf/protocol/faults.hpp"
 
 namespace tclf::protocol {
@@ -30,8 +31,9 @@ enum class MessageKind : std::uint8_t {
   telemetry_lyapunov,
   sim_ground_truth,
   firmware_version,
+  reference_status,
 };
-inline constexpr std::size_t kMessageKindCount = 9;
+inline constexpr std::size_t kMessageKindCount = 10;
 
 constexpr const char* to_string(MessageKind kind) {
   switch (kind) {
@@ -53,6 +55,8 @@ constexpr const char* to_string(MessageKind kind) {
       return "SimGroundTruth";
     case MessageKind::firmware_version:
       return "FirmwareVersion";
+    case MessageKind::reference_status:
+      return "ReferenceStatus";
   }
   return "unknown";
 }
@@ -243,6 +247,43 @@ struct FirmwareIdentity {
   bool git_dirty = false;
   std::uint32_t git_hash = 0;
   std::uint32_t config_hash = 0;
+};
+
+// The run-time reference (firmware/reference): which one the controller follows, how far along,
+// and the answer to the last request. ControllerStatus has no room, and the fields need more than
+// one frame, so ReferenceStatus is multiplexed like FirmwareVersion. Every page carries the flags
+// and the last refusal; the controller sends the pages every status period and a page at once
+// when its content changes (a new answer, a new refusal, another active reference).
+enum class ReferencePage : std::uint8_t { progress = 0, request = 1, trajectory = 2 };
+inline constexpr std::uint8_t kReferencePageCount = 3;
+
+// What a receiver knows once it has every page.
+struct ReferenceReport {
+  bool runtime_active = false;  // false: the config's [trajectory] is the active reference
+  bool staged = false;          // an append or cancel waits for its start time
+  bool last_refused = false;    // the request last_sequence was refused (for last_refusal)
+  ReferenceReason last_refusal = ReferenceReason::ok;  // of the newest refusal
+  double t_s = 0.0;                                    // progress on the active reference
+  double remaining_s = 0.0;                            // duration - t
+  std::uint32_t last_sequence = 0;  // of the last request answered (accepted or refused)
+  std::uint32_t active_id = 0;      // trajectory_id of the active run-time reference (0: config)
+};
+
+// On the bus: t and remaining in 10 ms steps, 0 .. 655.34 s; 655.35 s (raw 65535, "saturated")
+// means 655.35 s or more. Sequence and ID in full (32 bits).
+inline constexpr double kReferenceTimeMaxS = 655.35;
+
+// One frame: the fields of `page` and those of every page; the others are 0 (and decode as 0).
+struct ReferenceStatus {
+  ReferencePage page = ReferencePage::progress;
+  bool runtime_active = false;                         // every page
+  bool staged = false;                                 // every page
+  bool last_refused = false;                           // every page
+  ReferenceReason last_refusal = ReferenceReason::ok;  // every page
+  double t_s = 0.0;                                    // page progress
+  double remaining_s = 0.0;                            // page progress
+  std::uint32_t last_sequence = 0;                     // page request
+  std::uint32_t active_id = 0;                         // page trajectory
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -563,13 +604,73 @@ inline constexpr std::array<SignalInfo, 10> kFirmwareVersionSignals = {{
      2},
 }};
 
+// ReferenceStatus.last_refusal: the names of kReferenceReasons (reference_reason.hpp), so every
+// code a controller sends decodes to a name (and docs/protocol.md says what to do about it).
+inline constexpr auto kReferenceReasonValues = [] {
+  std::array<ValueName, kReferenceReasons.size()> values{};
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    values[i] = {static_cast<std::int32_t>(kReferenceReasons[i].reason), kReferenceReasons[i].name};
+  }
+  return values;
+}();
+inline constexpr double kReferenceReasonMax =
+    static_cast<double>(kReferenceReasons[kReferenceReasons.size() - 1].reason);
+inline constexpr std::array<ValueName, 3> kReferencePageValues = {
+    {{0, "progress"}, {1, "request"}, {2, "trajectory"}}};
+inline constexpr std::array<ValueName, 2> kRuntimeActiveValues = {
+    {{0, "config_trajectory"}, {1, "runtime"}}};
+inline constexpr std::array<ValueName, 1> kSaturatedU16 = {{{65535, "saturated"}}};
+
+inline constexpr std::array<SignalInfo, 11> kReferenceStatusSignals = {{
+    kCrcSignal,
+    kAliveCounterSignal,
+    {"page", 12, 4, false, 1.0, 0.0, 0.0, 2.0, "", kReferencePageValues,
+     "Which fields this frame carries", kMultiplexor},
+    {"runtime_active", 16, 1, false, 1.0, 0.0, 0.0, 1.0, "", kRuntimeActiveValues,
+     "Active reference: 0 = the config's [trajectory], 1 = a run-time request"},
+    flag_signal("staged", 17, "1 = an append or cancel waits for its start time"),
+    flag_signal("last_refused", 18,
+                "1 = the request last_sequence was refused (last_refusal says why)"),
+    {"last_refusal", 24, 8, false, 1.0, 0.0, 0.0, kReferenceReasonMax, "", kReferenceReasonValues,
+     "Reason of the newest refusal (ok = none yet)"},
+    {"progress", 32, 16, false, 0.01, 0.0, 0.0, kReferenceTimeMaxS, "s", kSaturatedU16,
+     "Time t on the active reference (655.35 = 655.35 s or more)", 0},
+    {"remaining", 48, 16, false, 0.01, 0.0, 0.0, kReferenceTimeMaxS, "s", kSaturatedU16,
+     "Time left on the active reference, duration - t (655.35 = 655.35 s or more)", 0},
+    {"last_sequence",
+     32,
+     32,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     4294967295.0,
+     "",
+     {},
+     "Sequence number of the last request answered, accepted or refused",
+     1},
+    {"active_id",
+     32,
+     32,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     4294967295.0,
+     "",
+     {},
+     "trajectory_id of the active run-time reference (0 with the config's [trajectory])",
+     2},
+}};
+
 }  // namespace detail
 
 // Ordered by MessageKind (kMessages[static_cast<size_t>(kind)].kind == kind).
 // The ID plan. The controller's own messages (supervisor, status, telemetry, ground truth) share
 // the bus with every drive profile, so they sit on the "node 0" slots of the CANopen predefined
 // connection set (CiA 301 7.3.5: TPDO1 0x180, RPDO1 0x200, RPDO2 0x300, TPDO3 0x380, RPDO3
-// 0x400, TPDO4 0x480 plus the node ID, which is 1..127): no CiA 402 drive uses them.
+// 0x400, TPDO4 0x480, TPDO2 0x280 plus the node ID, which is 1..127): no CiA 402 drive uses them.
+// ReferenceStatus at 0x280 ranks after ControllerStatus and before the telemetry.
 // SupervisorCommand at 0x180 outranks every PDO and SDO (only NMT, SYNC, EMCY and TIME come before
 // it). The native drive's messages (0x100..0x120) appear only with [drive] profile = "tclf". ODrive
 // node ranges (node << 5 .. node << 5 | 0x1F) are checked against these IDs at start-up. Data IDs
@@ -594,6 +695,9 @@ inline constexpr std::array<MessageInfo, kMessageKindCount> kMessages = {{
     {MessageKind::firmware_version, 0x480, 0xA480, "FirmwareVersion", 1000, "CONTROLLER",
      "SUPERVISOR", detail::kFirmwareVersionSignals,
      "Firmware version, git revision and config fingerprint (multiplexed: one page per frame)"},
+    {MessageKind::reference_status, 0x280, 0xA280, "ReferenceStatus", 100, "CONTROLLER",
+     "SUPERVISOR", detail::kReferenceStatusSignals,
+     "Run-time reference: active ID, progress, last answer and refusal (multiplexed)"},
 }};
 inline constexpr std::uint32_t kFirmwareVersionPeriodMs = 1000;
 

@@ -16,4 +16,8 @@ std::string generate_markdown();
 // reset).
 std::string generate_fault_markdown();
 
+// The refusal table of docs/protocol.md: one row per kReferenceReasons row (the code
+// ReferenceStatus.last_refusal carries, its name and what the sender does about it).
+std::string generate_reason_markdown();
+
 }  // namespace tclf::protocol
