@@ -44,6 +44,15 @@ TEST(DriveProfiles, AnOdriveNodeOverTheSupervisorsIdIsRefused) {
   EXPECT_NE(message.find("right_node_id = 12"), std::string::npos) << message;
 }
 
+// ReferenceStatus is 0x280: ODrive node 20 owns 0x280..0x29F.
+TEST(DriveProfiles, AnOdriveNodeOverTheReferenceStatusIdIsRefused) {
+  const auto refused = check_id_plan(with_profile(DriveProfileType::odrive, 20, 2));
+  ASSERT_FALSE(refused.has_value());
+  const std::string message(refused.error().message());
+  EXPECT_NE(message.find("0x280"), std::string::npos) << message;
+  EXPECT_NE(message.find("ReferenceStatus"), std::string::npos) << message;
+}
+
 // A PDO base moved so that RPDO1 of node 1 lands on ControllerStatus (0x200).
 TEST(DriveProfiles, ACanopenPdoOverTheStatusIdIsRefused) {
   FirmwareConfig config = with_profile(DriveProfileType::cia402, 1, 2);

@@ -9,10 +9,11 @@ namespace tclf::firmware::drive {
 namespace {
 
 // The controller's own messages, on the bus in every profile (messages.hpp, "The ID plan").
-constexpr std::array<protocol::MessageKind, 6> kSharedKinds{
+constexpr std::array<protocol::MessageKind, 7> kSharedKinds{
     protocol::MessageKind::supervisor_command, protocol::MessageKind::controller_status,
     protocol::MessageKind::telemetry_error,    protocol::MessageKind::telemetry_lyapunov,
-    protocol::MessageKind::sim_ground_truth,   protocol::MessageKind::firmware_version};
+    protocol::MessageKind::sim_ground_truth,   protocol::MessageKind::firmware_version,
+    protocol::MessageKind::reference_status};
 
 // Whether `id` is one the profile's drives use: CANopen COB-IDs of the two nodes (CiA 301
 // predefined connection set and the configured PDOs), or an ODrive node's 32 command IDs.
