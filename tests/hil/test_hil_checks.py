@@ -112,6 +112,31 @@ class ChecksTest(unittest.TestCase):
         b2.add(0.6, "DriveCommand", enable=1, left_wheel_speed=0, right_wheel_speed=0)
         self.assertEqual(b2.judge({"kind": "e2e_valid"})["figures"]["stuck"], 1)
 
+    def test_reference_status_pages_decode_and_keep_e2e_valid(self):
+        """ReferenceStatus (multiplexed, one alive counter over its pages) is a DUT message like
+        the others: each page decodes with its own signals and the refusal by its DBC name."""
+        b = Bus()
+        b.run(1.0, lambda t: (1.0, 1.0), lambda t: 1)
+        busy = DBC.value("ReferenceStatus", "last_refusal", "busy")
+        pages = ({"progress": 1.5, "remaining": 2.25}, {"last_sequence": 70000},
+                 {"active_id": 7})
+        for k in range(30):
+            b.add(0.005 + 0.01 * k, "ReferenceStatus", raw_page=k % 3, runtime_active=1,
+                  last_refused=1, last_refusal=busy, **pages[k % 3])
+        b.frames.sort(key=lambda f: f.t)
+        self.assertTrue(b.judge({"kind": "e2e_valid"})["passed"])
+        ref = [f for f in b.frames if f.name == "ReferenceStatus"]
+        self.assertEqual(len(ref), 30)
+        self.assertTrue(all(f.e2e == "ok" for f in ref))
+        self.assertAlmostEqual(ref[0].signals["progress"], 1.5)
+        self.assertNotIn("last_sequence", ref[0].signals)
+        self.assertEqual(ref[1].signals["last_sequence"], 70000)
+        self.assertEqual(ref[2].signals["active_id"], 7)
+        self.assertEqual(DBC.values("ReferenceStatus", "last_refusal")[ref[2].signals[
+            "raw_last_refusal"]], "busy")
+        self.assertIn("ReferenceStatus", {DBC.messages[i]["name"] for i in
+                                          DBC.ids_sent_by("CONTROLLER")})
+
     def test_zero_command_latency(self):
         stop = 1.0
         for delay, ok in ((0.015, True), (0.2, False)):

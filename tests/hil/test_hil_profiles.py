@@ -106,7 +106,7 @@ class LayoutTest(unittest.TestCase):
         self.assertIn(0x027, od.dut_ids)  # Set_Axis_State of node 1 (host)
         self.assertFalse({0x021, 0x029}.intersection(od.dut_ids))  # Heartbeat, encoder (axis)
         self.assertEqual(profiles.Layout({"profile": "tclf"}).dut_ids,
-                         {0x100, 0x200, 0x300, 0x380, 0x480})  # 0x480 FirmwareVersion
+                         {0x100, 0x200, 0x280, 0x300, 0x380, 0x480})  # ReferenceStatus, FirmwareVersion
 
     def test_stop_event_ids_hold_every_frame_that_stops_or_starts_a_drive(self):
         """The runner decodes live only the IDs stop_event_ids names (runner.live_ids): a
