@@ -36,6 +36,15 @@ struct TelemetryRecord {
   std::uint8_t drive_fault = 0;
   std::uint32_t drive_fault_code = 0;
   std::uint8_t drive_fault_node = 0;
+  // The active reference and the last request's answer (reference_channel.hpp ReferenceStatus,
+  // the fields of the ReferenceStatus message); t_s above is the progress on it.
+  bool ref_runtime = false;                // false: the config's [trajectory]
+  std::uint32_t ref_id = 0;                // trajectory_id of the active run-time reference
+  double ref_remaining_s = 0.0;            // duration − t
+  bool ref_staged = false;                 // an append or cancel waits for its start time
+  std::uint32_t ref_last_sequence = 0;     // of the last request answered
+  std::uint8_t ref_last_refusal = 0;       // ReferenceReason of the newest refusal (0 = none)
+  std::uint32_t ref_refusal_sequence = 0;  // ... and its request's sequence
 };
 
 inline constexpr std::size_t kTelemetryCapacity = 4096;
@@ -60,7 +69,8 @@ class TelemetrySink {
   std::atomic<std::uint64_t> dropped_{0};
 };
 
-// Writes the CSV header line and one line per record.
+// Writes the CSV header line and one line per record. ref_last_refusal is written as the
+// reason's name (reference_reason.hpp), so a log says what to do about it.
 void write_csv_header(std::FILE* file);
 void write_csv_record(std::FILE* file, const TelemetryRecord& record);
 
