@@ -1,8 +1,8 @@
 // 100,000 cycles of ControlLoop::cycle() under the allocation counter: no heap after create(),
 // in every state (tracking, stopping, idle, fault and reset), with telemetry flowing, and
 // through an interface loss (every send refused) and its return. And run-time references
-// swapped in while TRACKING (replace, append, cancel): neither ReferenceService's checks nor the
-// loop's swap allocate.
+// swapped in while TRACKING (replace, append, cancel) and one refused: neither ReferenceService's
+// checks, the loop's swap nor the ReferenceStatus pages they send at once allocate.
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
@@ -84,7 +84,25 @@ TEST(LoopNoAllocation, RunTimeReferenceSwapsAllocateNothing) {
   const auto append = testing::straight_path(2, 2, x + 5.0 * std::cos(th), y + 5.0 * std::sin(th),
                                              th, 6, StartMode::append);
   const auto cancel = testing::cancel_request(3);
+  const auto far = testing::straight_path(4, 4, x, y, th, 6);  // metres behind by then: refused
+  hal::VirtualCanEndpointConfig only_reference;
+  only_reference.filters[0] = {
+      protocol::message_info(protocol::MessageKind::reference_status).can_id, 0x7FF, false};
+  only_reference.filter_count = 1;
+  hal::VirtualCanEndpoint* listener = *h.bus().attach(only_reference);
+  // Its receive queue holds 256 frames: drained before the refusal, and after it.
+  int pages = 0;
+  bool refusal_seen = false;
+  const auto drain = [&] {
+    hal::CanFrame frame;
+    while (listener->receive(frame, 0).ok()) {
+      const auto d = protocol::decode_reference_status(frame);
+      pages += d ? 1 : 0;
+      refusal_seen = refusal_seen || (d && d->msg.last_refused);
+    }
+  };
   bool accepted[3] = {false, false, false};
+  bool refused = false;
   bool replaced = false;
   bool appended = false;
   bool cancelled = false;
@@ -102,6 +120,10 @@ TEST(LoopNoAllocation, RunTimeReferenceSwapsAllocateNothing) {
     accepted[2] = service->submit(*cancel).has_value();
     for (int i = 0; i < 20; ++i) r = h.tick();
     cancelled = !r.reference.staged && r.reference.remaining_s < remaining_before_s - 2.0;
+    drain();
+    refused = !service->submit(*far).has_value();
+    r = h.tick();
+    drain();
     for (int i = 0; i < 3000 && r.state != ControllerState::idle; ++i) r = h.tick();
     EXPECT_EQ(counter.count(), 0u) << "a reference swap or its checks allocated on the heap";
   }
@@ -109,6 +131,10 @@ TEST(LoopNoAllocation, RunTimeReferenceSwapsAllocateNothing) {
   EXPECT_TRUE(replaced);
   EXPECT_TRUE(appended);
   EXPECT_TRUE(cancelled);
+  EXPECT_TRUE(refused);
+  // The pages went out under the counter, the refusal's at once.
+  EXPECT_GT(pages, 30);
+  EXPECT_TRUE(refusal_seen);
   EXPECT_EQ(r.state, ControllerState::idle);
   EXPECT_LE(h.drive().max_g, 0.0);
 }

@@ -180,7 +180,8 @@ constexpr std::array kSchema{
     integer<&C::loop, &LoopConfig::cpu>("loop", "cpu", "", -1, 1023, kNoW,
                                         "CPU the loop is pinned to; -1 = any"),
     integer<&C::loop, &LoopConfig::status_period_ms>("loop", "status_period_ms", "ms", 1, 10000,
-                                                     kNoW, "ControllerStatus period"),
+                                                     kNoW,
+                                                     "ControllerStatus and ReferenceStatus period"),
     // [can]
     ConfigKey{"can",
               "interface",

@@ -1,7 +1,9 @@
 // publish: what the cycle did, for the supervisor and the log. ControllerStatus at its period
-// (and at once when the challenge changed), the telemetry frames, FirmwareVersion
+// (and at once when the challenge changed), ReferenceStatus (its pages at the same period, and a
+// page at once when what it says changed), the telemetry frames, FirmwareVersion
 // (version_publisher.hpp), the telemetry record.
 #include <algorithm>
+#include <array>
 #include <limits>
 
 #include "tclf/firmware/faults.hpp"
@@ -19,6 +21,39 @@ std::uint32_t saturate_u32(std::uint64_t value) {
              : static_cast<std::uint32_t>(value);
 }
 
+protocol::ReferenceReport report_of(const ReferenceStatus& s) {
+  protocol::ReferenceReport r;
+  r.runtime_active = s.runtime_active;
+  r.staged = s.staged;
+  r.last_refusal = s.last_refusal;
+  r.last_refused =
+      s.last_refusal != ReferenceReason::ok && s.last_refusal_sequence == s.last_sequence;
+  r.t_s = s.t_s;
+  r.remaining_s = s.remaining_s;
+  r.last_sequence = s.last_sequence;
+  r.active_id = s.active_id;
+  return r;
+}
+
+void add_reference(TelemetryRecord& rec, const ReferenceStatus& s) {
+  rec.ref_runtime = s.runtime_active;
+  rec.ref_id = s.active_id;
+  rec.ref_remaining_s = s.remaining_s;
+  rec.ref_staged = s.staged;
+  rec.ref_last_sequence = s.last_sequence;
+  rec.ref_last_refusal = static_cast<std::uint8_t>(s.last_refusal);
+  rec.ref_refusal_sequence = s.last_refusal_sequence;
+}
+
+constexpr unsigned page_bit(protocol::ReferencePage page) {
+  return 1U << static_cast<unsigned>(page);
+}
+constexpr unsigned kAllReferencePages = (1U << protocol::kReferencePageCount) - 1U;
+// The order in which pending pages go out: the answer first, then the active reference.
+constexpr std::array<protocol::ReferencePage, protocol::kReferencePageCount> kReferencePageOrder{
+    protocol::ReferencePage::request, protocol::ReferencePage::trajectory,
+    protocol::ReferencePage::progress};
+
 }  // namespace
 
 PublishStage::PublishStage(const FirmwareConfig& config, TelemetrySink* sink,
@@ -29,6 +64,7 @@ PublishStage::PublishStage(const FirmwareConfig& config, TelemetrySink* sink,
       // Telemetry frames at 10 ms nominal, whatever the period.
       telemetry_divider_(
           static_cast<std::uint64_t>(std::max(1, 10 / std::max(1, config.loop.period_ms)))),
+      next_reference_ns_(first_status_ns),
       version_(config, first_status_ns) {}
 
 // Each stream's alive counter is used up only by a frame the bus did not refuse
@@ -43,6 +79,39 @@ void PublishStage::send_telemetry(const UpdateOutput& cmd, const WriteOutput& se
   (void)drive::send_with_alive_counter(out, lyapunov_counter_, [&lyapunov](std::uint8_t counter) {
     return protocol::encode(lyapunov, counter);
   });
+}
+
+// Every status period all pages, one per cycle; a new answer or refusal sends the request page,
+// another active reference the trajectory page, in this cycle (so a client never waits a period
+// for its answer). A page the bus refused goes again next cycle.
+void PublishStage::send_reference_status(hal::TimeNs now_ns, const ReferenceStatus& reference,
+                                         BusWriter& out) {
+  const protocol::ReferenceReport now = report_of(reference);
+  if (now_ns >= next_reference_ns_) {
+    reference_pending_ = kAllReferencePages;
+    next_reference_ns_ = now_ns + status_period_ns_;
+  }
+  const protocol::ReferenceReport& was = published_reference_;
+  if (now.last_sequence != was.last_sequence || now.last_refusal != was.last_refusal ||
+      reference.last_refusal_sequence != published_refusal_sequence_) {
+    reference_pending_ |= page_bit(protocol::ReferencePage::request);
+  }
+  if (now.active_id != was.active_id || now.runtime_active != was.runtime_active) {
+    reference_pending_ |= page_bit(protocol::ReferencePage::trajectory);
+  }
+  for (const protocol::ReferencePage page : kReferencePageOrder) {
+    if ((reference_pending_ & page_bit(page)) == 0) continue;
+    const protocol::ReferenceStatus msg = protocol::reference_page(now, page);
+    if (drive::send_with_alive_counter(
+            out, reference_counter_, [&msg](std::uint8_t c) { return protocol::encode(msg, c); })) {
+      reference_pending_ &= ~page_bit(page);
+      (void)protocol::merge_reference_page(msg, published_reference_);
+      if (page == protocol::ReferencePage::request) {
+        published_refusal_sequence_ = reference.last_refusal_sequence;
+      }
+    }
+    return;  // one page per cycle
+  }
 }
 
 void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const WriteOutput& sent,
@@ -68,6 +137,7 @@ void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const Wr
     }
     next_status_ns_ = now_ns + status_period_ns_;
   }
+  send_reference_status(now_ns, cmd.reference, out);
   version_.publish(now_ns, out);
 
   if (sink_ == nullptr) return;
@@ -96,6 +166,7 @@ void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const Wr
   rec.drive_fault = static_cast<std::uint8_t>(cmd.drive_fault);
   rec.drive_fault_code = cmd.drive_fault_code;
   rec.drive_fault_node = cmd.drive_fault_node;
+  add_reference(rec, cmd.reference);
   if (!sink_->try_push(rec)) ++stats.telemetry_dropped;
 }
 

@@ -7,7 +7,7 @@
 //           u = (v, ω) inside U, and what the drives should do.
 //   write   wheel kinematics, the drive's quantisation, the check G(x, u_applied) ≤ 0 (shrinking
 //           toward 0 if not), the profile's frames.
-//   publish ControllerStatus, telemetry frames and the telemetry record.
+//   publish ControllerStatus, ReferenceStatus, telemetry frames and the telemetry record.
 // read and write are where a drive profile plugs in (drive_profile.hpp); update never sees a
 // frame. Each stage is built at start-up and never allocates afterwards.
 #include <array>
@@ -248,6 +248,7 @@ class PublishStage {
 
  private:
   void send_telemetry(const UpdateOutput& cmd, const WriteOutput& sent, BusWriter& out);
+  void send_reference_status(hal::TimeNs now_ns, const ReferenceStatus& reference, BusWriter& out);
 
   TelemetrySink* sink_;
   hal::TimeNs status_period_ns_;
@@ -257,6 +258,13 @@ class PublishStage {
   protocol::AliveCounter status_counter_{};
   protocol::AliveCounter error_counter_{};
   protocol::AliveCounter lyapunov_counter_{};
+  // ReferenceStatus: the pages still to send (bit k = page k), at most one per cycle, and what
+  // the last page sent of each kind said (a change sends its page at once).
+  hal::TimeNs next_reference_ns_;
+  unsigned reference_pending_ = 0;
+  protocol::ReferenceReport published_reference_{};
+  std::uint32_t published_refusal_sequence_ = 0;
+  protocol::AliveCounter reference_counter_{};
   VersionPublisher version_;
 };
 
