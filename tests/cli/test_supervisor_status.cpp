@@ -35,6 +35,14 @@ const std::array<hal::CanFrame, 3> kVersion = {
     frame(0x480, {0x27, 0x19, 0x03, 0x00, 0xE1, 0xF0, 0x17, 0xF5}),
     frame(0x480, {0x6A, 0x2A, 0xEF, 0xCD, 0xAB, 0x89, 0x00, 0x00})};
 
+// ReferenceStatus: runtime reference 0xC0FFEE, 12.34 s in, 700 s left (saturated), request 70000
+// refused as replace_too_far (pages 0, 1, 2; counters 1..3; the golden frames of
+// test_protocol_codec).
+const std::array<hal::CanFrame, 3> kReference = {
+    frame(0x280, {0x18, 0x01, 0x05, 0x3D, 0xD2, 0x04, 0xFF, 0xFF}),
+    frame(0x280, {0x46, 0x12, 0x05, 0x3D, 0x70, 0x11, 0x01, 0x00}),
+    frame(0x280, {0xDE, 0x23, 0x05, 0x3D, 0xEE, 0xFF, 0xC0, 0x00})};
+
 constexpr const char* kStatusText =
     "state=FAULT faults=odometry_timeout/odometry_lost,estop,bus_off "
     "status=outside_certified_region e2e_errors=7 overruns=1 dropped_log=2 challenge=0xBEEF";
@@ -94,6 +102,57 @@ TEST(SupervisorStatus, TheVersionLineComesOnceTheSetIsCompleteAndAgainOnlyWhenIt
   const auto updated = monitor.feed(protocol::encode(changed, 11));
   ASSERT_TRUE(updated);
   EXPECT_EQ(updated->text, "version=1.2.3 git=f517f0e1-dirty config=0x00001234");
+}
+
+TEST(SupervisorStatus, TheReferenceLineComesOnceTheSetIsCompleteAndAgainOnlyWithNews) {
+  StatusMonitor monitor;
+  EXPECT_FALSE(monitor.feed(kReference[1]));
+  EXPECT_FALSE(monitor.feed(kReference[2]));
+  EXPECT_FALSE(monitor.has_reference());
+  const auto line = monitor.feed(kReference[0]);
+  ASSERT_TRUE(line);
+  EXPECT_EQ(line->kind, StatusMonitor::Line::reference);
+  EXPECT_EQ(line->text,
+            "reference=runtime id=12648430 t=12.34 s remaining>=655.35 s last_sequence=70000 "
+            "last_refusal=replace_too_far (this request: Replace: the chair is farther than "
+            "[envelope] replace_distance_m from the start)");
+  EXPECT_TRUE(monitor.has_reference());
+  // Progress alone is no news.
+  protocol::ReferenceReport report;
+  report.runtime_active = true;
+  report.last_refused = true;
+  report.last_refusal = ReferenceReason::replace_too_far;
+  report.t_s = 13.0;
+  report.last_sequence = 70000;
+  report.active_id = 0xC0FFEEU;
+  EXPECT_FALSE(monitor.feed(
+      protocol::encode(protocol::reference_page(report, protocol::ReferencePage::progress), 4)));
+  // The next request accepted: the earlier refusal stays, as an earlier request's.
+  report.last_refused = false;
+  report.last_sequence = 70001;
+  const auto updated = monitor.feed(
+      protocol::encode(protocol::reference_page(report, protocol::ReferencePage::request), 5));
+  ASSERT_TRUE(updated);
+  EXPECT_NE(updated->text.find("last_sequence=70001 last_refusal=replace_too_far (an earlier "
+                               "request: "),
+            std::string::npos)
+      << updated->text;
+}
+
+// Every refusal code decodes to its name and what to do about it.
+TEST(SupervisorStatus, EveryRefusalReasonPrintsItsNameAndAction) {
+  for (const ReferenceReasonInfo& info : kReferenceReasons) {
+    protocol::ReferenceReport report;
+    report.last_refused = true;
+    report.last_refusal = info.reason;
+    const std::string text = format_reference(report);
+    EXPECT_NE(text.find(std::string("last_refusal=") + info.name), std::string::npos) << text;
+    if (info.reason != ReferenceReason::ok) {
+      EXPECT_NE(text.find(info.action), std::string::npos) << text;
+    }
+  }
+  EXPECT_EQ(format_reference({}),
+            "reference=config t=0.00 s remaining=0.00 s last_sequence=0 last_refusal=ok");
 }
 
 TEST(SupervisorStatus, AnUnknownGitRevisionSaysSo) {

@@ -43,8 +43,11 @@ constexpr const char* kUsage =
     "  select N        choose trajectory N (0..255; accepted in IDLE only)\n"
     "  status          print the next ControllerStatus (state, fault and status flags by name,\n"
     "                  the latest TelemetryError and TelemetryLyapunov) and the FirmwareVersion\n"
-    "                  (firmware version, git hash, config fingerprint), then exit\n"
-    "  status --watch  print one line per ControllerStatus until Ctrl-C\n"
+    "                  (firmware version, git hash, config fingerprint) and the ReferenceStatus\n"
+    "                  (active reference, progress, last request's answer and refusal with\n"
+    "                  what to do about it), then exit\n"
+    "  status --watch  print one line per ControllerStatus (and per new version or reference\n"
+    "                  answer) until Ctrl-C\n"
     "\n"
     "Options:\n"
     "  -i, --can IFACE        CAN interface (required)\n"
@@ -332,16 +335,16 @@ int run_command(const Options& o, SupervisorAction action) {
   return 0;
 }
 
-// status: the next ControllerStatus line, then (within one FirmwareVersion period) the version;
-// --watch: every line until SIGINT/SIGTERM.
+// status: the next ControllerStatus line, then (within one FirmwareVersion period) the version and
+// the run-time reference; --watch: every line until SIGINT/SIGTERM.
 int run_status(const Options& o) {
   using tclf::protocol::MessageKind;
   // Before anything that can take time: a Ctrl-C at any point ends the watch with exit 0.
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  auto bus =
-      open_bus(o.interface, {MessageKind::controller_status, MessageKind::telemetry_error,
-                             MessageKind::telemetry_lyapunov, MessageKind::firmware_version});
+  auto bus = open_bus(o.interface, {MessageKind::controller_status, MessageKind::telemetry_error,
+                                    MessageKind::telemetry_lyapunov, MessageKind::firmware_version,
+                                    MessageKind::reference_status});
   if (!bus) return 1;
   tclf::hal::MonotonicClock clock;
   constexpr tclf::hal::TimeNs kMs = 1'000'000;
@@ -357,7 +360,10 @@ int run_status(const Options& o) {
   bool silent_reported = false;
   while (!g_stop.load(std::memory_order_relaxed)) {
     const tclf::hal::TimeNs now = clock.now_ns();
-    if (!o.watch && printed_status && (monitor.has_version() || now >= version_deadline_ns)) break;
+    if (!o.watch && printed_status &&
+        ((monitor.has_version() && monitor.has_reference()) || now >= version_deadline_ns)) {
+      break;
+    }
     if (!o.watch && !printed_status && now >= status_deadline_ns) break;
     if (o.watch && !silent_reported && now - last_status_ns >= o.wait_ms * kMs) {
       std::fprintf(stderr, "tclf-supervisor: no ControllerStatus on %s for %ld ms\n", o.interface,
@@ -386,6 +392,10 @@ int run_status(const Options& o) {
   }
   if (!o.watch && !monitor.has_version()) {
     std::fprintf(stderr, "tclf-supervisor: no complete FirmwareVersion within %lld ms\n",
+                 static_cast<long long>((version_deadline_ns - start_ns) / kMs));
+  }
+  if (!o.watch && !monitor.has_reference()) {
+    std::fprintf(stderr, "tclf-supervisor: no complete ReferenceStatus within %lld ms\n",
                  static_cast<long long>((version_deadline_ns - start_ns) / kMs));
   }
   return 0;

@@ -21,6 +21,13 @@ bool same(const protocol::FirmwareIdentity& a, const protocol::FirmwareIdentity&
          a.config_hash == b.config_hash;
 }
 
+// Whether b says something a does not: progress alone is not news.
+bool news(const protocol::ReferenceReport& a, const protocol::ReferenceReport& b) {
+  return a.runtime_active != b.runtime_active || a.active_id != b.active_id ||
+         a.staged != b.staged || a.last_sequence != b.last_sequence ||
+         a.last_refused != b.last_refused || a.last_refusal != b.last_refusal;
+}
+
 // "a,b,c" of the flag bits of `flags` (bit k = ControllerStatus flag bit first + k), or "none".
 std::string names_of(unsigned flags, unsigned first) {
   std::string out;
@@ -100,6 +107,28 @@ std::string format_identity(const protocol::FirmwareIdentity& identity) {
   return text;
 }
 
+std::string format_reference(const protocol::ReferenceReport& report) {
+  char text[160];
+  if (report.runtime_active) {
+    std::snprintf(text, sizeof text, "reference=runtime id=%u", unsigned{report.active_id});
+  } else {
+    std::snprintf(text, sizeof text, "reference=config");
+  }
+  std::string out = text;
+  // At the field's end: "655.35 s or more".
+  const bool saturated = report.remaining_s >= protocol::kReferenceTimeMaxS;
+  std::snprintf(text, sizeof text, " t=%.2f s remaining%s%.2f s%s last_sequence=%u", report.t_s,
+                saturated ? ">=" : "=", report.remaining_s, report.staged ? " staged" : "",
+                unsigned{report.last_sequence});
+  out += text;
+  out += std::string(" last_refusal=") + to_string(report.last_refusal);
+  if (report.last_refusal != ReferenceReason::ok) {
+    out += std::string(report.last_refused ? " (this request: " : " (an earlier request: ") +
+           action_of(report.last_refusal) + ")";
+  }
+  return out;
+}
+
 std::optional<StatusMonitor::Line> StatusMonitor::feed(const hal::CanFrame& frame) {
   const auto decoded = protocol::decode_any(frame);
   if (!decoded) {
@@ -112,6 +141,8 @@ std::optional<StatusMonitor::Line> StatusMonitor::feed(const hal::CanFrame& fram
     lyapunov_ = *l;
   } else if (const auto* v = std::get_if<protocol::FirmwareVersion>(&decoded->msg)) {
     return on_version(*v);
+  } else if (const auto* r = std::get_if<protocol::ReferenceStatus>(&decoded->msg)) {
+    return on_reference(*r);
   } else if (const auto* s = std::get_if<protocol::ControllerStatus>(&decoded->msg)) {
     std::string text = format_status(*s);
     if (error_) text += " " + format_telemetry(*error_);
@@ -129,6 +160,16 @@ std::optional<StatusMonitor::Line> StatusMonitor::on_version(
   if (printed_version_ && same(*printed_version_, identity_)) return std::nullopt;
   printed_version_ = identity_;
   return Line{Line::version, format_identity(identity_)};
+}
+
+std::optional<StatusMonitor::Line> StatusMonitor::on_reference(
+    const protocol::ReferenceStatus& page) {
+  if (!protocol::merge_reference_page(page, reference_)) return std::nullopt;
+  reference_pages_seen_ |= 1U << static_cast<unsigned>(page.page);
+  if (reference_pages_seen_ != (1U << protocol::kReferencePageCount) - 1U) return std::nullopt;
+  if (printed_reference_ && !news(*printed_reference_, reference_)) return std::nullopt;
+  printed_reference_ = reference_;
+  return Line{Line::reference, format_reference(reference_)};
 }
 
 }  // namespace tclf::supervisor
