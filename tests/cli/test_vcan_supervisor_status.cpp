@@ -93,6 +93,9 @@ TEST_F(VcanSupervisorStatus, ShowsStateFaultsTelemetryAndTheVersionTheController
   std::printf("%s", idle.c_str());
   EXPECT_EQ(idle.rfind("state=IDLE faults=none status=", 0), 0U) << idle;
   EXPECT_NE(idle.find("\n" + expected_version_line() + "\n"), std::string::npos) << idle;
+  // No run-time request yet: the config's [trajectory], nothing answered, nothing refused.
+  EXPECT_NE(idle.find("\nreference=config t=0.00 s remaining="), std::string::npos) << idle;
+  EXPECT_NE(idle.find(" last_sequence=0 last_refusal=ok\n"), std::string::npos) << idle;
 
   const std::string counter = dir_ + "/supervisor.counter";
   ASSERT_TRUE(enable_until_tracking(
