@@ -21,8 +21,11 @@ function(tclf_fuzz_libstdcxx_expected target)
 endfunction()
 
 # The protocol sources are compiled into the fuzzer so that they carry coverage instrumentation.
+# Of tclf_core they use headers only (the ReferenceStatus refusal reasons): its include folder,
+# not its library, which clang < 16 could not build against libstdc++ 12's <expected>.
 tclf_add_executable(tclf_fuzz_protocol fuzz_protocol.cpp fuzz_input.hpp ${protocol_sources})
-target_include_directories(tclf_fuzz_protocol PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../include)
+target_include_directories(tclf_fuzz_protocol PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../include
+                           $<TARGET_PROPERTY:tclf_core,INTERFACE_INCLUDE_DIRECTORIES>)
 target_link_libraries(tclf_fuzz_protocol PRIVATE tclf_hal)
 tclf_fuzz_libstdcxx_expected(tclf_fuzz_protocol)
 target_compile_options(tclf_fuzz_protocol PRIVATE -fsanitize=fuzzer,address,undefined
@@ -31,6 +34,7 @@ target_link_options(tclf_fuzz_protocol PRIVATE -fsanitize=fuzzer,address,undefin
 
 # Host program (std::string, files): the test flags, exceptions on.
 tclf_add_executable(tclf_fuzz_seeds WITH_EXCEPTIONS fuzz_seeds.cpp fuzz_input.hpp ${protocol_sources})
-target_include_directories(tclf_fuzz_seeds PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../include)
+target_include_directories(tclf_fuzz_seeds PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../include
+                           $<TARGET_PROPERTY:tclf_core,INTERFACE_INCLUDE_DIRECTORIES>)
 target_link_libraries(tclf_fuzz_seeds PRIVATE tclf_hal)
 tclf_fuzz_libstdcxx_expected(tclf_fuzz_seeds)
