@@ -15,6 +15,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "tclf/cli.hpp"
 #include "tclf/hal/monotonic_clock.hpp"
@@ -358,6 +359,7 @@ int run_status(const Options& o) {
   bool printed_status = false;
   tclf::hal::TimeNs last_status_ns = start_ns;
   bool silent_reported = false;
+  std::vector<std::string> held;
   while (!g_stop.load(std::memory_order_relaxed)) {
     const tclf::hal::TimeNs now = clock.now_ns();
     if (!o.watch && printed_status &&
@@ -379,8 +381,14 @@ int run_status(const Options& o) {
       printed_status = true;
       last_status_ns = clock.now_ns();
       silent_reported = false;
+    } else if (!o.watch && !printed_status) {
+      // status: the state line first, whatever frame came first; the others follow it.
+      held.push_back(line->text);
+      continue;
     }
     std::printf("%s\n", line->text.c_str());
+    for (const std::string& text : held) std::printf("%s\n", text.c_str());
+    held.clear();
     std::fflush(stdout);
   }
   if (!printed_status && !o.watch) {
