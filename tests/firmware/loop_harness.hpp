@@ -37,6 +37,15 @@ inline FirmwareConfig test_config() {
   return config;
 }
 
+// test_config() for run-time references: a minute of trajectory to replace or append to, and an
+// envelope that accepts without a certificate.
+inline FirmwareConfig runtime_config() {
+  FirmwareConfig config = test_config();
+  config.trajectory.duration_s = 60.0;
+  config.envelope.mode = EnvelopeMode::uncertified;
+  return config;
+}
+
 class DriveStub {
  public:
   DriveStub(hal::VirtualCanEndpoint* endpoint, const FirmwareConfig& config)

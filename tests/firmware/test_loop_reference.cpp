@@ -17,13 +17,6 @@ namespace {
 
 using testing::LoopHarness;
 
-FirmwareConfig runtime_config() {
-  FirmwareConfig config = testing::test_config();
-  config.trajectory.duration_s = 60.0;
-  config.envelope.mode = EnvelopeMode::uncertified;
-  return config;
-}
-
 std::string why(const ReferenceAnswer& a) {
   return a ? std::string("accepted")
            : std::string(to_string(a.error().reason)) + ": " + std::string(a.error().message());
@@ -43,7 +36,7 @@ LineCoordinates on_line(const CycleReport& r, double x0, double y0, double h) {
 class LoopReferenceTest : public ::testing::Test {
  protected:
   LoopReferenceTest()
-      : h_(runtime_config()),
+      : h_(testing::runtime_config()),
         service_(*ReferenceService::create(h_.config(), h_.loop().reference_channel())) {}
 
   // Two seconds on the configured circle, then a straight path of n points from the chair.

@@ -17,13 +17,6 @@ namespace {
 using protocol::ReferencePage;
 using testing::LoopHarness;
 
-FirmwareConfig runtime_config() {
-  FirmwareConfig config = testing::test_config();
-  config.trajectory.duration_s = 60.0;
-  config.envelope.mode = EnvelopeMode::uncertified;
-  return config;
-}
-
 struct Page {
   int tick;
   protocol::ReferenceStatus msg;
@@ -33,7 +26,7 @@ class LoopReferenceStatusTest : public ::testing::Test {
  protected:
   LoopReferenceStatusTest()
       : sink_(std::make_unique<TelemetrySink>()),
-        h_(runtime_config(), sink_.get()),
+        h_(testing::runtime_config(), sink_.get()),
         service_(*ReferenceService::create(h_.config(), h_.loop().reference_channel())) {
     hal::VirtualCanEndpointConfig only_reference;
     only_reference.filters[0] = {

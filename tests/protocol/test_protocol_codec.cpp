@@ -22,6 +22,37 @@ void refresh_crc(hal::CanFrame& frame) {
   frame.data[0] = e2e_crc(info->data_id, frame.data);
 }
 
+// A multiplexed message (FirmwareVersion, ReferenceStatus): in each page, every bit that no
+// signal of that page covers is refused (reserved_bits_set), as is a page number the message
+// does not have (out_of_range). Returns how many reserved bits each page had.
+template <class Msg, class Page, class Decode>
+std::vector<int> expect_paged_reserved_bits(MessageKind kind, std::uint8_t page_count,
+                                            Decode decode) {
+  const MessageInfo& info = message_info(kind);
+  std::vector<int> tested(page_count, 0);
+  for (std::uint8_t page = 0; page < page_count; ++page) {
+    const std::uint64_t reserved = ~covered_bits(info, page);
+    Msg msg;
+    msg.page = static_cast<Page>(page);
+    for (int bit = 16; bit < 64; ++bit) {
+      if (((reserved >> bit) & 1U) == 0) continue;
+      hal::CanFrame f = encode(msg, 1);
+      f.data[bit / 8] = static_cast<std::uint8_t>(f.data[bit / 8] | (1U << (bit % 8)));
+      refresh_crc(f);
+      EXPECT_EQ(decode(f).error(), DecodeError::reserved_bits_set)
+          << "page " << int{page} << " bit " << bit;
+      ++tested[page];
+    }
+  }
+  for (const unsigned page : {3U, 15U}) {
+    hal::CanFrame f = encode(Msg{}, 0);
+    f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0x0F) | (page << 4U));
+    refresh_crc(f);
+    EXPECT_EQ(decode(f).error(), DecodeError::out_of_range) << page;
+  }
+  return tested;
+}
+
 std::vector<double> sweep(double lo, double hi, double step) {
   std::vector<double> values;
   for (double v = lo; v <= hi; v += step) {
@@ -518,28 +549,11 @@ TEST(FirmwareVersion, GoldenFramesDecodeAndMergeIntoTheIdentity) {
 // Each page has reserved bits of its own: a field of another page set in a frame is rejected,
 // and a page that does not exist is out of range.
 TEST(FirmwareVersion, FieldsOfAnotherPageAndUnknownPagesAreRejected) {
-  for (std::uint8_t page = 0; page < kVersionPageCount; ++page) {
-    const MessageInfo& info = message_info(MessageKind::firmware_version);
-    const std::uint64_t reserved = ~covered_bits(info, page);
-    FirmwareVersion msg;
-    msg.page = static_cast<VersionPage>(page);
-    int tested = 0;
-    for (int bit = 16; bit < 64; ++bit) {
-      if (((reserved >> bit) & 1U) == 0) continue;
-      hal::CanFrame f = encode(msg, 1);
-      f.data[bit / 8] = static_cast<std::uint8_t>(f.data[bit / 8] | (1U << (bit % 8)));
-      refresh_crc(f);
-      EXPECT_EQ(decode_firmware_version(f).error(), DecodeError::reserved_bits_set)
-          << "page " << int{page} << " bit " << bit;
-      ++tested;
-    }
-    EXPECT_GE(tested, 14) << "page " << int{page};
-  }
-  for (const unsigned page : {3U, 15U}) {
-    hal::CanFrame f = encode(FirmwareVersion{}, 0);
-    f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0x0F) | (page << 4U));
-    refresh_crc(f);
-    EXPECT_EQ(decode_firmware_version(f).error(), DecodeError::out_of_range) << page;
+  const auto tested = expect_paged_reserved_bits<FirmwareVersion, VersionPage>(
+      MessageKind::firmware_version, kVersionPageCount,
+      [](const hal::CanFrame& f) { return decode_firmware_version(f); });
+  for (std::size_t page = 0; page < tested.size(); ++page) {
+    EXPECT_GE(tested[page], 14) << "page " << page;
   }
 }
 
@@ -676,28 +690,11 @@ TEST(ReferenceStatus, EveryRefusalReasonRoundTripsAndOthersAreRejected) {
 }
 
 TEST(ReferenceStatus, FieldsOfAnotherPageAndUnknownPagesAreRejected) {
-  const MessageInfo& info = message_info(MessageKind::reference_status);
-  for (std::uint8_t page = 0; page < kReferencePageCount; ++page) {
-    const std::uint64_t reserved = ~covered_bits(info, page);
-    ReferenceStatus msg;
-    msg.page = static_cast<ReferencePage>(page);
-    int tested = 0;
-    for (int bit = 16; bit < 64; ++bit) {
-      if (((reserved >> bit) & 1U) == 0) continue;
-      hal::CanFrame f = encode(msg, 1);
-      f.data[bit / 8] = static_cast<std::uint8_t>(f.data[bit / 8] | (1U << (bit % 8)));
-      refresh_crc(f);
-      EXPECT_EQ(decode_reference_status(f).error(), DecodeError::reserved_bits_set)
-          << "page " << int{page} << " bit " << bit;
-      ++tested;
-    }
-    EXPECT_EQ(tested, 5) << "page " << int{page};  // bits 19..23
-  }
-  for (const unsigned page : {3U, 15U}) {
-    hal::CanFrame f = encode(ReferenceStatus{}, 0);
-    f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0x0F) | (page << 4U));
-    refresh_crc(f);
-    EXPECT_EQ(decode_reference_status(f).error(), DecodeError::out_of_range) << page;
+  const auto tested = expect_paged_reserved_bits<ReferenceStatus, ReferencePage>(
+      MessageKind::reference_status, kReferencePageCount,
+      [](const hal::CanFrame& f) { return decode_reference_status(f); });
+  for (std::size_t page = 0; page < tested.size(); ++page) {
+    EXPECT_EQ(tested[page], 5) << "page " << page;  // bits 19..23
   }
   // Fields given for another page are not sent.
   ReferenceStatus trajectory_page;

@@ -42,3 +42,12 @@ if(NOT CMAKE_CROSSCOMPILING AND EXISTS /usr/bin/python3)
                    ${PROJECT_SOURCE_DIR})
   set_tests_properties(doc_links PROPERTIES LABELS support TIMEOUT 60)
 endif()
+
+# TCLF_SANITIZE reaches the code that ships and only that (cmake/TclfTargets.cmake): the loop's
+# objects call the UBSan handlers, the test main's do not.
+if(TCLF_SANITIZE MATCHES "undefined" AND NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME sanitize_scope
+           COMMAND /bin/sh -c "nm -u \"$1\" | grep -q __ubsan_handle_ || { echo \"$1: no UBSan\"; exit 1; }; ! nm -u \"$2\" | grep -q __ubsan_handle_ || { echo \"$2: has UBSan\"; exit 1; }"
+                   sanitize_scope $<TARGET_FILE:tclf_loop> $<TARGET_FILE:tclf_test_main>)
+  set_tests_properties(sanitize_scope PROPERTIES LABELS support TIMEOUT 60)
+endif()
