@@ -15,11 +15,13 @@ source tools/lib/deps.sh
 tclf_ensure_packages "${TCLF_BUILD_PACKAGES[@]}" "${TCLF_VCAN_PACKAGES[@]}" \
   "${TCLF_FUZZ_PACKAGES[@]}" "${TCLF_CROSS_PACKAGES[@]}" "${TCLF_AARCH64_SYSTEM_PACKAGES[@]}"
 
-start=$SECONDS
+# The start, for the times of both lanes (the side lane's shell has SECONDS of its own).
 TCLF_TEST_T0=$(date +%s)
 export TCLF_TEST_T0
-step() { printf '\n==== tclf test: %s (at %ds, load average %s)\n' "$*" $((SECONDS - start)) \
-  "$(cut -d' ' -f1-3 /proc/loadavg)"; }
+step() {
+  printf '\n==== tclf test: %s (at %ds, load average %s)\n' "$*" $(($(date +%s) - TCLF_TEST_T0)) \
+    "$(cut -d' ' -f1-3 /proc/loadavg)"
+}
 
 step "native build (preset ci)"
 cmake --preset ci >/dev/null
