@@ -171,6 +171,32 @@ TEST(Odometry, LateFrameThenALostOneIsNotAJump) {
   EXPECT_EQ(update(odom, ticks(12.0 * 0.02), ticks(12.0 * 0.02), 0.011), OdometryUpdate::ok);
 }
 
+// WheelOdometry frames from a HIL bus log (native profile, 10 ms period): the simulator stalled,
+// sent one frame 71.1 ms late carrying one period of motion, then 0.9 ms later one carrying the
+// other 60 ms. The late frame's lost time is in the interval before it.
+TEST(Odometry, AFrameSentLateThenOneOnTimeIsNotAJump) {
+  DiffDriveOdometry odom(params());
+  odom.reset({});
+  ASSERT_EQ(update(odom, 4661, 5141, 0.0100), OdometryUpdate::first_sample);
+  EXPECT_EQ(update(odom, 4685, 5164, 0.0094), OdometryUpdate::ok);
+  EXPECT_EQ(update(odom, 4711, 5188, 0.0711), OdometryUpdate::ok);
+  EXPECT_EQ(update(odom, 4864, 5331, 0.0009), OdometryUpdate::ok);  // 153/143 ticks
+  EXPECT_EQ(update(odom, 4889, 5355, 0.0106), OdometryUpdate::ok);
+  EXPECT_EQ(odom.rejected_count(), 0u);
+}
+
+TEST(Odometry, AJumpAfterALateFrameIsStillRejected) {
+  DiffDriveOdometry odom(params());
+  odom.reset({});
+  ASSERT_EQ(update(odom, 0, 0, 0.01), OdometryUpdate::first_sample);
+  EXPECT_EQ(update(odom, 26, 24, 0.0711), OdometryUpdate::ok);
+  // The two intervals allow 12.6 rad/s × 82 ms × 1.5 ≈ 1012 ticks for both steps together.
+  EXPECT_EQ(update(odom, 26 + 1000, 24, 0.0009), OdometryUpdate::implausible);
+  // Re-latched with no previous step: the next step is bounded by its own interval again.
+  EXPECT_EQ(update(odom, 26 + 1000 + 300, 24, 0.0009), OdometryUpdate::implausible);
+  EXPECT_EQ(odom.rejected_count(), 2u);
+}
+
 TEST(Odometry, ARealJumpIsStillRejectedWhateverTheReceiveInterval) {
   for (const double dt_s : {0.0, 0.002, 0.01, 0.018}) {
     DiffDriveOdometry odom(params());

@@ -21,7 +21,8 @@ struct OdometryParams {
   // The finest step of the wheel angles [rad] (one encoder tick at the wheel).
   double position_resolution_rad = 2.0 * 3.14159265358979323846 / 4096.0;
   double max_wheel_speed_radps = 12.6;
-  // Allowed |Δangle| = max wheel speed × (max(dt_rx, 0) + sample_period_s) × margin (+ 2 steps).
+  // Allowed |Δangle| = max wheel speed × (max(dt_rx, 0) + sample_period_s) × margin (+ 2 steps),
+  // or the same over this and the previous receive interval for the two steps together.
   double plausibility_margin = 1.5;
   // The drives sample at this period (the profile's position_sample_period_ns: WheelOdometry,
   // CiA 402 SYNC or ODrive encoder-estimate period); receive times can bunch up (bus load, a
@@ -64,11 +65,17 @@ class DiffDriveOdometry {
   static Pose2d integrate(const Pose2d& pose, double ds_m, double dtheta_rad);
 
  private:
+  [[nodiscard]] double max_turn_rad(double interval_s) const;
+  void forget_previous_step();
+
   OdometryParams params_;
   Pose2d pose_{};
   bool have_angles_ = false;
   double last_left_rad_ = 0.0;
   double last_right_rad_ = 0.0;
+  double previous_span_s_ = 0.0;  // the last accepted step's receive span and wheel steps
+  double previous_d_left_rad_ = 0.0;
+  double previous_d_right_rad_ = 0.0;
   double linear_mps_ = 0.0;
   double angular_radps_ = 0.0;
   double left_radps_ = 0.0;
