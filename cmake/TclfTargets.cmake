@@ -147,6 +147,12 @@ if(TCLF_TEST_LINKER AND TCLF_BUILD_TESTS)
   endif()
 endif()
 option(TCLF_VCAN_TESTS "Build the tests that need a vcan0 (label vcan)" ON)
+# Unity build of the test binaries: up to N files of a folder compiled as one translation unit, so
+# the Eigen and core templates they share are instantiated once (tests/core: 31 s of compiler time
+# instead of 69 s). 0: every file on its own (the default, for quick rebuilds of one file); the
+# CI presets set 8. The files of a folder must then not define the same names at namespace scope:
+# shared helpers go into the folder's header (e.g. tests/firmware/loop_harness.hpp).
+set(TCLF_TEST_UNITY_BUILD 0 CACHE STRING "Files per unity translation unit of a test binary (0: off)")
 
 # tclf_add_test_build_flags(<target>): TCLF_TEST_LINKER on a test binary.
 function(tclf_add_test_build_flags target)
@@ -247,7 +253,8 @@ function(tclf_add_gtest source)
 endfunction()
 
 # A test binary of tclf_add_gtest: the test flags, tests/support's main and the shared
-# precompiled header (TCLF_TEST_PCH); for a binary of several files, the CTest test <exe>_files.
+# precompiled header (TCLF_TEST_PCH), a unity build if TCLF_TEST_UNITY_BUILD; for a binary of
+# several files, the CTest test <exe>_files.
 function(_tclf_add_test_executable exe)
   add_executable(${exe})
   target_link_libraries(${exe} PRIVATE tclf::test_scale tclf_test_main GTest::gtest
@@ -256,6 +263,10 @@ function(_tclf_add_test_executable exe)
   tclf_add_test_build_flags(${exe})
   if(TCLF_TEST_PCH)
     target_precompile_headers(${exe} REUSE_FROM tclf_test_main)
+  endif()
+  if(TCLF_TEST_UNITY_BUILD GREATER 0)
+    set_target_properties(${exe} PROPERTIES UNITY_BUILD ON
+                                            UNITY_BUILD_BATCH_SIZE ${TCLF_TEST_UNITY_BUILD})
   endif()
   if(exe MATCHES "^tests_")
     add_test(NAME ${exe}_files

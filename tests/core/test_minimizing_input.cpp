@@ -20,7 +20,7 @@ using testing::radial_boundary;
 using testing::random_interior;
 using testing::random_unit;
 
-const int kCases = test::scaled(10000, 100);
+const int kInputCases = test::scaled(10000, 100);
 
 // Boundary point of U(x) in direction θ from the interior point u0 (admissible end).
 template <class C>
@@ -88,7 +88,7 @@ void check_against_angle_search(const C& con, StateSampler sample_x, std::uint64
   int generic_not_converged = 0;
   double worst_closed = 0.0;
   double worst_generic = 0.0;
-  for (int i = 0; i < kCases; ++i) {
+  for (int i = 0; i < kInputCases; ++i) {
     const Vec<3> x = sample_x(rng);
     // u_r anywhere inside, including very close to the boundary.
     const double fraction = unit(rng) < 0.1 ? 0.999 : 0.95 * unit(rng);
@@ -120,12 +120,12 @@ void check_against_angle_search(const C& con, StateSampler sample_x, std::uint64
   ::testing::Test::RecordProperty("worst_relative_error_default", std::to_string(worst_closed));
   ::testing::Test::RecordProperty("worst_relative_error_generic", std::to_string(worst_generic));
   // Not converged to 1e-12 is allowed (the result is still optimal to 1e-9 above), but rare.
-  EXPECT_LE(generic_not_converged, kCases / 100);
+  EXPECT_LE(generic_not_converged, kInputCases / 100);
 }
 
 Vec<3> origin(std::mt19937_64& /*rng*/) { return Vec<3>::Zero(); }
 
-DifferentialDriveGeometry wheelchair() { return {0.5, 0.135, 12.0}; }
+DifferentialDriveGeometry chair_geometry() { return {0.5, 0.135, 12.0}; }
 
 TEST(MinimizingInputM2, Ball) {
   check_against_angle_search(BallConstraint<3, 2>::make(6.0).value(), origin, 11);
@@ -145,7 +145,8 @@ TEST(MinimizingInputM2, AsymmetricSpeed) {
 }
 
 TEST(MinimizingInputM2, WheelSpeedPNorm) {
-  check_against_angle_search(WheelSpeedConstraint<3>::make(wheelchair(), 16.0).value(), origin, 15);
+  check_against_angle_search(WheelSpeedConstraint<3>::make(chair_geometry(), 16.0).value(), origin,
+                             15);
 }
 
 TEST(MinimizingInputM2, SpeedScheduled) {
@@ -162,7 +163,7 @@ TEST(MinimizingInputM2, SpeedScheduled) {
 TEST(MinimizingInputM2, IntersectionOfWheelchairLimits) {
   const auto limits = Intersection<AsymmetricSpeedConstraint<3>, WheelSpeedConstraint<3>>::make(
                           20.0, AsymmetricSpeedConstraint<3>::make(1.6, 0.4, 3.0).value(),
-                          WheelSpeedConstraint<3>::make(wheelchair(), 16.0).value())
+                          WheelSpeedConstraint<3>::make(chair_geometry(), 16.0).value())
                           .value();
   check_against_angle_search(limits, origin, 17);
 }
@@ -175,7 +176,7 @@ void check_kkt_and_competitors(const C& con, std::uint64_t seed) {
   std::uniform_real_distribution<double> log_scale(-3.0, 3.0);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const Vec<C::N> x = Vec<C::N>::Zero();
-  for (int i = 0; i < kCases; ++i) {
+  for (int i = 0; i < kInputCases; ++i) {
     const Vec<M> u_r = random_interior(con, x, rng, 0.99);
     const Vec<M> c = std::pow(10.0, log_scale(rng)) * random_unit<M>(rng);
     for (const auto& result :
@@ -222,7 +223,7 @@ TEST(MinimizingInput, OneIterationIsStillAdmissible) {
   std::mt19937_64 rng(31);
   const auto limits = Intersection<AsymmetricSpeedConstraint<3>, WheelSpeedConstraint<3>>::make(
                           20.0, AsymmetricSpeedConstraint<3>::make(1.6, 0.4, 3.0).value(),
-                          WheelSpeedConstraint<3>::make(wheelchair(), 16.0).value())
+                          WheelSpeedConstraint<3>::make(chair_geometry(), 16.0).value())
                           .value();
   const Vec<3> x = Vec<3>::Zero();
   SolverOptions options;
@@ -230,7 +231,7 @@ TEST(MinimizingInput, OneIterationIsStillAdmissible) {
   SolverOptions zero_options;
   zero_options.max_iterations = 0;
   int not_converged = 0;
-  for (int i = 0; i < kCases; ++i) {
+  for (int i = 0; i < kInputCases; ++i) {
     const Vec<2> u_r = random_interior(limits, x, rng, 0.999);
     const Vec<2> c = random_unit<2>(rng);
     const auto one = minimizing_input(limits, x, u_r, c, options);
@@ -253,11 +254,11 @@ TEST(MinimizingInput, WarmStartIsUsedAndCannotSpoilTheResult) {
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   const auto limits = Intersection<AsymmetricSpeedConstraint<3>, WheelSpeedConstraint<3>>::make(
                           20.0, AsymmetricSpeedConstraint<3>::make(1.6, 0.4, 3.0).value(),
-                          WheelSpeedConstraint<3>::make(wheelchair(), 16.0).value())
+                          WheelSpeedConstraint<3>::make(chair_geometry(), 16.0).value())
                           .value();
   const Vec<3> x = Vec<3>::Zero();
   int cold_iterations = 0;
-  for (int i = 0; i < kCases; ++i) {
+  for (int i = 0; i < kInputCases; ++i) {
     const Vec<2> u_r = random_interior(limits, x, rng, 0.99);
     const Vec<2> c = random_unit<2>(rng);
     SolverWarmStart<2> warm;
@@ -278,7 +279,7 @@ TEST(MinimizingInput, WarmStartIsUsedAndCannotSpoilTheResult) {
     const double descent = -c.dot(cold.k_bar);
     ASSERT_LE(std::abs(c.dot(foreign.k_bar) + descent), 1e-9 * descent) << "case " << i;
   }
-  EXPECT_GT(cold_iterations, kCases);  // so "at most one" above is the warm start's doing
+  EXPECT_GT(cold_iterations, kInputCases);  // so "at most one" above is the warm start's doing
 }
 
 TEST(MinimizingInput, ZeroGradientGivesZero) {

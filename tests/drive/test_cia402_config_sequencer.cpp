@@ -15,7 +15,7 @@ namespace {
 using test::FakeNode;
 using test::kMs;
 using test::Recorder;
-using Event = ConfigSequencer::Event;
+using SequencerEvent = ConfigSequencer::Event;
 using Kind = SequencerFailure::Kind;
 
 constexpr ConfigRow kAccel{.index = 0x6083, .name = "profile acceleration"};
@@ -60,18 +60,18 @@ struct Walk {
     seq.start();
   }
   // Runs until the walk ends (or max_cycles); returns the last event.
-  Event run(int max_cycles = 100) {
-    Event last = Event::none;
+  SequencerEvent run(int max_cycles = 100) {
+    SequencerEvent last = SequencerEvent::none;
     for (int i = 0; i < max_cycles && seq.state() == ConfigSequencer::State::running; ++i) {
       Recorder out;
-      const Event e = seq.process(now, out);
-      if (e != Event::none) last = e;
+      const SequencerEvent e = seq.process(now, out);
+      if (e != SequencerEvent::none) last = e;
       for (std::size_t k = 0; k < out.count; ++k) {
         requests.push_back(test::text(out.frames[k]));
         hal::CanFrame resp;
         if (!answers || !node.answer(out.frames[k], resp)) continue;
-        const Event r = seq.on_response(resp, now);
-        if (r != Event::none) last = r;
+        const SequencerEvent r = seq.on_response(resp, now);
+        if (r != SequencerEvent::none) last = r;
       }
       now += 10 * kMs;
     }
@@ -86,7 +86,7 @@ struct Walk {
 
 TEST(Cia402ConfigSequencer, WritesAndReadsBackOneRequestAtATime) {
   Walk w({{&kAccel, 126}, {&kQuickStopDecel, 126}, {&kQuickStopOption, 2}});
-  EXPECT_EQ(w.run(), Event::finished);
+  EXPECT_EQ(w.run(), SequencerEvent::finished);
   EXPECT_EQ(w.requests, (std::vector<std::string>{
                             "604#238360007E000000",  // 0x6083 = 126, UNSIGNED32
                             "604#238560007E000000",  // 0x6085 = 126
@@ -103,7 +103,7 @@ TEST(Cia402ConfigSequencer, WritesAndReadsBackOneRequestAtATime) {
 TEST(Cia402ConfigSequencer, AReadBackThatDiffersFails) {
   Walk w({{&kQuickStopDecel, 126}, {&kQuickStopOption, 2}});
   w.node.read_back(0x6085, 0, 100);  // the drive clamped it
-  EXPECT_EQ(w.run(), Event::failed);
+  EXPECT_EQ(w.run(), SequencerEvent::failed);
   const SequencerFailure& f = w.seq.failure();
   EXPECT_EQ(f.kind, Kind::mismatch);
   EXPECT_EQ(f.step, 0u);
@@ -117,11 +117,11 @@ TEST(Cia402ConfigSequencer, AReadBackThatDiffersFails) {
 TEST(Cia402ConfigSequencer, ASpeedLimitMayReadBackLowerNeverHigher) {
   Walk lower({{&kMaxSpeed, 2887}});
   lower.node.read_back(0x6080, 0, 2000);
-  EXPECT_EQ(lower.run(), Event::finished);
+  EXPECT_EQ(lower.run(), SequencerEvent::finished);
   EXPECT_EQ(lower.seq.outcome(0), StepOutcome::verified);
   Walk higher({{&kMaxSpeed, 2887}});
   higher.node.read_back(0x6080, 0, 2888);
-  EXPECT_EQ(higher.run(), Event::failed);
+  EXPECT_EQ(higher.run(), SequencerEvent::failed);
   EXPECT_EQ(higher.seq.failure().read, 2888u);
 }
 
@@ -133,11 +133,11 @@ TEST(Cia402ConfigSequencer, ReadExpectRereadsThenFails) {
   w.run(5);  // read at 0 ms: 0; re-read due at 100 ms
   EXPECT_EQ(w.requests, std::vector<std::string>{"604#4061600000000000"});
   w.node.mode_display = 3;
-  EXPECT_EQ(w.run(), Event::finished);
+  EXPECT_EQ(w.run(), SequencerEvent::finished);
   EXPECT_EQ(w.requests.size(), 2u);
   Walk never({{&kModeDisplay, 3}});
   never.node.mode_display = 1;
-  EXPECT_EQ(never.run(), Event::failed);
+  EXPECT_EQ(never.run(), SequencerEvent::failed);
   EXPECT_EQ(never.requests.size(), 3u);  // 1 + sdo_retries re-reads
   EXPECT_EQ(never.seq.failure().kind, Kind::mismatch);
   EXPECT_EQ(never.seq.failure().read, 1u);
@@ -151,7 +151,7 @@ TEST(Cia402ConfigSequencer, UnusedPdosAreSwitchedOffByBit31) {
           {&kTpdo2Off, canopen::kPdoCobIdInvalid}});
   w.node.preset(0x1401, 0x01, 4, 0x00000304);  // RPDO2 of node 4, valid
   w.node.preset(0x1801, 0x01, 4, 0xC0000284);  // TPDO2 off already (and no RTR)
-  EXPECT_EQ(w.run(), Event::finished);
+  EXPECT_EQ(w.run(), SequencerEvent::finished);
   EXPECT_EQ(w.requests, (std::vector<std::string>{
                             "604#4001140100000000",  // read 0x1401:01: 0x00000304
                             "604#2301140104030080",  // write 0x80000304 LE: 04 03 00 80
@@ -168,7 +168,7 @@ TEST(Cia402ConfigSequencer, APdoThatCannotBeSwitchedOffForAnotherReasonFails) {
   Walk w({{&kRpdo2Off, canopen::kPdoCobIdInvalid}});
   w.node.preset(0x1401, 0x01, 4, 0x00000304);
   w.node.script({.index = 0x1401, .sub = 0x01, .abort_code = 0x08000022});  // device state
-  EXPECT_EQ(w.run(), Event::failed);
+  EXPECT_EQ(w.run(), SequencerEvent::failed);
   EXPECT_EQ(w.seq.failure().kind, Kind::abort);
   EXPECT_EQ(w.seq.failure().abort_code, 0x08000022u);
 }
@@ -178,15 +178,15 @@ TEST(Cia402ConfigSequencer, AnAbsentRpdoDeadlineIsNotSupportedOtherAbortsFail) {
   for (const std::uint32_t absent : {0x06020000U, 0x06090011U}) {
     Walk w({{&kDeadline, 50}, {&kAccel, 1}});
     w.node.abort(0x1400, 0x05, absent);
-    EXPECT_EQ(w.run(), Event::finished);
+    EXPECT_EQ(w.run(), SequencerEvent::finished);
     EXPECT_EQ(w.seq.outcome(0), StepOutcome::absent);
   }
   Walk w({{&kDeadline, 50}});
   w.node.abort(0x1400, 0x05, 0x06090030);
-  EXPECT_EQ(w.run(), Event::failed);
+  EXPECT_EQ(w.run(), SequencerEvent::failed);
   Walk allowed({{&kDeadline, 50}}, true);
   allowed.node.abort(0x1400, 0x05, 0x06090030);
-  EXPECT_EQ(allowed.run(), Event::finished);
+  EXPECT_EQ(allowed.run(), SequencerEvent::finished);
   EXPECT_EQ(allowed.seq.outcome(0), StepOutcome::refused);
 }
 
@@ -195,26 +195,26 @@ TEST(Cia402ConfigSequencer, AnAbsentRpdoDeadlineIsNotSupportedOtherAbortsFail) {
 TEST(Cia402ConfigSequencer, ARefusedMonitoringRowFailsUnlessAllowed) {
   Walk required({{&kConsumer, 0x007F0078}, {&kAccel, 1}});
   required.node.abort(0x1016, 0x01, 0x06020000);
-  EXPECT_EQ(required.run(), Event::failed);
+  EXPECT_EQ(required.run(), SequencerEvent::failed);
   EXPECT_EQ(required.seq.failure().kind, Kind::abort);
   EXPECT_EQ(required.seq.failure().abort_code, 0x06020000u);
   EXPECT_FALSE(required.seq.failure().upload);
   Walk allowed({{&kConsumer, 0x007F0078}, {&kAccel, 1}}, true);
   allowed.node.read_back(0x1016, 0x01, 0);
-  EXPECT_EQ(allowed.run(), Event::finished);
+  EXPECT_EQ(allowed.run(), SequencerEvent::finished);
   EXPECT_EQ(allowed.seq.outcome(0), StepOutcome::refused);
   EXPECT_EQ(allowed.seq.outcome(1), StepOutcome::written);
   // allow_unmonitored is about monitoring only: a refused limit still fails.
   Walk limit({{&kQuickStopDecel, 126}}, true);
   limit.node.read_back(0x6085, 0, 1);
-  EXPECT_EQ(limit.run(), Event::failed);
+  EXPECT_EQ(limit.run(), SequencerEvent::failed);
 }
 
 // No answer: abort 0x05040000 (00 00 04 05) before each retry, then the walk fails.
 TEST(Cia402ConfigSequencer, NoAnswerIsAbortedRetriedThenAFailure) {
   Walk w({{&kAccel, 126}});
   w.answers = false;
-  EXPECT_EQ(w.run(), Event::failed);
+  EXPECT_EQ(w.run(), SequencerEvent::failed);
   EXPECT_EQ(w.requests, (std::vector<std::string>{"604#238360007E000000", "604#8083600000000405",
                                                   "604#238360007E000000", "604#8083600000000405",
                                                   "604#238360007E000000", "604#8083600000000405"}));
@@ -225,11 +225,11 @@ TEST(Cia402ConfigSequencer, NoAnswerIsAbortedRetriedThenAFailure) {
 TEST(Cia402ConfigSequencer, StartAgainForgetsTheLastWalk) {
   Walk w({{&kAccel, 126}});
   w.node.abort(0x6083, 0, 0x06090030);
-  EXPECT_EQ(w.run(), Event::failed);
+  EXPECT_EQ(w.run(), SequencerEvent::failed);
   w.node.script_count = 0;
   w.seq.start();
   EXPECT_EQ(w.seq.failure().kind, Kind::none);
-  EXPECT_EQ(w.run(), Event::finished);
+  EXPECT_EQ(w.run(), SequencerEvent::finished);
 }
 
 }  // namespace

@@ -13,7 +13,7 @@ namespace {
 
 using test::kMs;
 using test::parse;
-using Event = EmcyConsumer::Event;
+using EmcyEvent = EmcyConsumer::Event;
 
 TEST(Cia402EmcyConsumer, ErrorThenErrorReset) {
   EmcyConsumer c;
@@ -22,14 +22,14 @@ TEST(Cia402EmcyConsumer, ErrorThenErrorReset) {
   EXPECT_EQ(c.state(), EmcyConsumer::State::no_error);
   // 0x8130 "life guard error or heartbeat error" (monitoring, communication), register 0x11
   // (generic | communication), manufacturer bytes 01 02 03 04 05.
-  EXPECT_EQ(c.on_frame(parse("082#3081110102030405"), 5 * kMs), Event::error);
+  EXPECT_EQ(c.on_frame(parse("082#3081110102030405"), 5 * kMs), EmcyEvent::error);
   EXPECT_EQ(c.state(), EmcyConsumer::State::error);
   EXPECT_EQ(c.last().error_code, 0x8130);
   EXPECT_EQ(c.last().error_register, 0x11);
   EXPECT_EQ(c.last().manufacturer, (std::array<std::uint8_t, 5>{1, 2, 3, 4, 5}));
   EXPECT_EQ(c.last().stamp_ns, 5 * kMs);
   EXPECT_STREQ(emcy_to_string(c.last().error_code), "communication");
-  EXPECT_EQ(c.on_frame(parse("082#0000000000000000"), 6 * kMs), Event::error_reset);
+  EXPECT_EQ(c.on_frame(parse("082#0000000000000000"), 6 * kMs), EmcyEvent::error_reset);
   EXPECT_EQ(c.state(), EmcyConsumer::State::no_error);
   EXPECT_EQ(c.received(), 2u);
 }
@@ -37,10 +37,10 @@ TEST(Cia402EmcyConsumer, ErrorThenErrorReset) {
 TEST(Cia402EmcyConsumer, ShortFramesAreBadOrPartial) {
   EmcyConsumer c;
   c.setup(1);
-  EXPECT_EQ(c.on_frame(parse("081#10"), 0), Event::bad_frame);
+  EXPECT_EQ(c.on_frame(parse("081#10"), 0), EmcyEvent::bad_frame);
   EXPECT_EQ(c.received(), 0u);
   // Two bytes: the code; the register and manufacturer bytes read 0.
-  EXPECT_EQ(c.on_frame(parse("081#1023"), 0), Event::error);
+  EXPECT_EQ(c.on_frame(parse("081#1023"), 0), EmcyEvent::error);
   EXPECT_EQ(c.last().error_code, 0x2310);
   EXPECT_EQ(c.last().error_register, 0);
 }

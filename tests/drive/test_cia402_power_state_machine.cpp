@@ -16,7 +16,7 @@ namespace tclf::firmware::drive::cia402 {
 namespace {
 
 using test::kMs;
-using Event = PowerStateMachine::Event;
+using PowerEvent = PowerStateMachine::Event;
 using Request = PowerStateMachine::Request;
 
 PowerStateMachine machine() {
@@ -65,37 +65,38 @@ TEST(Cia402PowerStateMachine, EachTransitionHasItsOwnTimeout) {
   PowerStateMachine m = machine();
   m.on_statusword(0x0231, 0, true);                 // ready to switch on: switch_on 500 ms
   m.controlword(Request::enable, true, 100 * kMs);  // the walk starts at 100 ms
-  EXPECT_EQ(m.process(600 * kMs, true), Event::none);
-  EXPECT_EQ(m.process(601 * kMs, true), Event::transition_timeout);
+  EXPECT_EQ(m.process(600 * kMs, true), PowerEvent::none);
+  EXPECT_EQ(m.process(601 * kMs, true), PowerEvent::transition_timeout);
   EXPECT_EQ(m.pending_timeout(), TransitionTimeout::switch_on);
-  EXPECT_EQ(m.process(601 * kMs, false), Event::none);  // not walking: no timeout
-  m.on_statusword(0x0233, 700 * kMs, true);             // switched on: enable_operation 2 s
-  EXPECT_EQ(m.process(2700 * kMs, true), Event::none);
-  EXPECT_EQ(m.process(2701 * kMs, true), Event::transition_timeout);
+  EXPECT_EQ(m.process(601 * kMs, false), PowerEvent::none);  // not walking: no timeout
+  m.on_statusword(0x0233, 700 * kMs, true);                  // switched on: enable_operation 2 s
+  EXPECT_EQ(m.process(2700 * kMs, true), PowerEvent::none);
+  EXPECT_EQ(m.process(2701 * kMs, true), PowerEvent::transition_timeout);
   m.on_statusword(0x0237, 2800 * kMs, true);
-  EXPECT_EQ(m.process(100'000 * kMs, true), Event::none);  // operation enabled: no timeout
+  EXPECT_EQ(m.process(100'000 * kMs, true), PowerEvent::none);  // operation enabled: no timeout
   EXPECT_TRUE(m.operation_enabled());
 }
 
 TEST(Cia402PowerStateMachine, LeavingOperationEnabledWhileWalkingIsReported) {
   PowerStateMachine m = machine();
   m.on_statusword(0x0237, 0, true);
-  EXPECT_EQ(m.on_statusword(0x0250, 10 * kMs, true), Event::left_operation);  // e.g. STO
+  EXPECT_EQ(m.on_statusword(0x0250, 10 * kMs, true), PowerEvent::left_operation);  // e.g. STO
   m.on_statusword(0x0237, 20 * kMs, true);
-  EXPECT_EQ(m.on_statusword(0x0250, 30 * kMs, false), Event::none);  // asked for: quick stop
+  EXPECT_EQ(m.on_statusword(0x0250, 30 * kMs, false), PowerEvent::none);  // asked for: quick stop
 }
 
 TEST(Cia402PowerStateMachine, FaultThenResetEdgeHeldUntilTheFaultBitClears) {
   PowerStateMachine m = machine();
   m.on_statusword(0x0237, 0, true);
-  EXPECT_EQ(m.on_statusword(0x0218, 10 * kMs, true), Event::fault);
+  EXPECT_EQ(m.on_statusword(0x0218, 10 * kMs, true), PowerEvent::fault);
   EXPECT_EQ(m.controlword(Request::quick_stop, false, 10 * kMs), kCwQuickStop);
   m.fault_reset(20 * kMs);
   EXPECT_TRUE(m.reset_pending());
   // Bit 7 rises from 0x0002 to 0x0080 and is held, whatever is asked.
   EXPECT_EQ(m.controlword(Request::enable, false, 20 * kMs), kCwFaultReset);
-  EXPECT_EQ(m.on_statusword(0x0218, 30 * kMs, true), Event::none);  // still fault: no new event
-  EXPECT_EQ(m.on_statusword(0x0250, 40 * kMs, true), Event::none);
+  EXPECT_EQ(m.on_statusword(0x0218, 30 * kMs, true),
+            PowerEvent::none);  // still fault: no new event
+  EXPECT_EQ(m.on_statusword(0x0250, 40 * kMs, true), PowerEvent::none);
   EXPECT_FALSE(m.reset_pending());
   EXPECT_EQ(m.controlword(Request::enable, false, 40 * kMs), kCwShutdown);
 }
@@ -104,8 +105,8 @@ TEST(Cia402PowerStateMachine, AFaultThatPersistsAfterTheResetIsReported) {
   PowerStateMachine m = machine();
   m.on_statusword(0x0218, 0, false);
   m.fault_reset(100 * kMs);
-  EXPECT_EQ(m.process(1100 * kMs, false), Event::none);
-  EXPECT_EQ(m.process(1101 * kMs, false), Event::reset_failed);  // shutdown timeout 1 s
+  EXPECT_EQ(m.process(1100 * kMs, false), PowerEvent::none);
+  EXPECT_EQ(m.process(1101 * kMs, false), PowerEvent::reset_failed);  // shutdown timeout 1 s
   EXPECT_FALSE(m.reset_pending());
   // A reset of a drive without the fault bit sends nothing special.
   PowerStateMachine ok = machine();

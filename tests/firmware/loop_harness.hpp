@@ -289,4 +289,9 @@ class LoopHarness {
   std::optional<ControlLoop> loop_;
 };
 
+// A predicate for LoopHarness::tick_until: the cycle ended in state s.
+inline auto state_is(ControllerState s) {
+  return [s](const CycleReport& r) { return r.state == s; };
+}
+
 }  // namespace tclf::firmware::testing

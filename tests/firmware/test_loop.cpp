@@ -18,13 +18,11 @@ namespace {
 using testing::DriveStub;
 using testing::kMs;
 using testing::LoopHarness;
+using testing::state_is;
 using testing::test_config;
 using Action = protocol::SupervisorAction;
 
 bool is(const CycleReport& r, ControllerState s) { return r.state == s; }
-auto state_is(ControllerState s) {
-  return [s](const CycleReport& r) { return r.state == s; };
-}
 
 // After every test: every command the drive saw was inside U and within the rate limits.
 void expect_commands_admissible(LoopHarness& h) {

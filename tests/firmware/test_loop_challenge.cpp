@@ -14,15 +14,12 @@ namespace tclf::firmware {
 namespace {
 
 using testing::LoopHarness;
+using testing::state_is;
 using Action = protocol::SupervisorAction;
 
 // Power up with healthy drive traffic until an enable would be accepted.
 void warm_up(LoopHarness& h) {
   for (int i = 0; i < 30; ++i) h.tick();
-}
-
-auto state_is(ControllerState s) {
-  return [s](const CycleReport& r) { return r.state == s; };
 }
 
 // Ticks n cycles; false if any of them was in `state`.

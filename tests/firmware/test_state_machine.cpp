@@ -5,7 +5,7 @@
 namespace tclf::firmware {
 namespace {
 
-constexpr TimeNs kMs = 1'000'000;
+constexpr TimeNs kMsNs = 1'000'000;
 
 // A healthy cycle at time now: fresh odometry and drive status, neutral drive, bus up.
 StateMachineInputs healthy(TimeNs now_ns) {
@@ -30,7 +30,7 @@ StateMachineInputs reversed(TimeNs now_ns) {
 class StateMachineTest : public ::testing::Test {
  protected:
   StateMachine sm{StateMachineConfig{}};
-  TimeNs now = 1000 * kMs;
+  TimeNs now = 1000 * kMsNs;
 
   // Requests carry the current challenge, as after the supervisor's handshake.
   StateMachineOutput enable() {
@@ -40,13 +40,13 @@ class StateMachineTest : public ::testing::Test {
     return sm.step(in);
   }
   StateMachineOutput tick(StateMachineInputs in) {
-    now += 10 * kMs;
+    now += 10 * kMsNs;
     in.now_ns = now;
     if (in.enable_request) in.enable_challenge = sm.challenge();
     if (in.fault_reset_request) in.fault_reset_challenge = sm.challenge();
     return sm.step(in);
   }
-  StateMachineOutput tick() { return tick(healthy(now + 10 * kMs)); }
+  StateMachineOutput tick() { return tick(healthy(now + 10 * kMsNs)); }
 };
 
 TEST_F(StateMachineTest, EnableAndResetNeedTheCurrentChallengeWhichEveryAttemptChanges) {
@@ -135,7 +135,7 @@ TEST_F(StateMachineTest, OdometryTimeoutStopsThenReturnsToIdleIfItComesBack) {
   EXPECT_NE(out.reasons & fault_bit::odometry_timeout, 0u);
   EXPECT_TRUE(out.ramp_to_zero);
   // Odometry back, chair at rest: IDLE, not FAULT.
-  in = healthy(now + 10 * kMs);
+  in = healthy(now + 10 * kMsNs);
   in.stopped = true;
   EXPECT_EQ(tick(in).state, ControllerState::idle);
 }
@@ -226,11 +226,11 @@ TEST_F(StateMachineTest, DriveStatusAndSupervisorTripsAlsoRampThenFault) {
     StateMachineInputs in = healthy(now);
     in.enable_request = true;
     ASSERT_EQ(machine.step(in).state, ControllerState::tracking);
-    in = healthy(now + 10 * kMs);
+    in = healthy(now + 10 * kMsNs);
     in.drive_status_e2e_tripped = drive;
     in.supervisor_e2e_tripped = !drive;
     EXPECT_EQ(machine.step(in).state, ControllerState::stopping);
-    in = healthy(now + 20 * kMs);
+    in = healthy(now + 20 * kMsNs);
     in.stopped = true;
     const auto out = machine.step(in);
     EXPECT_EQ(out.state, ControllerState::fault);
@@ -332,10 +332,10 @@ TEST_F(StateMachineTest, HeadingHeldNearPiStopsThenFaults) {
   enable();
   // Held for less than reverse_hold (1 s): still tracking.
   for (int k = 0; k < 100; ++k) {
-    ASSERT_EQ(tick(reversed(now + 10 * kMs)).state, ControllerState::tracking) << k;
+    ASSERT_EQ(tick(reversed(now + 10 * kMsNs)).state, ControllerState::tracking) << k;
   }
-  EXPECT_EQ(tick(reversed(now + 10 * kMs)).state, ControllerState::stopping);
-  StateMachineInputs in = reversed(now + 10 * kMs);
+  EXPECT_EQ(tick(reversed(now + 10 * kMsNs)).state, ControllerState::stopping);
+  StateMachineInputs in = reversed(now + 10 * kMsNs);
   in.stopped = true;
   const auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::fault);
@@ -344,10 +344,10 @@ TEST_F(StateMachineTest, HeadingHeldNearPiStopsThenFaults) {
 
 TEST_F(StateMachineTest, BriefHeadingExcursionDoesNotStop) {
   enable();
-  for (int k = 0; k < 50; ++k) tick(reversed(now + 10 * kMs));
+  for (int k = 0; k < 50; ++k) tick(reversed(now + 10 * kMsNs));
   tick();  // back below the threshold: the hold timer restarts
   for (int k = 0; k < 50; ++k) {
-    ASSERT_EQ(tick(reversed(now + 10 * kMs)).state, ControllerState::tracking);
+    ASSERT_EQ(tick(reversed(now + 10 * kMsNs)).state, ControllerState::tracking);
   }
 }
 

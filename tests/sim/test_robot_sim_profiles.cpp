@@ -25,7 +25,7 @@
 namespace tclf::robot_sim {
 namespace {
 
-constexpr hal::TimeNs kMs = 1'000'000;
+constexpr hal::TimeNs kMsNs = 1'000'000;
 constexpr double kPi = std::numbers::pi;
 
 int hex_digit(char c) {
@@ -78,15 +78,15 @@ std::uint16_t u16_at(const hal::CanFrame& frame, std::size_t at) {
   return static_cast<std::uint16_t>(frame.data[at] | frame.data[at + 1] << 8);
 }
 
-struct Received {
+struct ProfileFrames {
   hal::TimeNs t_ns;
   hal::CanFrame frame;
 };
 
 // The simulated chair and a "master" endpoint on one virtual bus, stepped 1 ms at a time.
-class Bench {
+class ProfileBench {
  public:
-  explicit Bench(const SimConfig& config)
+  explicit ProfileBench(const SimConfig& config)
       : bus_(clock_, hal::VirtualCanConfig{}),
         drive_(*bus_.attach()),
         master_(*bus_.attach()),
@@ -100,8 +100,8 @@ class Bench {
   void run(hal::TimeNs duration_ns, const std::vector<std::string>& cyclic = {}) {
     const hal::TimeNs end_ns = clock_.now_ns() + duration_ns;
     while (clock_.now_ns() < end_ns) {
-      clock_.advance_ns(kMs);
-      if (clock_.now_ns() % (10 * kMs) == 0) {
+      clock_.advance_ns(kMsNs);
+      if (clock_.now_ns() % (10 * kMsNs) == 0) {
         for (const std::string& f : cyclic) send(f);
       }
       node_.poll();
@@ -112,12 +112,13 @@ class Bench {
   // Send one frame and let the node answer (one 1 ms step).
   void exchange(std::string_view text) {
     send(text);
-    run(kMs);
+    run(kMsNs);
   }
 
-  [[nodiscard]] std::vector<Received> with_id(std::uint32_t id, hal::TimeNs from_ns = 0) const {
-    std::vector<Received> out;
-    for (const Received& r : received) {
+  [[nodiscard]] std::vector<ProfileFrames> with_id(std::uint32_t id,
+                                                   hal::TimeNs from_ns = 0) const {
+    std::vector<ProfileFrames> out;
+    for (const ProfileFrames& r : received) {
       if (r.frame.id == id && r.t_ns >= from_ns) out.push_back(r);
     }
     return out;
@@ -133,7 +134,7 @@ class Bench {
   hal::VirtualCanEndpoint* drive_;
   hal::VirtualCanEndpoint* master_;
   RobotSimNode node_;
-  std::vector<Received> received;
+  std::vector<ProfileFrames> received;
 };
 
 SimConfig profile_config(firmware::DriveProfileType profile) {
@@ -158,7 +159,7 @@ std::uint32_t native_id(protocol::MessageKind kind) { return protocol::message_i
 // Input_Vel floats: 2.0 = 0x40000000 (LE 00 00 00 40), -2.0 = 0xC0000000 (LE 00 00 00 C0).
 const std::vector<std::string> kOdriveForward = {"02D#0000004000000000", "04D#000000C000000000"};
 
-void odrive_enable(Bench& bench) {
+void odrive_enable(ProfileBench& bench) {
   bench.send("038#");                  // node 1 Clear_Errors (0x20 | 0x18)
   bench.send("02B#0200000001000000");  // node 1 Set_Controller_Mode VELOCITY 2, PASSTHROUGH 1
   bench.send("027#08000000");          // node 1 Set_Axis_State CLOSED_LOOP_CONTROL 8
@@ -168,8 +169,8 @@ void odrive_enable(Bench& bench) {
 }
 
 TEST(RobotSimProfiles, OdriveEnableThenSetInputVelTurnsTheWheels) {
-  Bench bench(profile_config(firmware::DriveProfileType::odrive));
-  bench.run(50 * kMs);
+  ProfileBench bench(profile_config(firmware::DriveProfileType::odrive));
+  bench.run(50 * kMsNs);
   // Heartbeats of both axes, 0.6 layout: error 0, IDLE 1, procedure result 0, trajectory done 1.
   EXPECT_EQ(bench.last(0x021), "021#0000000001000100");
   EXPECT_EQ(bench.last(0x041), "041#0000000001000100");
@@ -179,7 +180,7 @@ TEST(RobotSimProfiles, OdriveEnableThenSetInputVelTurnsTheWheels) {
   EXPECT_FALSE(bench.with_id(native_id(protocol::MessageKind::sim_ground_truth)).empty());
 
   odrive_enable(bench);
-  bench.run(100 * kMs, kOdriveForward);
+  bench.run(100 * kMsNs, kOdriveForward);
   ASSERT_NE(bench.node_.front_end(), nullptr);
   EXPECT_TRUE(bench.node_.front_end()->enabled());
   EXPECT_EQ(bench.last(0x021), "021#0000000008000100");  // CLOSED_LOOP_CONTROL in byte 4
@@ -190,7 +191,7 @@ TEST(RobotSimProfiles, OdriveEnableThenSetInputVelTurnsTheWheels) {
 
   const hal::TimeNs t0 = bench.now_ns();
   const auto before = bench.with_id(0x029).back().frame;
-  bench.run(1000 * kMs, kOdriveForward);
+  bench.run(1000 * kMsNs, kOdriveForward);
   const auto after = bench.with_id(0x029).back().frame;
   // Get_Encoder_Estimates (0x029 / 0x049): Pos_Estimate advances 2 turns in 1 s, Vel_Estimate 2.
   EXPECT_NEAR(f32_at(after, 0) - f32_at(before, 0), 2.0, 0.05);
@@ -202,11 +203,11 @@ TEST(RobotSimProfiles, OdriveEnableThenSetInputVelTurnsTheWheels) {
 }
 
 TEST(RobotSimProfiles, OdriveWatchdogStopsTheWheelsWhenSetInputVelStops) {
-  Bench bench(profile_config(firmware::DriveProfileType::odrive));
+  ProfileBench bench(profile_config(firmware::DriveProfileType::odrive));
   odrive_enable(bench);
-  bench.run(300 * kMs, kOdriveForward);
+  bench.run(300 * kMsNs, kOdriveForward);
   ASSERT_GT(bench.node_.model().left_wheel_radps(), 1.0);
-  bench.run(300 * kMs);  // nothing for 300 ms > [sim] watchdog_ms 70
+  bench.run(300 * kMsNs);  // nothing for 300 ms > [sim] watchdog_ms 70
   EXPECT_EQ(bench.node_.model().left_wheel_radps(), 0.0);
   EXPECT_EQ(bench.node_.model().right_wheel_radps(), 0.0);
   // 0.6 WATCHDOG_TIMER_EXPIRED 0x01000000 (LE 00 00 00 01), axis back in IDLE 1.
@@ -216,9 +217,9 @@ TEST(RobotSimProfiles, OdriveWatchdogStopsTheWheelsWhenSetInputVelStops) {
 TEST(RobotSimProfiles, OdriveInjectedAxisErrorStopsTheLeftAxis) {
   SimConfig config = profile_config(firmware::DriveProfileType::odrive);
   ASSERT_TRUE(add_fault(config, {0.5, FaultKind::odrive_axis_error, 0.0, 0.5}).has_value());
-  Bench bench(config);
+  ProfileBench bench(config);
   odrive_enable(bench);
-  bench.run(600 * kMs, kOdriveForward);
+  bench.run(600 * kMsNs, kOdriveForward);
   EXPECT_EQ(bench.node_.model().left_wheel_radps(), 0.0);
   EXPECT_GT(bench.node_.model().right_wheel_radps(), 1.0);  // the right axis is fine
   EXPECT_EQ(bench.last(0x021), "021#2000000001000100");     // 0.6 DRV_FAULT 0x20, IDLE
@@ -230,9 +231,9 @@ TEST(RobotSimProfiles, OdriveInjectedAxisErrorStopsTheLeftAxis) {
 TEST(RobotSimProfiles, OdriveSetpointsOverTheDriveLimitAreCounted) {
   SimConfig config = profile_config(firmware::DriveProfileType::odrive);
   config.model.max_wheel_speed_radps = 1.0;  // below 0.4 pi rad/s = 1.257 rad/s
-  Bench bench(config);
+  ProfileBench bench(config);
   odrive_enable(bench);
-  bench.run(100 * kMs, kOdriveForward);
+  bench.run(100 * kMsNs, kOdriveForward);
   EXPECT_EQ(bench.node_.stats().commands_over_limit, 1u);          // one new setpoint, held
   EXPECT_NEAR(bench.node_.model().left_wheel_radps(), 1.0, 1e-9);  // clamped by the drive
 }
@@ -240,8 +241,8 @@ TEST(RobotSimProfiles, OdriveSetpointsOverTheDriveLimitAreCounted) {
 TEST(RobotSimProfiles, OdriveFirmware05HeartbeatLayout) {
   SimConfig config = profile_config(firmware::DriveProfileType::odrive);
   config.drive.odrive_firmware = firmware::OdriveFirmware::v0_5;
-  Bench bench(config);
-  bench.run(50 * kMs);
+  ProfileBench bench(config);
+  bench.run(50 * kMsNs);
   // 0.5: flags in bytes 5..7, trajectory done in bit 7 of byte 7.
   EXPECT_EQ(bench.last(0x021), "021#0000000001000080");
 }
@@ -250,11 +251,11 @@ TEST(RobotSimProfiles, OdriveHeartbeatStopAndStopSending) {
   SimConfig config = profile_config(firmware::DriveProfileType::odrive);
   ASSERT_TRUE(add_fault(config, {0.2, FaultKind::heartbeat_stop, 0.3, 0.5}).has_value());
   ASSERT_TRUE(add_fault(config, {0.6, FaultKind::stop_sending, 0.2, 0.5}).has_value());
-  Bench bench(config);
-  bench.run(1000 * kMs);
+  ProfileBench bench(config);
+  bench.run(1000 * kMsNs);
   const auto in = [&](std::uint32_t id, double from_s, double to_s) {
     std::size_t n = 0;
-    for (const Received& r : bench.with_id(id)) {
+    for (const ProfileFrames& r : bench.with_id(id)) {
       const double t_s = static_cast<double>(r.t_ns) * 1e-9;
       n += t_s >= from_s && t_s < to_s ? 1 : 0;
     }
@@ -284,14 +285,14 @@ TEST(RobotSimProfiles, FaultsOfAnotherProfileAreRefused) {
 TEST(RobotSimProfiles, OdriveFreezeOdometryFreezesTheEncoderEstimates) {
   SimConfig config = profile_config(firmware::DriveProfileType::odrive);
   ASSERT_TRUE(add_fault(config, {0.5, FaultKind::freeze_odometry, 0.3, 0.5}).has_value());
-  Bench bench(config);
+  ProfileBench bench(config);
   odrive_enable(bench);
-  bench.run(520 * kMs, kOdriveForward);
+  bench.run(520 * kMsNs, kOdriveForward);
   const float frozen = f32_at(bench.with_id(0x029).back().frame, 0);
-  bench.run(250 * kMs, kOdriveForward);
+  bench.run(250 * kMsNs, kOdriveForward);
   EXPECT_EQ(f32_at(bench.with_id(0x029).back().frame, 0), frozen);  // stuck, the wheels turn
   EXPECT_GT(bench.node_.model().left_wheel_radps(), 1.0);
-  bench.run(100 * kMs, kOdriveForward);
+  bench.run(100 * kMsNs, kOdriveForward);
   EXPECT_GT(f32_at(bench.with_id(0x029).back().frame, 0), frozen + 0.5f);  // live again
 }
 
@@ -321,7 +322,7 @@ TEST(RobotSimProfiles, SimConfigTakesDriveFromTheSharedFile) {
 // 0x2B (2), 0x23 (4); response 0x60. Upload request 0x40; response 0x4B = 2 bytes, sized.
 
 // Statusword from an SDO upload response of 0x6041 (581#4B416000 LL HH 00 00).
-std::uint16_t statusword_of(const Bench& bench, std::uint32_t response_id) {
+std::uint16_t statusword_of(const ProfileBench& bench, std::uint32_t response_id) {
   const auto all = bench.with_id(response_id);
   if (all.empty()) return 0xFFFF;
   const hal::CanFrame& f = all.back().frame;
@@ -335,8 +336,8 @@ bool switched_on(std::uint16_t sw) { return (sw & 0x6F) == 0x23; }
 bool operation_enabled(std::uint16_t sw) { return (sw & 0x6F) == 0x27; }
 
 TEST(RobotSimProfiles, Cia402BootSdoNmtControlwordWalkPdosAndMotion) {
-  Bench bench(profile_config(firmware::DriveProfileType::cia402));
-  bench.run(5 * kMs);
+  ProfileBench bench(profile_config(firmware::DriveProfileType::cia402));
+  bench.run(5 * kMsNs);
   // Boot-up: 0x700 + id, one data byte 00.
   EXPECT_EQ(bench.last(0x701), "701#00");
   EXPECT_EQ(bench.last(0x702), "702#00");
@@ -374,10 +375,10 @@ TEST(RobotSimProfiles, Cia402BootSdoNmtControlwordWalkPdosAndMotion) {
 
   // Heartbeats from power-on ([drive] heartbeat_producer_ms, as a commissioned drive): the NMT
   // state byte is 7F (pre-operational) until NMT start remote node, all nodes (000#01 00); then 05.
-  bench.run(120 * kMs);
+  bench.run(120 * kMsNs);
   EXPECT_EQ(bench.last(0x701), "701#7F");
   bench.exchange("000#0100");
-  bench.run(150 * kMs);
+  bench.run(150 * kMsNs);
   EXPECT_EQ(bench.last(0x701), "701#05");
   EXPECT_EQ(bench.last(0x702), "702#05");
 
@@ -388,27 +389,27 @@ TEST(RobotSimProfiles, Cia402BootSdoNmtControlwordWalkPdosAndMotion) {
     return all.empty() ? std::uint16_t{0xFFFF} : u16_at(all.back().frame, 0);
   };
   bench.send("201#060000000000");  // controlword 0x0006 shutdown, target velocity 0
-  bench.run(30 * kMs);
+  bench.run(30 * kMsNs);
   EXPECT_TRUE(ready_to_switch_on(tpdo_statusword()));
   bench.send("201#070000000000");  // 0x0007 switch on
-  bench.run(30 * kMs);
+  bench.run(30 * kMsNs);
   EXPECT_TRUE(switched_on(tpdo_statusword()));
   bench.send("201#0F0000000000");  // 0x000F enable operation
-  bench.run(30 * kMs);
+  bench.run(30 * kMsNs);
   EXPECT_TRUE(operation_enabled(tpdo_statusword()));
 
   // Node 2 walks it by SDO (0x6040:00, 2 bytes) and reads 0x6041 by SDO upload.
   bench.exchange("602#2B40600006000000");
   EXPECT_EQ(bench.last(0x582), "582#6040600000000000");
-  bench.run(30 * kMs);
+  bench.run(30 * kMsNs);
   bench.exchange("602#4041600000000000");
   EXPECT_TRUE(ready_to_switch_on(statusword_of(bench, 0x582)));
   bench.exchange("602#2B40600007000000");
-  bench.run(30 * kMs);
+  bench.run(30 * kMsNs);
   bench.exchange("602#4041600000000000");
   EXPECT_TRUE(switched_on(statusword_of(bench, 0x582)));
   bench.exchange("602#2B4060000F000000");
-  bench.run(30 * kMs);
+  bench.run(30 * kMsNs);
   bench.exchange("602#4041600000000000");
   EXPECT_TRUE(operation_enabled(statusword_of(bench, 0x582)));
   ASSERT_NE(bench.node_.front_end(), nullptr);
@@ -420,7 +421,7 @@ TEST(RobotSimProfiles, Cia402BootSdoNmtControlwordWalkPdosAndMotion) {
   bench.exchange("602#23FF6000A8FDFFFF");
   EXPECT_EQ(bench.last(0x582), "582#60FF600000000000");
   bench.send("201#0F0058020000");
-  bench.run(100 * kMs);
+  bench.run(100 * kMsNs);
   EXPECT_NEAR(bench.node_.model().left_wheel_radps(), 2.0 * kPi, 1e-6);
   EXPECT_NEAR(bench.node_.model().right_wheel_radps(), 2.0 * kPi, 1e-6);
 
@@ -428,7 +429,7 @@ TEST(RobotSimProfiles, Cia402BootSdoNmtControlwordWalkPdosAndMotion) {
   // in one second.
   bench.exchange("080#");
   const std::int32_t p0 = static_cast<std::int32_t>(u32_at(bench.with_id(0x181).back().frame, 2));
-  bench.run(999 * kMs);
+  bench.run(999 * kMsNs);
   bench.exchange("080#");
   const std::int32_t p1 = static_cast<std::int32_t>(u32_at(bench.with_id(0x181).back().frame, 2));
   EXPECT_NEAR(static_cast<double>(p1 - p0), 40960.0, 50.0);
@@ -438,37 +439,37 @@ TEST(RobotSimProfiles, Cia402BootSdoNmtControlwordWalkPdosAndMotion) {
 }
 
 // Enables both nodes by SDO only (no PDO mapping): mode 3, NMT start, controlword walk, target.
-void cia402_enable_by_sdo(Bench& bench) {
+void cia402_enable_by_sdo(ProfileBench& bench) {
   bench.exchange("601#2F60600003000000");
   bench.exchange("602#2F60600003000000");
   bench.exchange("000#0100");
   for (const char* cw : {"06", "07", "0F"}) {
     bench.exchange(std::string("601#2B406000") + cw + "000000");
     bench.exchange(std::string("602#2B406000") + cw + "000000");
-    bench.run(30 * kMs);
+    bench.run(30 * kMsNs);
   }
   bench.exchange("601#23FF600058020000");  // 0x60FF = 600 rpm
   bench.exchange("602#23FF6000A8FDFFFF");  // 0x60FF = -600 rpm
-  bench.run(20 * kMs);
+  bench.run(20 * kMsNs);
 }
 
 TEST(RobotSimProfiles, Cia402VelocityInIncrementsPerSecond) {
   SimConfig config = profile_config(firmware::DriveProfileType::cia402);
   config.drive.velocity_unit = firmware::DriveVelocityUnit::increments_per_s;
-  Bench bench(config);
+  ProfileBench bench(config);
   bench.exchange("601#2F60600003000000");
   bench.exchange("602#2F60600003000000");
   bench.exchange("000#0100");
   for (const char* cw : {"06", "07", "0F"}) {
     bench.exchange(std::string("601#2B406000") + cw + "000000");
     bench.exchange(std::string("602#2B406000") + cw + "000000");
-    bench.run(30 * kMs);
+    bench.run(30 * kMsNs);
   }
   // 40960 increments/s = 10 motor turn/s (4096 per turn) = 1 wheel turn/s: 0x0000A000 (LE 00 A0
   // 00 00) on the left, -40960 = 0xFFFF6000 (LE 00 60 FF FF) on the right (sign -1).
   bench.exchange("601#23FF600000A00000");
   bench.exchange("602#23FF60000060FFFF");
-  bench.run(20 * kMs);
+  bench.run(20 * kMsNs);
   EXPECT_NEAR(bench.node_.model().left_wheel_radps(), 2.0 * kPi, 1e-6);
   EXPECT_NEAR(bench.node_.model().right_wheel_radps(), 2.0 * kPi, 1e-6);
   // 0x606C velocity actual, read back by SDO upload (4 bytes: 0x43): 40960 on the left.
@@ -479,9 +480,9 @@ TEST(RobotSimProfiles, Cia402VelocityInIncrementsPerSecond) {
 TEST(RobotSimProfiles, Cia402DriveFaultIsTheLeftDrivesFault) {
   SimConfig config = profile_config(firmware::DriveProfileType::cia402);
   ASSERT_TRUE(add_fault(config, {0.5, FaultKind::drive_fault, 0.0, 0.5}).has_value());
-  Bench bench(config);
+  ProfileBench bench(config);
   cia402_enable_by_sdo(bench);
-  bench.run(600 * kMs - bench.now_ns());
+  bench.run(600 * kMsNs - bench.now_ns());
   EXPECT_FALSE(bench.with_id(0x081).empty());  // EMCY of node 1
   EXPECT_EQ(bench.node_.model().left_wheel_radps(), 0.0);
 }
@@ -489,11 +490,11 @@ TEST(RobotSimProfiles, Cia402DriveFaultIsTheLeftDrivesFault) {
 TEST(RobotSimProfiles, Cia402InjectedOvercurrentSendsEmcyAndStopsTheLeftWheel) {
   SimConfig config = profile_config(firmware::DriveProfileType::cia402);
   ASSERT_TRUE(add_fault(config, {1.0, FaultKind::emcy_overcurrent, 0.0, 0.5}).has_value());
-  Bench bench(config);
+  ProfileBench bench(config);
   cia402_enable_by_sdo(bench);
-  ASSERT_LT(bench.now_ns(), 1000 * kMs);
+  ASSERT_LT(bench.now_ns(), 1000 * kMsNs);
   EXPECT_NEAR(bench.node_.model().left_wheel_radps(), 2.0 * kPi, 1e-6);
-  bench.run(1000 * kMs - bench.now_ns() + 50 * kMs);
+  bench.run(1000 * kMsNs - bench.now_ns() + 50 * kMsNs);
   // EMCY of node 1 (0x081): error code 0x2310 (LE 10 23) first.
   const auto emcy = bench.with_id(0x081);
   ASSERT_FALSE(emcy.empty());
@@ -508,14 +509,14 @@ TEST(RobotSimProfiles, Cia402InjectedOvercurrentSendsEmcyAndStopsTheLeftWheel) {
 TEST(RobotSimProfiles, Cia402InjectedRebootSendsBootUpAgain) {
   SimConfig config = profile_config(firmware::DriveProfileType::cia402);
   ASSERT_TRUE(add_fault(config, {1.0, FaultKind::node_reboot, 0.1, 0.5}).has_value());
-  Bench bench(config);
+  ProfileBench bench(config);
   cia402_enable_by_sdo(bench);
   const hal::TimeNs before_ns = bench.now_ns();
-  bench.run(1000 * kMs - bench.now_ns() + 200 * kMs);
+  bench.run(1000 * kMsNs - bench.now_ns() + 200 * kMsNs);
   // Boot-up (state byte 00) once on the left, never on the right; heartbeats (05 / 7F) go on.
   const auto boot_ups = [&](std::uint32_t id) {
     std::size_t n = 0;
-    for (const Received& r : bench.with_id(id, before_ns))
+    for (const ProfileFrames& r : bench.with_id(id, before_ns))
       n += to_cansend(r.frame) == "70" + std::to_string(id - 0x700) + "#00" ? 1 : 0;
     return n;
   };
@@ -529,8 +530,8 @@ TEST(RobotSimProfiles, Cia402InjectedRebootSendsBootUpAgain) {
 TEST(RobotSimProfiles, Cia402InjectedSdoAbortOn6060) {
   SimConfig config = profile_config(firmware::DriveProfileType::cia402);
   ASSERT_TRUE(add_fault(config, {0.0, FaultKind::sdo_abort_6060, 0.0, 0.5}).has_value());
-  Bench bench(config);
-  bench.run(5 * kMs);
+  ProfileBench bench(config);
+  bench.run(5 * kMsNs);
   bench.exchange("601#2F60600003000000");
   // Abort transfer: 80, index 60 60, sub 00, abort code 0x06090030 (LE 30 00 09 06).
   EXPECT_EQ(bench.last(0x581), "581#8060600030000906");
@@ -541,29 +542,29 @@ TEST(RobotSimProfiles, Cia402InjectedSdoAbortOn6060) {
 TEST(RobotSimProfiles, Cia402InjectedSdoSilence) {
   SimConfig config = profile_config(firmware::DriveProfileType::cia402);
   ASSERT_TRUE(add_fault(config, {0.0, FaultKind::sdo_no_answer, 0.0, 0.5}).has_value());
-  Bench bench(config);
-  bench.run(5 * kMs);
+  ProfileBench bench(config);
+  bench.run(5 * kMsNs);
   bench.exchange("601#2F60600003000000");
-  bench.run(50 * kMs);
+  bench.run(50 * kMsNs);
   EXPECT_TRUE(bench.with_id(0x581).empty());
 }
 
 // ---------------------------------------------------------------------------------------------
 // What the drives do on their own when the master is gone or was never there.
 
-std::vector<std::string> drive_events(Bench& bench) {
+std::vector<std::string> drive_events(ProfileBench& bench) {
   std::vector<std::string> out;
   DriveEvent event;
   while (bench.node_.pop_drive_event(event)) {
-    out.push_back(std::to_string((event.at_ns - bench.node_.start_ns()) / kMs) + " ms " +
+    out.push_back(std::to_string((event.at_ns - bench.node_.start_ns()) / kMsNs) + " ms " +
                   event.text.data());
   }
   return out;
 }
 
 TEST(RobotSimProfiles, OdriveWatchdogAtPowerUpReportsTheErrorInIdle) {
-  Bench bench(profile_config(firmware::DriveProfileType::odrive));
-  bench.run(300 * kMs);  // no master for 300 ms > [sim] watchdog_ms 70
+  ProfileBench bench(profile_config(firmware::DriveProfileType::odrive));
+  bench.run(300 * kMsNs);  // no master for 300 ms > [sim] watchdog_ms 70
   // 0.6 WATCHDOG_TIMER_EXPIRED 0x01000000 while IDLE 1, on both axes.
   EXPECT_EQ(bench.last(0x021), "021#0000000101000100");
   EXPECT_EQ(bench.last(0x041), "041#0000000101000100");
@@ -576,7 +577,7 @@ TEST(RobotSimProfiles, OdriveWatchdogAtPowerUpReportsTheErrorInIdle) {
             "71 ms node=2 event=watchdog_expired detail=1 axis_error=0x01000000 state=1");
   // Clear_Errors and the usual enable sequence bring the axes up.
   odrive_enable(bench);
-  bench.run(100 * kMs, kOdriveForward);
+  bench.run(100 * kMsNs, kOdriveForward);
   EXPECT_TRUE(bench.node_.front_end()->enabled());
   EXPECT_EQ(bench.last(0x021), "021#0000000008000100");
 }
@@ -584,22 +585,22 @@ TEST(RobotSimProfiles, OdriveWatchdogAtPowerUpReportsTheErrorInIdle) {
 TEST(RobotSimProfiles, OdriveWithoutTheWatchdogAtPowerUpHasNone) {
   SimConfig config = profile_config(firmware::DriveProfileType::odrive);
   config.odrive_watchdog_at_power_up = false;
-  Bench bench(config);
-  bench.run(300 * kMs);
+  ProfileBench bench(config);
+  bench.run(300 * kMsNs);
   EXPECT_EQ(bench.last(0x021), "021#0000000001000100");
   odrive_enable(bench);
-  bench.run(100 * kMs, kOdriveForward);
-  bench.run(500 * kMs);  // nothing fed for 500 ms: still running, as no watchdog is enabled
+  bench.run(100 * kMsNs, kOdriveForward);
+  bench.run(500 * kMsNs);  // nothing fed for 500 ms: still running, as no watchdog is enabled
   EXPECT_TRUE(bench.node_.front_end()->enabled());
 }
 
 TEST(RobotSimProfiles, OdriveSetLimitsBelowTheCommissionedLimitClampsTheAxis) {
-  Bench bench(profile_config(firmware::DriveProfileType::odrive));
+  ProfileBench bench(profile_config(firmware::DriveProfileType::odrive));
   odrive_enable(bench);
   // Set_Limits node 1 (0x02F): Velocity_Limit 1.0 turn/s (0x3F800000), Current_Limit 10 A
   // (0x41200000).
   bench.send("02F#0000803F00002041");
-  bench.run(100 * kMs, kOdriveForward);  // 2 turn/s asked
+  bench.run(100 * kMsNs, kOdriveForward);  // 2 turn/s asked
   // 1 motor turn/s through gear 10: 0.2 pi rad/s on the left; the right axis still at 2.
   EXPECT_NEAR(bench.node_.model().left_wheel_radps(), 0.2 * kPi, 1e-6);
   EXPECT_NEAR(bench.node_.model().right_wheel_radps(), 0.4 * kPi, 1e-6);
@@ -607,30 +608,30 @@ TEST(RobotSimProfiles, OdriveSetLimitsBelowTheCommissionedLimitClampsTheAxis) {
 }
 
 // 0x1016:1 = node 5, 100 ms (LE 64 00 05 00) on node 1.
-void cia402_monitor_node5(Bench& bench) {
+void cia402_monitor_node5(ProfileBench& bench) {
   bench.exchange("601#2316100164000500");
   EXPECT_EQ(bench.last(0x581), "581#6016100100000000");
 }
 
 TEST(RobotSimProfiles, Cia402LostMasterHeartbeatIsLoggedWithItsReaction) {
-  Bench bench(profile_config(firmware::DriveProfileType::cia402));
-  bench.run(5 * kMs);
+  ProfileBench bench(profile_config(firmware::DriveProfileType::cia402));
+  bench.run(5 * kMsNs);
   bench.exchange("601#2B07600003000000");  // 0x6007 = 3: quick stop
   cia402_monitor_node5(bench);
   cia402_enable_by_sdo(bench);
   ASSERT_TRUE(bench.node_.front_end()->enabled());
   const hal::TimeNs fed_ns = bench.now_ns();
   bench.exchange("705#05");  // the master's heartbeat, received at fed_ns: monitoring starts
-  bench.run(200 * kMs);      // then it dies
+  bench.run(200 * kMsNs);    // then it dies
   // EMCY 0x081: 0x8130 heartbeat error, register 0x11.
   ASSERT_FALSE(bench.with_id(0x081).empty());
   EXPECT_EQ(to_cansend(bench.with_id(0x081).front().frame), "081#3081110000000000");
-  EXPECT_EQ(bench.with_id(0x081).front().t_ns, fed_ns + 101 * kMs);
+  EXPECT_EQ(bench.with_id(0x081).front().t_ns, fed_ns + 101 * kMsNs);
   EXPECT_EQ(bench.node_.model().left_wheel_radps(), 0.0);                 // 0x6085 = 0: a step to 0
   EXPECT_NEAR(bench.node_.model().right_wheel_radps(), 2.0 * kPi, 1e-6);  // not monitoring
   const std::vector<std::string> events = drive_events(bench);
   ASSERT_EQ(events.size(), 3u);
-  const std::string at = std::to_string((fed_ns + 101 * kMs) / kMs) + " ms ";
+  const std::string at = std::to_string((fed_ns + 101 * kMsNs) / kMsNs) + " ms ";
   // Lost while OPERATION ENABLED (0x0637); the reaction leaves it in QUICK STOP ACTIVE (0x0217).
   EXPECT_EQ(events[0], at + "node=1 event=heartbeat_lost detail=5 emcy=0x8130 state=0x0637");
   EXPECT_EQ(events[1], at + "node=1 event=abort_connection detail=3 emcy=0x8130 state=0x0217");
@@ -643,8 +644,8 @@ TEST(RobotSimProfiles, Cia402InjectedMissingObjectsAreAbsentOnTheLeftDrive) {
                          FaultKind::cia402_unsupported_6080}) {
     ASSERT_TRUE(add_fault(config, {0.0, kind, 0.0, 0.5}).has_value());  // for the whole run
   }
-  Bench bench(config);
-  bench.run(5 * kMs);
+  ProfileBench bench(config);
+  bench.run(5 * kMsNs);
   bench.exchange("601#2316100164000500");
   EXPECT_EQ(bench.last(0x581), "581#8016100100000206");  // 0x06020000
   bench.exchange("601#2B00140532000000");
@@ -658,16 +659,16 @@ TEST(RobotSimProfiles, Cia402InjectedMissingObjectsAreAbsentOnTheLeftDrive) {
 TEST(RobotSimProfiles, Cia402MaxMotorSpeedAtPowerOnIsTheModelsClamp) {
   SimConfig config = profile_config(firmware::DriveProfileType::cia402);
   config.model.max_wheel_speed_radps = 1.0;  // 1 rad/s * 10 / (2 pi) * 60 = 95.5 rpm -> 96
-  Bench bench(config);
-  bench.run(5 * kMs);
+  ProfileBench bench(config);
+  bench.run(5 * kMsNs);
   bench.exchange("601#4080600000000000");
   EXPECT_EQ(bench.last(0x581), "581#4380600060000000");             // 0x6080 = 96 (0x60)
   cia402_enable_by_sdo(bench);                                      // 600 rpm asked
   EXPECT_NEAR(bench.node_.model().left_wheel_radps(), 1.0, 1e-9);   // the model's clamp binds
   EXPECT_EQ(bench.node_.front_end()->velocity_limit_clamps(), 2u);  // 600 and -600 were cut
   config.cia402_max_motor_speed = 50.0;
-  Bench set(config);
-  set.run(5 * kMs);
+  ProfileBench set(config);
+  set.run(5 * kMsNs);
   set.exchange("601#4080600000000000");
   EXPECT_EQ(set.last(0x581), "581#4380600032000000");  // [sim] cia402_max_motor_speed = 50
 }
