@@ -5,9 +5,11 @@
 #            the vcan0 tests (TCLF_VCAN_TESTS=OFF: they run in the native build's guest kernel);
 #            run the unit tests under qemu-aarch64 (ctest -LE vcan), check the firmware's size,
 #            and make the Debian packages tclf (arm64) and tclf-tools (tests/package/).
-#   armhf:   configure + build the firmware and its libraries (preset armhf: no tests, no tools).
+#   armhf:   configure + build the firmware and its libraries (preset armhf: no tests, no tools,
+#            -O2 without debug info: a 32-bit build and link check; -g made its compiles about 1.6 times
+#            as long).
 # Exits non-zero on any failure. Run from anywhere; works on the repo it lives in.
-# Both presets are RelWithDebInfo (-O2), the optimisation the native `ci` tests cover; GCC 12 at
+# Both presets build at -O2, the optimisation the native `ci` tests cover; GCC 12 at
 # -O3 reports a false -Wrestrict inside libstdc++ (firmware/protocol/src/protocol_doc.cpp).
 set -euo pipefail
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
