@@ -47,12 +47,16 @@ if(NOT CMAKE_CROSSCOMPILING)
   set_tests_properties(exit_status_readme_table PROPERTIES LABELS cli TIMEOUT 60)
 endif()
 
-# tclf-supervisor's counter through the program (--print: no CAN bus needed).
+# tclf-supervisor's counter and batch mode through the program (no CAN bus needed).
 if(NOT CMAKE_CROSSCOMPILING)
   add_test(NAME supervisor_counter
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_supervisor_counter.sh
                    $<TARGET_FILE:tclf_supervisor_tool>)
   set_tests_properties(supervisor_counter PROPERTIES LABELS cli TIMEOUT 60)
+  add_test(NAME supervisor_batch
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_supervisor_batch.sh
+                   $<TARGET_FILE:tclf_supervisor_tool>)
+  set_tests_properties(supervisor_batch PROPERTIES LABELS cli TIMEOUT 60)
 endif()
 
 # tclf-supervisor status against the real controller and simulator on vcan0 (tools/with-vcan).

@@ -10,6 +10,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -17,7 +18,7 @@ import tomllib
 import unittest
 import unittest.mock
 
-from tools.hil import actions, bus, report, runner, scenario
+from tools.hil import actions, bus, report, runner, scenario, supervisor_session
 from tools.hil import stalls as stallmod
 
 TOP = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -259,6 +260,8 @@ class Harness:
                 return tomllib.load(f)
         sc = runner.Scenario(self.spec, self.out, bins, TOP, popen=self.popen,
                              run_cmd=self.run_cmd, effective=effective,
+                             make_supervisor=lambda argv: supervisor_session.Calls(
+                                 self.run_cmd, argv, self.out),
                              make_sender=lambda iface: bus.Sender(iface, opener(self.world),
                                                                   reopen_s=0.0))
         sc._make_recorder = self.make_recorder(sc)
@@ -523,6 +526,56 @@ class StallsTest(unittest.TestCase):
         ok, got, _ = stallmod.stall_explains(st, 101.35, 2000.0)
         self.assertFalse(ok)  # 300 ms of stall cannot explain a 2 s timeout
         self.assertFalse(stallmod.read_probe("/nonexistent").measured)
+
+
+# A stand-in for `tclf-supervisor ... batch`: answers each line as the program does (its output,
+# then "tclf-supervisor: exit N"): enable is refused once, then accepted; "hang" never answers.
+FAKE_BATCH = r"""
+import os, sys
+refused = False
+for line in sys.stdin:
+    verb = line.split()[0]
+    if verb == "hang":
+        sys.stdout.flush()
+        continue
+    if verb == "enable" and not refused:
+        refused = True
+        print("tclf-supervisor: enable refused, controller in IDLE", flush=True)
+        print("tclf-supervisor: exit 3", flush=True)
+        continue
+    print(f"tclf-supervisor: {verb} accepted (pid {os.getpid()})", flush=True)
+    print("tclf-supervisor: exit 0", flush=True)
+"""
+
+
+class SupervisorBatchTest(unittest.TestCase):
+    def batch(self):
+        b = supervisor_session.Batch(subprocess.Popen, [sys.executable, "-c", FAKE_BATCH],
+                                     cwd=None)
+        self.addCleanup(b.close)
+        return b
+
+    def test_one_process_answers_every_command_in_turn(self):
+        b = self.batch()
+        self.assertEqual(b.argv[-1], "batch")
+        rc, text = b.command(["enable"], timeout=10)
+        self.assertEqual((rc, text), (3, "tclf-supervisor: enable refused, controller in IDLE"))
+        rc1, text1 = b.command(["enable"], timeout=10)
+        rc2, text2 = b.command(["select", "2"], timeout=10)
+        self.assertEqual((rc1, rc2), (0, 0))
+        self.assertIn("enable accepted", text1)
+        self.assertIn("select accepted", text2)
+        # the same process: nothing was started for the second and third command
+        self.assertEqual(text1.split("pid ")[1], text2.split("pid ")[1])
+
+    def test_no_answer_is_a_timeout_and_an_ended_process_an_error(self):
+        b = self.batch()
+        with self.assertRaises(subprocess.TimeoutExpired):
+            b.command(["hang"], timeout=0.3)
+        b.p.stdin.close()  # it ends
+        b.p.wait(timeout=10)
+        with self.assertRaises(RuntimeError):
+            b.command(["enable"], timeout=10)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ import subprocess
 import threading
 from typing import Callable, NamedTuple
 
-from . import bus as busmod
 from . import checks
 
 
@@ -55,20 +54,14 @@ SUPERVISOR_REFUSED, SUPERVISOR_NO_STATUS = 3, 4
 
 
 def supervisor(sc, step):
-    """enable, disable, estop, reset, select through tclf-supervisor (the challenge handshake).
-    retries (enable: 5), retry_s, expect_exit, required, wait_ms. An enable waits first until the
-    DUT is up (sc.wait_dut_ready: it reports a state, and with a servo profile its drives are
+    """enable, disable, estop, reset, select through tclf-supervisor (the challenge handshake),
+    the scenario's one batch process (sc.supervisor_session, supervisor_session.py). retries
+    (enable: 5), retry_s, expect_exit, required, wait_ms. An enable waits first until the DUT is
+    up (sc.wait_dut_ready: it reports a state, and with a servo profile its drives are
     operational on the bus), so that the tries are not spent on a DUT still starting."""
     action = step["action"]
-    # A node on the bus like the others, and the one the timeline waits for: real-time above
-    # the sim and the DUT where permitted (bus.rt_prefix), so that a loaded guest does not
-    # leave it RT throttling's 5 % (an enable then took 25 s).
-    argv = busmod.rt_prefix(busmod.RECORDER_PRIORITY) + [
-        sc.bins["supervisor"], "--can", sc.iface, "--state-file",
-            os.path.join(sc.out, "supervisor.counter"), "--wait-ms",
-            str(step.get("wait_ms", 2000)), action]
-    if action == "select":
-        argv.append(str(step["index"]))
+    words = [action] + ([str(step["index"])] if action == "select" else [])
+    session = sc.supervisor_session(step.get("wait_ms"))
     tries = int(step.get("retries", 5 if action == "enable" else 1))
     want = step.get("expect_exit", 0)
     if action == "enable" and want == 0:
@@ -76,11 +69,12 @@ def supervisor(sc, step):
     rc, text = None, ""
     for attempt in range(tries):
         try:
-            p = sc.run_cmd(argv, cwd=sc.out, capture_output=True, text=True, timeout=30)
+            rc, text = session.command(words, timeout=30)
         except subprocess.TimeoutExpired as e:
             raise RunError(f"tclf-supervisor {action} did not finish within 30 s: the guest is "
                            "too slow to run anything", inconclusive=sc.stall_note()) from e
-        rc, text = p.returncode, (p.stdout + p.stderr).strip()
+        except RuntimeError as e:
+            raise RunError(str(e)) from e
         sc.say(f"supervisor {action} attempt {attempt + 1}: exit {rc}: {text}")
         if rc == want:
             break

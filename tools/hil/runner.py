@@ -20,6 +20,7 @@ from . import checks
 from . import profiles
 from . import scenario as scen
 from . import stalls as stallmod
+from . import supervisor_session
 from .actions import RunError, thread_priority
 from .constraint import Constraint
 from .probe import child_env
@@ -108,7 +109,7 @@ class Scenario:
 
     def __init__(self, spec, out_dir, bins, top, python=sys.executable, interface=None,
                  probe_log=None, clock=None, popen=subprocess.Popen, run_cmd=subprocess.run,
-                 make_recorder=None, make_sender=None, effective=None):
+                 make_recorder=None, make_sender=None, effective=None, make_supervisor=None):
         self.spec, self.out, self.bins, self.top, self.python = spec, out_dir, bins, top, python
         self.iface = interface or spec["interface"]
         self.probe_log = probe_log
@@ -117,6 +118,8 @@ class Scenario:
         self._make_recorder = make_recorder or self._candump
         self._make_sender = make_sender or busmod.Sender
         self._effective = effective or profiles.effective_config
+        self._make_supervisor = make_supervisor or self._supervisor_batch
+        self._supervisor = None
         self.procs, self.expected_exit, self.events = {}, set(), {}
         self.decoder = busmod.Dbc()
         self.recorder = self.sender = self.layout = None
@@ -251,6 +254,32 @@ class Scenario:
         except OSError as e:
             raise RunError(f"cannot start {name} ({shlex.join(argv)}): {e}") from e
         self.procs[name] = p
+
+    SUPERVISOR_WAIT_MS = 2000
+
+    def supervisor_argv(self, wait_ms):
+        # A node on the bus like the others, and the one the timeline waits for: real-time
+        # above the sim and the DUT where permitted (bus.rt_prefix), so that a loaded guest
+        # does not leave it RT throttling's 5 % (an enable then took 25 s). Started once
+        # (supervisor_session.py): at that priority, a start at each command held the DUT off
+        # the guest's CPU.
+        return busmod.rt_prefix(busmod.RECORDER_PRIORITY) + [
+            self.bins["supervisor"], "--can", self.iface, "--state-file",
+            os.path.join(self.out, "supervisor.counter"), "--wait-ms", str(wait_ms)]
+
+    def _supervisor_batch(self, argv):
+        return supervisor_session.Batch(self.popen, argv, self.out, env=child_env(self.top))
+
+    def supervisor_session(self, wait_ms=None):
+        """The scenario's tclf-supervisor (a Batch, started before the sim and the DUT); a step
+        with its own wait_ms gets one process for its command (Calls)."""
+        if wait_ms is not None and int(wait_ms) != self.SUPERVISOR_WAIT_MS:
+            return supervisor_session.Calls(self.run_cmd, self.supervisor_argv(int(wait_ms)),
+                                            self.out)
+        if self._supervisor is None:
+            self._supervisor = self.stack.enter_context(contextlib.closing(
+                self._make_supervisor(self.supervisor_argv(self.SUPERVISOR_WAIT_MS))))
+        return self._supervisor
 
     def stop_all(self):
         for name in reversed(list(self.procs)):
@@ -388,6 +417,9 @@ class Scenario:
     def _timeline(self):
         spec = self.spec
         time.sleep(0.2)  # the recorder is listening
+        if any(actions.ACTIONS[step["action"]].run is actions.supervisor
+               for step in spec["timeline"]):
+            self.supervisor_session()  # started now, before there is a DUT to hold up
         sim_cmd = spec["sim"].get("command", ["{robot_sim}", "--config", "{config}", "--can",
                                               "{iface}", "--rt-priority", "90"])
         if sim_cmd != "none":

@@ -33,6 +33,7 @@ namespace supervisor = tclf::supervisor;
 constexpr const char* kUsage =
     "usage: tclf-supervisor --can IFACE [OPTIONS] enable|disable|estop|reset|select N\n"
     "       tclf-supervisor --can IFACE [--wait-ms MS] status [--watch]\n"
+    "       tclf-supervisor --can IFACE [--wait-ms MS] [--state-file PATH] batch\n"
     "Sends one E2E-protected SupervisorCommand to tclf-controller, or prints what it reports.\n"
     "\n"
     "Commands:\n"
@@ -49,6 +50,9 @@ constexpr const char* kUsage =
     "                  what to do about it), then exit\n"
     "  status --watch  print one line per ControllerStatus (and per new version or reference\n"
     "                  answer) until Ctrl-C\n"
+    "  batch           read commands (enable, disable, estop, reset, select N), one per line,\n"
+    "                  from stdin until its end; answer each as the call would, then print\n"
+    "                  `tclf-supervisor: exit N` with that call's exit status\n"
     "\n"
     "Options:\n"
     "  -i, --can IFACE        CAN interface (required)\n"
@@ -68,7 +72,8 @@ constexpr const char* kUsage =
     "  -V, --version          print the version and exit\n"
     "\n"
     "Exit status:\n"
-    "  0  sent (enable, reset: and accepted); status: printed (--watch: stopped by Ctrl-C)\n"
+    "  0  sent (enable, reset: and accepted); status: printed (--watch: Ctrl-C); batch: stdin "
+    "ended\n"
     "  1  error (CAN interface, state file)\n"
     "  2  usage error\n"
     "  3  enable or reset refused by the controller\n"
@@ -142,7 +147,8 @@ namespace {
 // The positional arguments: the action and select's index.
 int parse_action(int argc, char** argv, Options& o) {
   if (optind >= argc)
-    return usage_error("an action is needed: enable, disable, estop, reset, select N or status");
+    return usage_error(
+        "an action is needed: enable, disable, estop, reset, select N, status or batch");
   o.action = argv[optind++];
   if (o.action == "select") {
     if (optind >= argc) return usage_error("select needs a trajectory index");
@@ -409,12 +415,52 @@ int run_status(const Options& o) {
   return 0;
 }
 
+// batch: one command per stdin line, each answered as a call of its own would be, then the line
+// "tclf-supervisor: exit N" with the exit status that call would have had. One process for a
+// whole session: a test bench sends commands at set times without starting a program each time
+// (on a slow machine, starting one takes long enough to matter).
+int run_batch(const Options& base) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // each answer line out at once, in order
+  char line[128];
+  while (std::fgets(line, sizeof line, stdin) != nullptr) {
+    char verb[16] = {};
+    char extra[16] = {};
+    long index = 0;
+    const int fields = std::sscanf(line, "%15s %ld %15s", verb, &index, extra);
+    if (fields <= 0) continue;  // an empty line
+    Options o = base;
+    o.action = verb;
+    o.trajectory_index = index;
+    int rc = 2;
+    const auto action = action_of(o.action);
+    if (!action) {
+      std::fprintf(stderr,
+                   "tclf-supervisor: batch: unknown command %s (enable, disable, estop, "
+                   "reset or select N)\n",
+                   verb);
+    } else if ((*action == SupervisorAction::select_trajectory) != (fields >= 2) || fields > 2 ||
+               index < 0 || index > 255) {
+      std::fprintf(stderr, "tclf-supervisor: batch: only select takes an argument, 0..255\n");
+    } else {
+      rc = run_command(o, *action);
+    }
+    std::fflush(stderr);
+    std::printf("tclf-supervisor: exit %d\n", rc);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   Options o;
   if (const int rc = parse_options(argc, argv, o); rc != 0) return rc < 0 ? 0 : rc;
   if (const int rc = parse_action(argc, argv, o); rc != 0) return rc;
+  if (o.action == "batch") {
+    if (o.print_only || o.counter >= 0)
+      return usage_error("batch takes its commands from stdin: no --print or --counter");
+    return run_batch(o);
+  }
   if (o.action == "status") {
     if (o.print_only || o.counter >= 0)
       return usage_error("status sends nothing: no --print or --counter");
