@@ -4,6 +4,8 @@
 // hand-off is dropped as superseded.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -306,6 +308,38 @@ TEST_F(ReferenceServiceTest, ACancelReplacesAWaitingAppend) {
   const ReferenceSwitch::Change change = loop(ControllerState::tracking, 2.2, {1.0, 0.0, 0.0});
   ASSERT_TRUE(change.changed);
   EXPECT_EQ(change.mode, StartMode::cancel);
+}
+
+// A planner streams legs at one cruise speed: each leg ends at it (end_mps = cruise) and the next
+// starts from the current end speed, which the time law and the curved geometry give back only
+// to rounding. The next leg at the same cruise is accepted, not refused as starting above it.
+TEST_F(ReferenceServiceTest, LegsStreamedAtOneCruiseSpeedJoin) {
+  loop(ControllerState::tracking, 1.0, {0.0, 0.0, 0.0});
+  auto leg = std::make_unique<ReferenceRequest>();
+  leg->kind = RequestKind::path;
+  leg->sequence = 1;
+  leg->trajectory_id = 1;
+  leg->cruise_mps = 0.6;
+  leg->end_mps = 0.6;
+  const std::array<PathPoint, 8> turn{{{0.0, 0.0},
+                                       {0.5, 0.0},
+                                       {1.0, 0.0},
+                                       {1.5, 0.1},
+                                       {1.9, 0.5},
+                                       {2.0, 1.0},
+                                       {2.0, 1.5},
+                                       {2.0, 2.0}}};
+  leg->count = turn.size();
+  std::copy(turn.begin(), turn.end(), leg->points_path.begin());
+  ASSERT_TRUE(submit(leg)) << why(submit(leg));
+  ASSERT_TRUE(loop(ControllerState::tracking, 1.01, {0.0, 0.0, 0.0}).changed);
+  loop(ControllerState::tracking, 2.0, {1.0, 0.0, 0.0});
+  // The next leg: straight on from (2, 2) up, at the same cruise.
+  auto next = straight(2, 2.0, 2.0, kPi / 2.0, 4, StartMode::append);
+  next->cruise_mps = 0.6;
+  next->end_mps = 0.6;
+  const auto a = submit(next);
+  EXPECT_TRUE(a) << why(a);
 }
 
 }  // namespace

@@ -162,7 +162,13 @@ ReferenceAnswer ReferenceService::build(const ReferenceRequest& rq, const LoopSn
   // Start at the speed of the reference it continues: an append at the current end speed; a
   // replace while moving at the current reference speed (within E); from rest at v_min.
   if (rq.mode == StartMode::append) {
-    options.start_mps = current_reference(s, s.duration_s).u_r(0);
+    // A leg streamed at the previous leg's end speed: the time law and the curved geometry give
+    // that speed back only to rounding, a hair above the cruise. Within the join tolerance it is
+    // the cruise (check_join still compares the two); further above, the path is refused.
+    const double end_mps = current_reference(s, s.duration_s).u_r(0);
+    const bool at_cruise =
+        end_mps > rq.cruise_mps && end_mps - rq.cruise_mps <= config_.join_speed_mps;
+    options.start_mps = at_cruise ? rq.cruise_mps : end_mps;
   } else if (s.state == ControllerState::tracking) {
     options.start_mps =
         std::clamp(current_reference(s, s.t_s).u_r(0), envelope_.v_min_mps, envelope_.v_max_mps);
