@@ -469,8 +469,10 @@ void read_tables(const toml::table& root, std::string_view source, FirmwareConfi
   Reader reader(config);
   for (const char* section : config_sections()) {
     const toml::table* table = root.get_as<toml::table>(section);
-    // [sim] belongs to the simulator (tools/robot_sim reads it): not read here.
-    if (table == nullptr || std::string_view(section) == "sim") continue;
+    // [sim] belongs to the simulator (tools/robot_sim reads it), [sil] to the SIL's script
+    // (tools/sil, sil_script.hpp): not read here.
+    const std::string_view name = section;
+    if (table == nullptr || name == "sim" || name == "sil") continue;
     for (const auto& [key, node] : *table) {
       const ConfigKey* row = find_config_key(section, key.str());
       if (row == nullptr) {

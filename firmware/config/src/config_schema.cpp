@@ -376,9 +376,9 @@ constexpr std::array kSchema{
               "--envelope"},
 };
 
-constexpr std::array<const char*, 12> kSections{"chair",      "limits", "constraint", "controller",
-                                                "trajectory", "loop",   "can",        "timeouts",
-                                                "safety",     "drive",  "envelope",   "sim"};
+constexpr std::array<const char*, 13> kSections{
+    "chair",    "limits", "constraint", "controller", "trajectory", "loop", "can",
+    "timeouts", "safety", "drive",      "envelope",   "sim",        "sil"};
 
 constexpr bool rows_are_sane() {
   for (const ConfigKey& row : kSchema) {

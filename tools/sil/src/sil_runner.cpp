@@ -16,6 +16,7 @@
 #include "tclf/protocol/protocol.hpp"
 #include "tclf/robot_sim/robot_sim_node.hpp"
 #include "tclf/robot_sim/sim_config.hpp"
+#include "tclf/sil/sil_script.hpp"
 
 namespace tclf::sil {
 
@@ -96,6 +97,13 @@ void write_candump_line(std::FILE* file, const hal::CanFrame& frame, hal::TimeNs
 
 SilError failure(const Error& error) { return SilError{std::string(error.message())}; }
 
+// The reference the loop tracked this cycle (the config's [trajectory] or a run-time one):
+// x_d = x − e, e3 wrapped (CycleReport).
+Vec<3> tracked_reference(const firmware::CycleReport& report) {
+  return {report.pose[0] - report.error[0], report.pose[1] - report.error[1],
+          wrap_angle(report.pose[2] - report.error[2])};
+}
+
 }  // namespace
 
 std::string to_json(const SilSummary& s) {
@@ -115,7 +123,9 @@ std::string to_json(const SilSummary& s) {
   append_count(out, "command_frames", s.command_frames);
   append_count(out, "tracking_cycles", s.tracking_cycles);
   append_count(out, "drive_over_limit", s.drive_over_limit);
-  out += "\"final_state\": \"" + s.final_state + "\"}";
+  out += "\"final_state\": \"" + s.final_state + "\"";
+  if (!s.requests.empty()) out += ", \"requests\": " + answers_json(s.requests);
+  out += "}";
   return out;
 }
 
@@ -132,6 +142,8 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
   if (!sim_config) return std::unexpected(failure(sim_config.error()));
   const firmware::TrajectoryVariant* trajectory = &validated.trajectory();
   const firmware::ConstraintVariant* constraint = &validated.constraint();
+  auto script = parse_sil_script(startup.text, options.config_path);
+  if (!script) return std::unexpected(script.error());
 
   SilSummary summary;
   summary.scenario = options.scenario.empty() ? stem_of(options.config_path) : options.scenario;
@@ -158,6 +170,9 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
   auto loop = firmware::ControlLoop::create(validated, std::move(*startup.plant), **controller_bus,
                                             clock, nullptr);
   if (!loop) return std::unexpected(failure(loop.error()));
+  // The scripted client ([sil]): ReferenceService on the loop's channel, called between cycles.
+  auto client = RequestClient::create(*config, loop->reference_channel(), std::move(*script));
+  if (!client) return std::unexpected(client.error());
   robot_sim::RobotSimNode drive(*sim_config, **drive_bus, clock);
   drive.start();
 
@@ -177,6 +192,10 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
                     sim_config->initial_pose_true.theta_rad);
     (void)write_boundary(options.out_dir + "/" + summary.scenario + "_boundary.csv", *constraint,
                          x0);
+    if (!client->empty() &&
+        !client->open_trace(options.out_dir + "/" + summary.scenario + "_reference.csv")) {
+      return std::unexpected(SilError{"cannot write the reference trace in " + options.out_dir});
+    }
   }
 
   FileCloser candump;
@@ -191,8 +210,9 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
   const double settle_s = options.settle_s >= 0.0 ? options.settle_s : sim_config->settle_s;
   const hal::TimeNs period_ns = loop->period_ns();
   const double dt_s = static_cast<double>(period_ns) * 1e-9;
-  const double total_s = options.duration_s > 0.0
-                             ? options.duration_s
+  const double total_s = options.duration_s > 0.0 ? options.duration_s
+                         : client->duration_s() > 0.0
+                             ? client->duration_s()
                              : settle_s + firmware::duration_of(*trajectory) + 10.0;
   const auto total_cycles = static_cast<std::uint64_t>(std::ceil(total_s / dt_s));
 
@@ -230,6 +250,9 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
     drive.poll();
     const firmware::CycleReport report = loop->cycle();
     ++summary.cycles;
+    const double sil_t_s = static_cast<double>(now_ns - kStartNs) * 1e-9;
+    client->trace(sil_t_s, report);
+    client->send_due(sil_t_s, report.state);  // after the step: the next cycle takes it
 
     // What was really on the bus this cycle.
     bool command_seen = false;
@@ -275,7 +298,7 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
 
     const bool tracking = report.state == ControllerState::tracking;
     Reference<3, 2> ref{};
-    if (tracking || csv_row) ref = firmware::reference_at(*trajectory, report.t_s);
+    if (tracking || csv_row) ref.x_d = tracked_reference(report);
     const robot_sim::Pose2& truth = drive.model().pose();
     const double e_norm =
         std::sqrt(report.error[0] * report.error[0] + report.error[1] * report.error[1] +
@@ -323,6 +346,12 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
   summary.max_wakeup_latency_us = static_cast<double>(stats.wake_latency.max_ns()) * 1e-3;
   summary.final_state = firmware::to_string(loop->state());
   summary.drive_over_limit = drive.stats().commands_over_limit;
+  summary.requests = client->answers();
+  if (!summary.requests.empty() && !options.out_dir.empty() &&
+      !write_answers_csv(options.out_dir + "/" + summary.scenario + "_requests.csv",
+                         summary.requests)) {
+    return std::unexpected(SilError{"cannot write the request answers in " + options.out_dir});
+  }
   if (summary.command_frames == 0) summary.max_constraint_value = NAN;
   if (late_cycles > 0)
     summary.late_mean_position_error_m = late_sum_m / static_cast<double>(late_cycles);

@@ -55,7 +55,7 @@ struct ConfigKey {
 };
 
 // The whole table, in section order, and the sections it names (plus "sim", which belongs to the
-// simulator).
+// simulator, and "sil", the SIL's scripted requests).
 std::span<const ConfigKey> config_schema();
 std::span<const char* const> config_sections();
 const ConfigKey* find_config_key(std::string_view section, std::string_view key);

@@ -8,6 +8,7 @@
 #include <expected>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "tclf/core/error.hpp"
 
@@ -29,6 +30,21 @@ struct SilOptions {
   std::string drive_profile;
 };
 
+// The answer to one scripted run-time reference request ([[sil.request]], sil_script.hpp).
+struct RequestAnswer {
+  double at_s = 0.0;  // when the SIL sent it (its clock)
+  std::uint32_t sequence = 0;
+  std::uint32_t trajectory_id = 0;
+  std::string mode;  // replace, append, cancel
+  std::string kind;  // timed, path, cancel
+  std::size_t points = 0;
+  bool accepted = false;
+  std::string reason;  // reference_reason.hpp name; "ok" when accepted
+  int reason_code = 0;
+  std::string message;  // the refusal's message, empty when accepted
+  std::string state;    // the controller's state when it was sent
+};
+
 struct SilSummary {
   std::string scenario;
   std::uint64_t cycles = 0;
@@ -48,8 +64,9 @@ struct SilSummary {
   double max_wakeup_latency_us = 0.0;  // lock-step: 0 by construction (no real sleeping)
   std::uint64_t overruns = 0;
   std::uint64_t tracking_cycles = 0;
-  std::uint64_t drive_over_limit = 0;  // commands the simulated drive had to clamp
-  std::string final_state;             // IDLE / TRACKING / STOPPING / FAULT
+  std::uint64_t drive_over_limit = 0;   // commands the simulated drive had to clamp
+  std::string final_state;              // IDLE / TRACKING / STOPPING / FAULT
+  std::vector<RequestAnswer> requests;  // scripted requests ([sil]), in the order sent
   std::string csv_path;
   std::string json_path;
 };
