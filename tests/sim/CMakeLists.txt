@@ -10,3 +10,5 @@ tclf_add_gtest(test_sil_limits.cpp LINKLIBS tclf_sil LABELS sim
                DEFINITIONS TCLF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 tclf_add_gtest(test_sil_drive_faults.cpp LINKLIBS tclf_loop tclf_bootstrap tclf_config tclf_robot_sim tclf_hal_virtual
                tclf_protocol LABELS sim DEFINITIONS TCLF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tclf_add_gtest(test_sil_mission.cpp LINKLIBS tclf_sil LABELS sim
+               DEFINITIONS TCLF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
