@@ -15,6 +15,12 @@
 #               the constraint is checked on the setpoints as those drives decoded them from the
 #               frames sent, in their units (0x60FF target velocity in rpm, Input_Vel in turn/s),
 #               turned into wheel speeds; the tclf row is the wheelchair run (DriveCommand frames)
+# and, with run-time references sent by the scenario's scripted client ([sil],
+# docs/sil-scenarios.md):
+#   mission     firmware/deploy/mission.toml: three legs appended while moving, one request
+#               outside the envelope E refused while the current leg runs on, and a cancel that
+#               stops the chair along the path; also DIR/mission_map.png (the map, the legs, the
+#               refused request, the chair) and DIR/mission_requests.csv (each answer)
 # For each it writes DIR/<name>.csv, DIR/<name>.json, DIR/<name>_{trajectory,error,inputs}.png,
 # and DIR/summary.json for all; then prints a one-screen summary with one row per drive profile.
 #   --vcan  also runs tclf-controller and tclf-robot-sim as two real processes in real time over a
@@ -82,6 +88,13 @@ for profile in "${profiles[@]}"; do
   "$sil" --config firmware/deploy/wheelchair.toml --out "$out" --scenario "wheelchair_$profile" \
     --drive-profile "$profile" --quiet
   MPLBACKEND=Agg "$py" tools/plots/demo_plots.py "$out" "wheelchair_$profile"
+done
+# Run-time references: the scenario's [[sil.request]] tables, sent to ReferenceService.
+reference_scenarios=(mission)
+for name in "${reference_scenarios[@]}"; do
+  echo "tclf demo: SIL scenario $name (run-time references)"
+  "$sil" --config "firmware/deploy/$name.toml" --out "$out" --scenario "$name" --quiet
+  MPLBACKEND=Agg "$py" tools/plots/demo_plots.py "$out" "$name" "firmware/deploy/$name.toml"
 done
 
 if [ "$vcan" = 1 ]; then
@@ -175,7 +188,7 @@ json.dump(summary, open(f"{vdir}/vcan_summary.json", "w"), indent=2)
 PY
 fi
 
-"$py" - "$out" "$vcan" "${scenarios[@]}" -- tclf "${profiles[@]}" <<'PY'
+"$py" - "$out" "$vcan" "${scenarios[@]}" "${reference_scenarios[@]}" -- tclf "${profiles[@]}" <<'PY'
 import json, os, sys
 out, vcan = sys.argv[1], sys.argv[2] == "1"
 split = sys.argv.index("--")
@@ -218,6 +231,18 @@ for p, s in profiles.items():
            s["near_boundary_cycles"], s["violating_cycles"], s["iae_error_norm"],
            s["final_error_norm"], s["late_mean_position_error_m"], s["final_state"]]
     print(f"{p:8}" + "".join(f"{fmt(v):>{w}}" for v, (_, w) in zip(row, columns)))
+print()
+# Scripted run-time references: one line per scenario with the answers, refusals by reason.
+for n, s in scenarios.items():
+    if "requests" not in s:
+        continue
+    answers = s["requests"]
+    summary["scenarios"][n]["requests"] = answers
+    accepted = [a for a in answers if a["accepted"]]
+    refused = ", ".join(f"#{a['sequence']} {a['reason']}" for a in answers if not a["accepted"])
+    print(f"{n}: {len(accepted)} of {len(answers)} requests accepted "
+          f"({', '.join(a['mode'] for a in accepted)}); refused: {refused or 'none'}")
+json.dump(summary, open(os.path.join(out, "summary.json"), "w"), indent=2)
 runs = list(scenarios.values()) + list(profiles.values())
 ok = all(s["violating_cycles"] == 0 and s["final_state"] == "IDLE" for s in runs) and all(
     s["command_frames"] > 0 for s in profiles.values())
@@ -229,6 +254,7 @@ if vcan:
           f"max |wheel| {v['max_abs_wheel_radps']:.3f} rad/s, tracked {v['tracking_s']:.1f} s, "
           f"error {fmt(v.get('initial_error_norm'))} -> {fmt(v.get('final_error_norm'))}, "
           f"final {v['final_state']}")
-print(f"files: {out}/summary.json, <scenario>.csv, <scenario>_{{trajectory,error,inputs}}.png")
+print(f"files: {out}/summary.json, <scenario>.csv, <scenario>_{{trajectory,error,inputs}}.png, "
+      f"mission_map.png")
 sys.exit(0 if ok else 1)
 PY
