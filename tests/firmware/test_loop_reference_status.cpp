@@ -162,5 +162,31 @@ TEST_F(LoopReferenceStatusTest, AnAcceptedReplaceAndItsNewIdGoOutAtOnce) {
   EXPECT_DOUBLE_EQ(newest.ref_remaining_s, last_report_.reference.remaining_s);
 }
 
+// A replay of the active reference's request: counted in the telemetry record, while the bus
+// still says that request 1 was accepted (a replay is not an answer).
+TEST_F(LoopReferenceStatusTest, AReplayIsCountedAndTheAnswerOnTheBusStays) {
+  ASSERT_TRUE(h_.start_tracking());
+  ticks(100);
+  const CycleReport& r = h_.loop().last_report();
+  const auto path = testing::straight_path(1, 7, r.pose[0], r.pose[1], r.pose[2], 6);
+  ASSERT_TRUE(service_.submit(*path));
+  ticks(3);
+  const auto replay = service_.submit(*path);
+  ASSERT_FALSE(replay);
+  EXPECT_EQ(replay.error().reason, ReferenceReason::stale_sequence);
+  ticks(30);  // three status periods
+  EXPECT_EQ(seen_.last_sequence, 1U);
+  EXPECT_FALSE(seen_.last_refused);
+  EXPECT_EQ(seen_.last_refusal, ReferenceReason::ok);
+  EXPECT_EQ(seen_.active_id, 7U);
+  EXPECT_EQ(last_report_.reference.stale_requests, 1U);
+  EXPECT_EQ(last_report_.reference.last_stale_sequence, 1U);
+  TelemetryRecord record;
+  TelemetryRecord newest;
+  while (sink_->try_pop(record)) newest = record;
+  EXPECT_EQ(newest.ref_stale_requests, 1U);
+  EXPECT_EQ(newest.ref_last_sequence, 1U);
+}
+
 }  // namespace
 }  // namespace tclf::firmware

@@ -71,6 +71,7 @@ TEST(Telemetry, TheReferenceFieldsRoundTripThroughTheCsv) {
   record.ref_last_sequence = 77;
   record.ref_last_refusal = static_cast<std::uint8_t>(ReferenceReason::join_heading);
   record.ref_refusal_sequence = 76;
+  record.ref_stale_requests = 3;
   write_csv_header(file);
   write_csv_record(file, record);
   std::fclose(file);
@@ -100,6 +101,7 @@ TEST(Telemetry, TheReferenceFieldsRoundTripThroughTheCsv) {
   EXPECT_EQ(row.at("ref_last_sequence"), "77");
   EXPECT_EQ(row.at("ref_last_refusal"), "join_heading");
   EXPECT_EQ(row.at("ref_refusal_sequence"), "76");
+  EXPECT_EQ(row.at("ref_stale_requests"), "3");
 }
 
 TEST(Telemetry, LoggerReportsAnUnwritablePath) {

@@ -342,5 +342,33 @@ TEST_F(ReferenceServiceTest, LegsStreamedAtOneCruiseSpeedJoin) {
   EXPECT_TRUE(a) << why(a);
 }
 
+// A replay is not an answer: refused to its sender and counted with its sequence in the status,
+// while the status keeps the last real answer's sequence and the last real refusal (a replay of
+// the active reference's number must not read as "request N refused").
+TEST_F(ReferenceServiceTest, AReplayIsCountedWithoutOverwritingTheLastAnswer) {
+  auto fast = straight(1, 0.0, 0.0, 0.0);
+  fast->cruise_mps = 1.5;  // above v_max of E
+  expect_refused(submit(fast), ReferenceReason::cruise_speed_outside_envelope);
+  ASSERT_TRUE(submit(straight(2, 0.0, 0.0, 0.0)));
+  loop(ControllerState::idle, 0.0, {0.0, 0.0, 0.0});
+  const auto replay = submit(straight(2, 0.0, 0.0, 0.0));
+  ASSERT_FALSE(replay);
+  EXPECT_EQ(replay.error().reason, ReferenceReason::stale_sequence) << why(replay);
+  const auto older = submit(straight(1, 0.0, 0.0, 0.0));
+  ASSERT_FALSE(older);
+  EXPECT_EQ(older.error().reason, ReferenceReason::stale_sequence) << why(older);
+  const ReferenceStatus st = switch_.status(0.0, 0.0);
+  EXPECT_EQ(st.stale_requests, 2u);
+  EXPECT_EQ(st.last_stale_sequence, 1u);
+  EXPECT_EQ(st.last_sequence, 2u);  // the accepted one
+  EXPECT_EQ(st.last_refusal, ReferenceReason::cruise_speed_outside_envelope);
+  EXPECT_EQ(st.last_refusal_sequence, 1u);
+  EXPECT_EQ(st.active_id, 102u);
+  // A new number is an answer again.
+  ASSERT_TRUE(submit(straight(3, 0.0, 0.0, 0.0)));
+  EXPECT_EQ(switch_.status(0.0, 0.0).last_sequence, 3u);
+  EXPECT_EQ(switch_.status(0.0, 0.0).stale_requests, 2u);
+}
+
 }  // namespace
 }  // namespace tclf::firmware

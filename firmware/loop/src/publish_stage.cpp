@@ -43,6 +43,7 @@ void add_reference(TelemetryRecord& rec, const ReferenceStatus& s) {
   rec.ref_last_sequence = s.last_sequence;
   rec.ref_last_refusal = static_cast<std::uint8_t>(s.last_refusal);
   rec.ref_refusal_sequence = s.last_refusal_sequence;
+  rec.ref_stale_requests = s.stale_requests;
 }
 
 constexpr unsigned page_bit(protocol::ReferencePage page) {

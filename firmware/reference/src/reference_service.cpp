@@ -246,10 +246,22 @@ void ReferenceService::record(std::uint32_t sequence, const ReferenceAnswer& ans
   }
 }
 
+// A replay or duplicate is counted, not recorded as an answer: recording it would make the
+// status say that request N (the replayed number, often the active reference's) was refused.
+void ReferenceService::count_stale(std::uint32_t sequence) {
+  const std::uint64_t count = (channel_->stale.load(std::memory_order_relaxed) >> 32U) + 1U;
+  const std::uint64_t saturated = std::min<std::uint64_t>(count, 0xFFFFFFFFU);
+  channel_->stale.store((saturated << 32U) | sequence, std::memory_order_release);
+}
+
 ReferenceAnswer ReferenceService::submit(const ReferenceRequest& rq) {
   ReferenceAnswer answer = check_request(rq);
   if (!answer) {
-    if (answer.error().reason != R::stale_sequence) record(rq.sequence, answer);
+    if (answer.error().reason == R::stale_sequence) {
+      count_stale(rq.sequence);
+    } else {
+      record(rq.sequence, answer);
+    }
     return answer;
   }
   if (auto fresh = channel_->snapshots.take(snapshot_slot_)) snapshot_slot_ = *fresh;

@@ -90,6 +90,9 @@ ReferenceStatus ReferenceSwitch::status(double t_s, double duration_s) const {
   st.staged = staged_ >= 0;
   const std::uint64_t answer = channel_->last_answer.load(std::memory_order_acquire);
   st.last_sequence = static_cast<std::uint32_t>(answer & 0xFFFFFFFFU);
+  const std::uint64_t stale = channel_->stale.load(std::memory_order_acquire);
+  st.stale_requests = static_cast<std::uint32_t>(stale >> 32U);
+  st.last_stale_sequence = static_cast<std::uint32_t>(stale & 0xFFFFFFFFU);
   const std::uint64_t refusal = channel_->last_refusal.load(std::memory_order_acquire);
   const auto service_sequence = static_cast<std::uint32_t>((refusal >> 8U) & 0xFFFFFFFFU);
   const bool service_refused = (refusal & ReferenceChannel::kValid) != 0;

@@ -253,7 +253,7 @@ bool RequestClient::open_trace(const std::string& path) {
   if (trace_ == nullptr) return false;
   std::fprintf(trace_.get(),
                "t_s,state,runtime_active,active_id,t_ref_s,remaining_s,staged,last_sequence,"
-               "last_refusal,last_refusal_sequence,x_d,y_d\n");
+               "last_refusal,last_refusal_sequence,stale_requests,x_d,y_d\n");
   return true;
 }
 
@@ -261,11 +261,12 @@ void RequestClient::trace(double t_s, const firmware::CycleReport& report) {
   if (trace_ == nullptr) return;
   const firmware::ReferenceStatus& r = report.reference;
   // x_d = x − e (CycleReport: e = x − x_d): the reference the loop tracked this cycle.
-  std::fprintf(trace_.get(), "%.3f,%s,%d,%u,%.3f,%.3f,%d,%u,%s,%u,%.6f,%.6f\n", t_s,
+  std::fprintf(trace_.get(), "%.3f,%s,%d,%u,%.3f,%.3f,%d,%u,%s,%u,%u,%.6f,%.6f\n", t_s,
                firmware::to_string(report.state), r.runtime_active ? 1 : 0,
                static_cast<unsigned>(r.active_id), r.t_s, r.remaining_s, r.staged ? 1 : 0,
                static_cast<unsigned>(r.last_sequence), to_string(r.last_refusal),
-               static_cast<unsigned>(r.last_refusal_sequence), report.pose[0] - report.error[0],
+               static_cast<unsigned>(r.last_refusal_sequence),
+               static_cast<unsigned>(r.stale_requests), report.pose[0] - report.error[0],
                report.pose[1] - report.error[1]);
 }
 

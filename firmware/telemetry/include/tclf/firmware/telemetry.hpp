@@ -45,6 +45,7 @@ struct TelemetryRecord {
   std::uint32_t ref_last_sequence = 0;     // of the last request answered
   std::uint8_t ref_last_refusal = 0;       // ReferenceReason of the newest refusal (0 = none)
   std::uint32_t ref_refusal_sequence = 0;  // ... and its request's sequence
+  std::uint32_t ref_stale_requests = 0;    // replayed or duplicated requests (stale_sequence)
 };
 
 inline constexpr std::size_t kTelemetryCapacity = 4096;

@@ -3,7 +3,8 @@
 //   references  validated RuntimeTrajectory slots, service → loop (SlotExchange, 2 slots on
 //               the loop's side: the active reference and one waiting for its start time)
 //   snapshots   what the service's start-mode checks need, loop → service, every cycle
-//   last_result the sequence number and reason of the service's last answer (for the status)
+//   last_result the sequence number and reason of the service's last answer (for the status),
+//               and the count of replayed requests
 // One object built at start-up (about 4 × 73 KB, zeroed so its pages are resident and locked
 // by mlockall: heap or static storage, never a thread's stack). Afterwards no side allocates or
 // blocks; the loop moves references by index only and writes nothing but its snapshot (about
@@ -65,6 +66,10 @@ struct ReferenceStatus {
   bool staged = false;              // an append or cancel waits for its start time
   ReferenceReason last_refusal = ReferenceReason::ok;  // of the newest refusal
   std::uint32_t last_refusal_sequence = 0;
+  // Replayed or duplicated requests (stale_sequence), and the newest one's sequence. A replay is
+  // not an answer: last_sequence and last_refusal keep describing the last real request.
+  std::uint32_t stale_requests = 0;
+  std::uint32_t last_stale_sequence = 0;
 };
 
 struct ReferenceChannel {
@@ -74,6 +79,8 @@ struct ReferenceChannel {
   // of the last refusal, each with bit 63 set once there is one.
   std::atomic<std::uint64_t> last_answer{0};
   std::atomic<std::uint64_t> last_refusal{0};
+  // Requests refused as stale_sequence: (count << 32 | the newest one's sequence).
+  std::atomic<std::uint64_t> stale{0};
   static constexpr std::uint64_t kValid = 1ULL << 63U;
 };
 

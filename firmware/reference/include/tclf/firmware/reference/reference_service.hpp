@@ -13,8 +13,12 @@
 //            decelerate_to_stop); the loop's controlled stop takes it to rest at the end
 // An accepted reference is written into the channel's back slot and published; the loop takes
 // it at a cycle boundary (ReferenceSwitch). Each refusal has a reason (reference_reason.hpp) and
-// a message a person can act on. One thread calls submit() (the transport's), with about 64 KB
-// of stack for core's builders; nothing here allocates after create().
+// a message a person can act on; the last answer's sequence and the newest refusal go to the
+// status (ReferenceStatus). A request not newer than the last one (stale_sequence: a replay or a
+// duplicate) is refused to its sender and counted in the status (stale_requests), but is not an
+// answer: it leaves the last answer and refusal as they were. One thread calls submit() (the
+// transport's), with about 64 KB of stack for core's builders; nothing here allocates after
+// create().
 #include <cstdint>
 #include <expected>
 
@@ -58,6 +62,7 @@ class ReferenceService {
   ReferenceAnswer check_append(const LoopSnapshot& s, const RuntimeTrajectory& next) const;
   [[nodiscard]] Reference<3, 2> current_reference(const LoopSnapshot& s, double t_s) const;
   void record(std::uint32_t sequence, const ReferenceAnswer& answer);
+  void count_stale(std::uint32_t sequence);
 
   ReferenceChannel* channel_;
   EnvelopeConfig config_;
