@@ -136,6 +136,16 @@ TEST(Config, SyntaxErrorGivesTheLineAndColumn) {
   EXPECT_EQ(check.errors[0].rfind("chair.toml:2:18: TOML syntax error", 0), 0U) << check.errors[0];
 }
 
+// [sil] is the SIL's scripted client (tools/sil): the controller accepts the file and reads
+// nothing from it, whatever it holds, as it does [sim].
+TEST(Config, TheSilTableIsLeftToTheSil) {
+  const ConfigCheck check = check_config_text(
+      "[chair]\ntrack_m = 0.5\n[sil]\nduration_s = 9\n[[sil.request]]\nat_s = 1\nanything = 2\n",
+      "chair.toml", ConfigUse::library);
+  ASSERT_TRUE(check.config.has_value()) << (check.errors.empty() ? "" : check.errors[0]);
+  EXPECT_DOUBLE_EQ(check.config->chair.track_m, 0.5);
+}
+
 TEST(Config, EveryKeyErrorIsReportedAtOnceWithFileLineAndColumn) {
   const ConfigCheck check = check_config_text(
       "[chair]\nwheel_radius_m = 9\ntrack_mm = 1\n[loop]\nperiod_ms = \"ten\"\n[wheels]\n",
@@ -171,7 +181,8 @@ TEST(Config, ADeploymentConfigMustStateTheChairTheLimitsTheDrivesAndTheBus) {
   EXPECT_EQ(check.errors[3].rfind("c.toml: missing required key can.interface", 0), 0U)
       << check.errors[3];
   // The shipped configs state all of them.
-  for (const char* name : {"/wheelchair.toml", "/wheelchair_limits.toml", "/paper.toml"}) {
+  for (const char* name :
+       {"/wheelchair.toml", "/wheelchair_limits.toml", "/paper.toml", "/mission.toml"}) {
     const ConfigCheck shipped =
         check_config_file((std::string(TCLF_DEPLOY_DIR) + name).c_str(), ConfigUse::deployment);
     EXPECT_TRUE(shipped.config.has_value()) << (shipped.errors.empty() ? "" : shipped.errors[0]);
