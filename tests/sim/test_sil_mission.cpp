@@ -301,5 +301,141 @@ TEST(SilScript, BadValuesReachTheServiceAsWritten) {
   EXPECT_EQ(script->requests[0].points_given, 601u);
 }
 
+// --- bad requests in the mission -----------------------------------------------------------------
+
+// mission.toml with leg 3 and the cancel renumbered (20, 21), and six bad requests sent while
+// leg 2 runs, between the refusal (3) and leg 3: each refused with its reason, leg 2 untouched,
+// the rest of the mission as before.
+class BadRequestsInTheMission : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    char dir[] = "/tmp/tclf-sil-bad.XXXXXX";
+    ASSERT_NE(mkdtemp(dir), nullptr);
+    dir_ = dir;
+    std::ifstream in(deploy("mission.toml"));
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string toml = text.str();
+    const auto renumber = [&toml](const std::string& at, const std::string& sequence) {
+      const std::size_t pos = toml.find(at);
+      ASSERT_NE(pos, std::string::npos) << at;
+      toml.insert(pos + at.size(), "sequence = " + sequence + "\n");
+    };
+    renumber("at_s = 14.0\n", "20");
+    renumber("at_s = 22.5\n", "21");
+    std::string many;
+    for (int i = 0; i < 600; ++i) many += "[" + std::to_string(2.0 - 0.003 * i) + ", 4.0], ";
+    toml += R"(
+[[sil.request]]
+at_s = 13.1
+sequence = 10
+mode = "append"
+kind = "path"
+points = [[2.0, 4.0], [nan, 4.0], [0.0, 4.0]]
+[[sil.request]]
+at_s = 13.2
+sequence = 11
+mode = "append"
+kind = "path"
+points = [)" +
+            many +
+            R"(]
+[[sil.request]]
+at_s = 13.3
+sequence = 12
+mode = "append"
+kind = "path"
+cruise_mps = 0.6
+points = [[2.0, 4.0], [1.0, 4.0], [2.0, 4.01]]
+[[sil.request]]
+at_s = 13.4
+sequence = 13
+mode = "append"
+kind = "path"
+points = []
+[[sil.request]]
+at_s = 13.5
+sequence = 14
+mode = "append"
+kind = "timed"
+points = [[0.0, 2.0, 4.0], [1.0, 1.5, 4.0], [1.0, 1.0, 4.0]]
+[[sil.request]]
+at_s = 13.6
+sequence = 2
+mode = "append"
+kind = "path"
+cruise_mps = 0.6
+points = [[2.0, 4.0], [1.0, 4.0], [0.0, 4.0]]
+)";
+    const std::string config = dir_ + "/bad_requests.toml";
+    std::ofstream(config) << toml;
+    SilOptions options;
+    options.config_path = config;
+    options.out_dir = dir_;
+    options.quiet = true;
+    auto summary = run_scenario(options);
+    ASSERT_TRUE(summary.has_value()) << summary.error().message();
+    summary_ = *summary;
+    trace_ = read_csv(dir_ + "/bad_requests_reference.csv");
+  }
+  static void TearDownTestSuite() { std::filesystem::remove_all(dir_); }
+
+  static inline std::string dir_;
+  static inline SilSummary summary_;
+  static inline Csv trace_;
+};
+
+TEST_F(BadRequestsInTheMission, EachIsRefusedWithItsReasonAndLegTwoRunsOn) {
+  const std::map<std::uint32_t, std::string> expected{{10, "non_finite"},
+                                                      {11, "too_many_points"},
+                                                      {12, "reverses"},
+                                                      {13, "empty"},
+                                                      {14, "time_not_increasing"},
+                                                      {2, "stale_sequence"},
+                                                      {3, "cruise_speed_outside_envelope"}};
+  std::map<std::uint32_t, std::string> refused;
+  std::vector<std::uint32_t> accepted;
+  for (const RequestAnswer& a : summary_.requests) {
+    if (a.accepted) {
+      accepted.push_back(a.sequence);
+    } else if (a.at_s > 9.0) {  // not the first request numbered 2 (leg 2 itself)
+      refused[a.sequence] = a.reason;
+      EXPECT_GT(a.message.size(), 20u) << a.sequence << " " << a.reason;
+    }
+  }
+  EXPECT_EQ(refused, expected);
+  EXPECT_EQ(accepted, (std::vector<std::uint32_t>{1, 2, 20, 21}));
+  // Leg 2 from before the first bad request until after the last: one reference, its clock
+  // running on.
+  std::size_t rows = 0;
+  for (std::size_t i = 1; i < trace_.rows.size(); ++i) {
+    const double t = trace_.number(i, "t_s");
+    if (t < 12.5 || t > 14.5) continue;
+    ++rows;
+    ASSERT_EQ(trace_.at(i, "active_id"), "2") << "t = " << t;
+    EXPECT_NEAR(trace_.number(i, "t_ref_s") - trace_.number(i - 1, "t_ref_s"), 0.01, 1e-6);
+  }
+  EXPECT_GE(rows, 200u);
+  EXPECT_EQ(summary_.final_state, "IDLE");
+  EXPECT_EQ(summary_.violating_cycles, 0u);
+}
+
+// The replay is counted apart; the status keeps the last real answer (14) and refusal.
+TEST_F(BadRequestsInTheMission, TheReplayIsCountedAndTheLastAnswerStays) {
+  std::size_t after = trace_.rows.size();
+  for (std::size_t i = 0; i < trace_.rows.size(); ++i) {
+    if (trace_.number(i, "t_s") >= 13.65) {
+      after = i;
+      break;
+    }
+  }
+  ASSERT_LT(after, trace_.rows.size());
+  EXPECT_EQ(trace_.at(after, "stale_requests"), "1");
+  EXPECT_EQ(trace_.at(after, "last_sequence"), "14");
+  EXPECT_EQ(trace_.at(after, "last_refusal"), "time_not_increasing");
+  EXPECT_EQ(trace_.at(after, "last_refusal_sequence"), "14");
+  EXPECT_EQ(trace_.at(after - 10, "stale_requests"), "0");
+}
+
 }  // namespace
 }  // namespace tclf::sil
