@@ -1,8 +1,9 @@
 // 100,000 cycles of ControlLoop::cycle() under the allocation counter: no heap after create(),
 // in every state (tracking, stopping, idle, fault and reset), with telemetry flowing, and
 // through an interface loss (every send refused) and its return. And run-time references
-// swapped in while TRACKING (replace, append, cancel) and one refused: neither ReferenceService's
-// checks, the loop's swap nor the ReferenceStatus pages they send at once allocate.
+// swapped in while TRACKING (replace, append, cancel), one refused and one replayed (counted):
+// neither ReferenceService's checks, the loop's swap nor the ReferenceStatus pages they send at
+// once allocate.
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
@@ -106,6 +107,8 @@ TEST(LoopNoAllocation, RunTimeReferenceSwapsAllocateNothing) {
   bool replaced = false;
   bool appended = false;
   bool cancelled = false;
+  bool replayed = false;
+  bool replay_counted = false;
   CycleReport r;
   {
     tclf::test::AllocationCounter counter;
@@ -124,6 +127,9 @@ TEST(LoopNoAllocation, RunTimeReferenceSwapsAllocateNothing) {
     refused = !service->submit(*far).has_value();
     r = h.tick();
     drain();
+    replayed = !service->submit(*append).has_value();  // counted, not an answer
+    r = h.tick();
+    replay_counted = r.reference.stale_requests == 1 && r.reference.last_sequence == 4;
     for (int i = 0; i < 3000 && r.state != ControllerState::idle; ++i) r = h.tick();
     EXPECT_EQ(counter.count(), 0u) << "a reference swap or its checks allocated on the heap";
   }
@@ -132,6 +138,8 @@ TEST(LoopNoAllocation, RunTimeReferenceSwapsAllocateNothing) {
   EXPECT_TRUE(appended);
   EXPECT_TRUE(cancelled);
   EXPECT_TRUE(refused);
+  EXPECT_TRUE(replayed);
+  EXPECT_TRUE(replay_counted);
   // The pages went out under the counter, the refusal's at once.
   EXPECT_GT(pages, 30);
   EXPECT_TRUE(refusal_seen);
