@@ -4,6 +4,8 @@
 // hand-off is dropped as superseded.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -306,6 +308,66 @@ TEST_F(ReferenceServiceTest, ACancelReplacesAWaitingAppend) {
   const ReferenceSwitch::Change change = loop(ControllerState::tracking, 2.2, {1.0, 0.0, 0.0});
   ASSERT_TRUE(change.changed);
   EXPECT_EQ(change.mode, StartMode::cancel);
+}
+
+// A planner streams legs at one cruise speed: each leg ends at it (end_mps = cruise) and the next
+// starts from the current end speed, which the time law and the curved geometry give back only
+// to rounding. The next leg at the same cruise is accepted, not refused as starting above it.
+TEST_F(ReferenceServiceTest, LegsStreamedAtOneCruiseSpeedJoin) {
+  loop(ControllerState::tracking, 1.0, {0.0, 0.0, 0.0});
+  auto leg = std::make_unique<ReferenceRequest>();
+  leg->kind = RequestKind::path;
+  leg->sequence = 1;
+  leg->trajectory_id = 1;
+  leg->cruise_mps = 0.6;
+  leg->end_mps = 0.6;
+  const std::array<PathPoint, 8> turn{{{0.0, 0.0},
+                                       {0.5, 0.0},
+                                       {1.0, 0.0},
+                                       {1.5, 0.1},
+                                       {1.9, 0.5},
+                                       {2.0, 1.0},
+                                       {2.0, 1.5},
+                                       {2.0, 2.0}}};
+  leg->count = turn.size();
+  std::copy(turn.begin(), turn.end(), leg->points_path.begin());
+  ASSERT_TRUE(submit(leg)) << why(submit(leg));
+  ASSERT_TRUE(loop(ControllerState::tracking, 1.01, {0.0, 0.0, 0.0}).changed);
+  loop(ControllerState::tracking, 2.0, {1.0, 0.0, 0.0});
+  // The next leg: straight on from (2, 2) up, at the same cruise.
+  auto next = straight(2, 2.0, 2.0, kPi / 2.0, 4, StartMode::append);
+  next->cruise_mps = 0.6;
+  next->end_mps = 0.6;
+  const auto a = submit(next);
+  EXPECT_TRUE(a) << why(a);
+}
+
+// A replay is not an answer: refused to its sender and counted with its sequence in the status,
+// while the status keeps the last real answer's sequence and the last real refusal (a replay of
+// the active reference's number must not read as "request N refused").
+TEST_F(ReferenceServiceTest, AReplayIsCountedWithoutOverwritingTheLastAnswer) {
+  auto fast = straight(1, 0.0, 0.0, 0.0);
+  fast->cruise_mps = 1.5;  // above v_max of E
+  expect_refused(submit(fast), ReferenceReason::cruise_speed_outside_envelope);
+  ASSERT_TRUE(submit(straight(2, 0.0, 0.0, 0.0)));
+  loop(ControllerState::idle, 0.0, {0.0, 0.0, 0.0});
+  const auto replay = submit(straight(2, 0.0, 0.0, 0.0));
+  ASSERT_FALSE(replay);
+  EXPECT_EQ(replay.error().reason, ReferenceReason::stale_sequence) << why(replay);
+  const auto older = submit(straight(1, 0.0, 0.0, 0.0));
+  ASSERT_FALSE(older);
+  EXPECT_EQ(older.error().reason, ReferenceReason::stale_sequence) << why(older);
+  const ReferenceStatus st = switch_.status(0.0, 0.0);
+  EXPECT_EQ(st.stale_requests, 2u);
+  EXPECT_EQ(st.last_stale_sequence, 1u);
+  EXPECT_EQ(st.last_sequence, 2u);  // the accepted one
+  EXPECT_EQ(st.last_refusal, ReferenceReason::cruise_speed_outside_envelope);
+  EXPECT_EQ(st.last_refusal_sequence, 1u);
+  EXPECT_EQ(st.active_id, 102u);
+  // A new number is an answer again.
+  ASSERT_TRUE(submit(straight(3, 0.0, 0.0, 0.0)));
+  EXPECT_EQ(switch_.status(0.0, 0.0).last_sequence, 3u);
+  EXPECT_EQ(switch_.status(0.0, 0.0).stale_requests, 2u);
 }
 
 }  // namespace
