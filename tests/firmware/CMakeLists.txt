@@ -26,6 +26,8 @@ tclf_add_gtest(test_loop_stages.cpp LINKLIBS tclf_loop tclf_hal_virtual LABELS f
 # Run-time references through ReferenceService: replace, append and cancel while TRACKING.
 tclf_add_gtest(test_loop_reference.cpp LINKLIBS tclf_loop tclf_hal_virtual LABELS firmware)
 tclf_add_gtest(test_loop_reference_status.cpp LINKLIBS tclf_loop tclf_hal_virtual LABELS firmware)
+# [localization]: pose corrections through CorrectionService, blended; refusals; leaving W.
+tclf_add_gtest(test_loop_localization.cpp LINKLIBS tclf_loop tclf_hal_virtual LABELS firmware)
 tclf_add_gtest(test_loop_no_allocation.cpp
                LINKLIBS tclf_loop tclf_hal_virtual tclf_test_alloc_counter LABELS firmware)
 tclf_add_gtest(test_runner.cpp

@@ -2,12 +2,15 @@
 // in every state (tracking, stopping, idle, fault and reset), with telemetry flowing, and
 // through an interface loss (every send refused) and its return. And run-time references
 // swapped in while TRACKING (replace, append, cancel) and one refused: neither ReferenceService's
-// checks, the loop's swap nor the ReferenceStatus pages they send at once allocate.
+// checks, the loop's swap nor the ReferenceStatus pages they send at once allocate. And pose
+// corrections handed in through CorrectionService ([localization]): accepted, blended and
+// refused for every reason the loop checks, with the telemetry record carrying the counters.
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
 #include "loop_harness.hpp"
 #include "reference_requests.hpp"
+#include "tclf/firmware/localization/correction_channel.hpp"
 #include "tclf/firmware/reference/reference_service.hpp"
 #include "test_scale.hpp"
 
@@ -136,6 +139,55 @@ TEST(LoopNoAllocation, RunTimeReferenceSwapsAllocateNothing) {
   EXPECT_GT(pages, 30);
   EXPECT_TRUE(refusal_seen);
   EXPECT_EQ(r.state, ControllerState::idle);
+  EXPECT_LE(h.drive().max_g, 0.0);
+}
+
+TEST(LoopNoAllocation, PoseCorrectionsAllocateNothing) {
+  FirmwareConfig config = testing::test_config();
+  config.trajectory.duration_s = 300.0;
+  config.localization.mode = LocalizationMode::report;
+  auto sink = std::make_unique<TelemetrySink>();
+  LoopHarness h(config, sink.get());
+  ASSERT_NE(h.loop().correction_channel(), nullptr);
+  CorrectionService service(LocalizationParams{}, *h.loop().correction_channel());
+  ASSERT_TRUE(h.start_tracking());
+  std::array<CycleReport, 32> ring{};  // the reports of the last 32 cycles (stamps, poses)
+  TelemetryRecord record;
+  CycleReport r;
+  const int cycles = tclf::test::scaled(20'000, 3'000);
+  {
+    tclf::test::AllocationCounter counter;
+    for (int i = 0; i < cycles; ++i) {
+      r = h.tick();
+      ring[static_cast<std::size_t>(i % 32)] = r;
+      // Every 10th cycle (10 Hz) a correction 150 ms late, 2 cm off; every 7th of those one
+      // the loop refuses: too old, from the future, or a jump.
+      if (i < 32 || i % 10 != 0) continue;
+      const CycleReport& then = ring[static_cast<std::size_t>((i - 15) % 32)];
+      PoseCorrection c;
+      c.stamp_ns = then.now_ns;
+      c.map_pose = {then.pose[0] + 0.02, then.pose[1], then.pose[2]};
+      c.covariance = {1e-4, 0.0, 0.0, 1e-4, 0.0, 1e-4};
+      c.sequence = static_cast<std::uint32_t>(i);
+      const int kind = (i / 10) % 21;
+      if (kind == 7) c.stamp_ns -= 2'000'000'000;             // too old
+      if (kind == 14) c.stamp_ns = r.now_ns + 1'000'000'000;  // from the future
+      if (kind == 20) c.map_pose.x_m += 5.0;                  // a jump
+      if (kind == 3) c.covariance[0] = -1.0;                  // refused off-thread
+      (void)service.submit(c);
+      while (sink->try_pop(record)) {
+      }
+    }
+    EXPECT_EQ(counter.count(), 0u) << "a pose correction or its checks allocated on the heap";
+  }
+  const LocalizationCounters& n = r.localization.counters;
+  EXPECT_GT(n.accepted, static_cast<std::uint64_t>(cycles) / 20);
+  for (CorrectionRefusal reason :
+       {CorrectionRefusal::too_old, CorrectionRefusal::from_future,
+        CorrectionRefusal::jump_too_large, CorrectionRefusal::bad_covariance}) {
+    EXPECT_GT(n.refused[static_cast<std::size_t>(reason)], 0u) << to_string(reason);
+  }
+  EXPECT_EQ(r.state, ControllerState::tracking);
   EXPECT_LE(h.drive().max_g, 0.0);
 }
 

@@ -261,6 +261,13 @@ TEST(PoseCorrector, RebaseKeepsTheMapPose) {
   expect_pose(pc.map_pose(), 2.0 + 0.1 * std::cos(0.5), 3.0 + 0.1 * std::sin(0.5), 0.5);
 }
 
+TEST(PoseCorrector, RebaseBeforeAnyCorrectionFollowsTheOdometry) {
+  PoseCorrector pc(wide_gates());
+  drive_straight(pc, 10);
+  pc.rebase({0.2, -0.2, 0.6});
+  expect_pose(pc.map_pose(), 0.2, -0.2, 0.6);
+}
+
 TEST(PoseCorrector, SE2InverseAndComposeAreConsistent) {
   const Pose2d a{1.0, -2.0, 0.7};
   expect_pose(compose(a, inverse(a)), 0.0, 0.0, 0.0);

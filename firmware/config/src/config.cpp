@@ -36,6 +36,7 @@ const char* to_string(TrajectoryType type) { return name_of(type, kTrajectoryTyp
 const char* to_string(RegionMode mode) { return name_of(mode, kRegionModeNames); }
 const char* to_string(DriveProfileType profile) { return name_of(profile, kDriveProfileNames); }
 const char* to_string(EnvelopeMode mode) { return name_of(mode, kEnvelopeModeNames); }
+const char* to_string(LocalizationMode mode) { return name_of(mode, kLocalizationModeNames); }
 
 namespace {
 
@@ -768,6 +769,14 @@ std::expected<void, tclf::Error> check_cross_keys(const FirmwareConfig& config) 
                                   "timeouts.odometry_fault_ms = %d must be longer than "
                                   "timeouts.odometry_ms = %d",
                                   t.odometry_fault_ms, t.odometry_ms));
+  }
+  const LocalizationConfig& loc = config.localization;
+  if (loc.mode != LocalizationMode::off &&
+      loc.max_age_ms > kLocalizationHistoryCycles * loop.period_ms) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                  "localization.max_age_ms = %d is longer than the odometry "
+                                  "history (%d cycles of loop.period_ms = %d ms): lower it",
+                                  loc.max_age_ms, kLocalizationHistoryCycles, loop.period_ms));
   }
   if (t.drive_status_ms < 2 * loop.period_ms) {
     return Unexpected(Error::make(ErrorCode::invalid_argument,

@@ -374,11 +374,37 @@ constexpr std::array kSchema{
     ConfigKey{"envelope", "certificate", KeyType::certificate, "", 0.0, 0.0, kNoW,
               "Fingerprints of the inputs of alpha_max(E); written by tools/estimate-region "
               "--envelope"},
+    // [localization]
+    choice<&C::localization, &LocalizationConfig::mode>(
+        "localization", "mode", kLocalizationModeNames, kNoW,
+        "Map-frame pose corrections: off (odometry alone), report, stop (also STOPPING after "
+        "refusals_in_row refused)"),
+    integer<&C::localization, &LocalizationConfig::max_age_ms>(
+        "localization", "max_age_ms", "ms", 10, 20000, kNoW,
+        "A correction stamped longer ago is refused (at most the odometry history: 2048 cycles)"),
+    number<&C::localization, &LocalizationConfig::max_position_std_m>(
+        "localization", "max_position_std_m", "m", 0.001, 10.0, kNoW,
+        "Refuse a correction whose position std (worst direction) is above this"),
+    number<&C::localization, &LocalizationConfig::max_heading_std_rad>(
+        "localization", "max_heading_std_rad", "rad", 0.001, kPi, kNoW,
+        "Refuse a correction whose heading std is above this"),
+    number<&C::localization, &LocalizationConfig::max_jump_m>(
+        "localization", "max_jump_m", "m", 0.001, 100.0, kNoW,
+        "Refuse a correction that moves the pose farther than this"),
+    number<&C::localization, &LocalizationConfig::max_jump_rad>(
+        "localization", "max_jump_rad", "rad", 0.001, kPi, kNoW,
+        "Refuse a correction that turns the pose more than this"),
+    integer<&C::localization, &LocalizationConfig::blend_ms>(
+        "localization", "blend_ms", "ms", 0, 10000, kNoW,
+        "An accepted correction is blended in over this (e moves smoothly); 0 = at once"),
+    integer<&C::localization, &LocalizationConfig::refusals_in_row>(
+        "localization", "refusals_in_row", "", 1, 1000, kNoW,
+        "This many refused in a row: status localization_degraded (mode stop: STOPPING)"),
 };
 
-constexpr std::array<const char*, 12> kSections{"chair",      "limits", "constraint", "controller",
-                                                "trajectory", "loop",   "can",        "timeouts",
-                                                "safety",     "drive",  "envelope",   "sim"};
+constexpr std::array<const char*, 13> kSections{
+    "chair",    "limits", "constraint", "controller", "trajectory",   "loop", "can",
+    "timeouts", "safety", "drive",      "envelope",   "localization", "sim"};
 
 constexpr bool rows_are_sane() {
   for (const ConfigKey& row : kSchema) {

@@ -140,11 +140,13 @@ const Pose2d& PoseCorrector::update(std::int64_t now_ns, const Pose2d& odom) {
 }
 
 void PoseCorrector::rebase(const Pose2d& odom_new) {
-  // map→odom' = map pose ∘ odom'⁻¹: the same map pose, over the new odometry origin.
-  target_ = compose(map_pose_, inverse(odom_new));
+  // Localized: map→odom' = map pose ∘ odom'⁻¹, the same map pose over the new odometry origin.
+  // Never corrected: the map is the odometry's frame, and the odometry's new pose is the truth.
+  target_ = corrected() ? compose(map_pose_, inverse(odom_new)) : Pose2d{};
   from_ = target_;
   blend_left_s_ = 0.0;
   odom_now_ = odom_new;
+  map_pose_ = compose(target_, odom_new);
   history_.clear();
 }
 

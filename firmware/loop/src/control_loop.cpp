@@ -99,7 +99,7 @@ CycleReport ControlLoop::Impl::cycle() {
   r.reasons = sm.reasons();
   r.status = cmd.status;
   r.t_s = cmd.t_s;
-  r.pose = {cmd.x(0), cmd.x(1), updater.odometry().pose().theta_rad};
+  r.pose = {cmd.x(0), cmd.x(1), updater.pose().theta_rad};
   r.error = {cmd.e(0), cmd.e(1), cmd.e(2)};
   r.lyapunov_v = cmd.lyapunov_v;
   r.command = {sent.u_sent(0), sent.u_sent(1)};
@@ -108,6 +108,7 @@ CycleReport ControlLoop::Impl::cycle() {
   r.command_sent = command_sent;
   r.compute_ns = compute_ns;
   r.reference = cmd.reference;
+  r.localization = cmd.localization;
   stats.compute.add(r.compute_ns);
   ++stats.cycles;
   report = r;
@@ -188,6 +189,7 @@ const LoopStats& ControlLoop::stats() const { return impl_->stats; }
 const CycleReport& ControlLoop::last_report() const { return impl_->report; }
 std::int64_t ControlLoop::period_ns() const { return impl_->period_ns; }
 ReferenceChannel& ControlLoop::reference_channel() { return impl_->updater.reference_channel(); }
+CorrectionChannel* ControlLoop::correction_channel() { return impl_->updater.correction_channel(); }
 
 void ControlLoop::print_stats(std::FILE* out) const {
   const LoopStats& st = impl_->stats;

@@ -45,6 +45,19 @@ void add_reference(TelemetryRecord& rec, const ReferenceStatus& s) {
   rec.ref_refusal_sequence = s.last_refusal_sequence;
 }
 
+void add_localization(TelemetryRecord& rec, const LocalizationStatus& s) {
+  rec.loc_accepted = s.counters.accepted;
+  for (std::size_t k = 0; k < rec.loc_refused.size(); ++k) {
+    rec.loc_refused[k] = s.counters.refused[k + 1];  // [0] is CorrectionRefusal::none
+  }
+  rec.loc_refused_in_row = s.counters.refused_in_row;
+  rec.loc_last_refusal = static_cast<std::uint8_t>(s.counters.last_refusal);
+  rec.loc_superseded = s.superseded;
+  rec.loc_map_to_odom[0] = s.map_to_odom.x_m;
+  rec.loc_map_to_odom[1] = s.map_to_odom.y_m;
+  rec.loc_map_to_odom[2] = s.map_to_odom.theta_rad;
+}
+
 constexpr unsigned page_bit(protocol::ReferencePage page) {
   return 1U << static_cast<unsigned>(page);
 }
@@ -167,6 +180,7 @@ void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const Wr
   rec.drive_fault_code = cmd.drive_fault_code;
   rec.drive_fault_node = cmd.drive_fault_node;
   add_reference(rec, cmd.reference);
+  add_localization(rec, cmd.localization);
   if (!sink_->try_push(rec)) ++stats.telemetry_dropped;
 }
 

@@ -18,6 +18,21 @@ constexpr double kRestYawRateRadps = 0.05;
 
 bool is_zero(const Vec<2>& u) { return u(0) == 0.0 && u(1) == 0.0; }
 
+static_assert(OdometryHistory::kCapacity == static_cast<std::size_t>(kLocalizationHistoryCycles),
+              "config validates localization.max_age_ms against this capacity");
+
+LocalizationParams localization_params(const LocalizationConfig& c) {
+  LocalizationParams p;
+  p.max_age_s = static_cast<double>(c.max_age_ms) * 1e-3;
+  p.max_position_std_m = c.max_position_std_m;
+  p.max_heading_std_rad = c.max_heading_std_rad;
+  p.max_jump_m = c.max_jump_m;
+  p.max_jump_rad = c.max_jump_rad;
+  p.blend_s = static_cast<double>(c.blend_ms) * 1e-3;
+  p.refusals_to_report = static_cast<std::uint32_t>(c.refusals_in_row);
+  return p;
+}
+
 }  // namespace
 
 UpdateStage UpdateStage::create(const ValidatedConfig& validated, const Plant& plant,
@@ -51,6 +66,10 @@ UpdateStage::UpdateStage(const FirmwareConfig& config, const Plant& plant,
       constraint_(plant.constraint()),
       controller_(plant.controller()),
       odometry_(odometry),
+      localization_(
+          config.localization.mode == LocalizationMode::off
+              ? nullptr
+              : std::make_unique<LoopLocalization>(localization_params(config.localization))),
       sm_(sm),
       lag_predictor_(config.controller.motor_lag_s),  // [controller] motor_lag_s
       duration_s_(duration_of(trajectory_)),
@@ -58,6 +77,8 @@ UpdateStage::UpdateStage(const FirmwareConfig& config, const Plant& plant,
       odometry_fault_ns_(static_cast<hal::TimeNs>(config.timeouts.odometry_fault_ms) * kNsPerMs) {
   const auto& p = config.trajectory.initial_pose;
   odometry_.reset({p[0], p[1], p[2]});
+  pose_ = odometry_.pose();
+  if (localization_) localization_->rebase(pose_);
   publish_snapshot(UpdateOutput{}, 0);  // the service sees IDLE at the initial pose until then
 }
 
@@ -82,7 +103,7 @@ void UpdateStage::switch_reference(hal::TimeNs now_ns, ControllerState state, bo
 }
 
 void UpdateStage::publish_snapshot(const UpdateOutput& out, hal::TimeNs now_ns) {
-  const Pose2d& pose = odometry_.pose();
+  const Pose2d& pose = pose_;
   LoopSnapshot s;
   s.now_ns = now_ns;
   s.state = out.state;
@@ -104,6 +125,23 @@ void UpdateStage::integrate_odometry(const drive::DriveInputs& drive) {
         sample.position_rad[drive::kLeft], sample.position_rad[drive::kRight], dt_s, span_s);
     if (result == OdometryUpdate::implausible) odometry_implausible_ = true;
   }
+}
+
+void UpdateStage::localize(hal::TimeNs now_ns) {
+  pose_ = localization_ ? localization_->step(now_ns, odometry_.pose()) : odometry_.pose();
+}
+
+// [localization] mode stop: refusals in a row stop the chair. In any mode, a correction (the
+// cycle it is accepted and while it is blended in) that puts V beyond alpha_max stops it too:
+// W is left by re-estimating the pose, not by tracking, and steering back hard is not safe.
+void UpdateStage::localization_inputs(StateMachineInputs& m, const UpdateOutput& out) const {
+  if (!localization_) return;
+  m.localization_refused =
+      config_.localization.mode == LocalizationMode::stop && localization_->degraded();
+  const double alpha_max = config_.safety.alpha_max;
+  m.localization_outside_region = localization_->correcting() && alpha_max > 0.0 &&
+                                  sm_.state() == ControllerState::tracking &&
+                                  UnicycleTclf::V(out.e, out.ref) > alpha_max;
 }
 
 StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in, double e3) const {
@@ -196,6 +234,7 @@ Vec<2> UpdateStage::rate_limited(const Vec<3>& x, const Vec<2>& target) const {
 UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in_row) {
   UpdateOutput out;
   integrate_odometry(in.drive);
+  localize(in.now_ns);
 
   // Where the trajectory is now (time runs from the enable, or from the drives' ready).
   if (arming_) t0_ns_ = in.now_ns;
@@ -205,7 +244,7 @@ UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in
   out.t_s = active ? static_cast<double>(in.now_ns - t0_ns_) * 1e-9 : 0.0;
   out.t_s = std::min(out.t_s, duration_s_);
 
-  const Pose2d& pose = odometry_.pose();
+  const Pose2d& pose = pose_;
   out.ref = reference(out.t_s);
   // x3 unwrapped next to x3d: V and the controller see e3 in (−π, π].
   const double e3 = wrap_angle(pose.theta_rad - out.ref.x_d(2));
@@ -216,6 +255,7 @@ UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in
   StateMachineInputs m = machine_inputs(in, e3);
   m.non_finite = !(out.x.allFinite() && out.ref.x_d.allFinite() && out.ref.u_r.allFinite());
   m.overruns_in_row = overruns_in_row;
+  localization_inputs(m, out);
   const StateMachineOutput step = sm_.step(m);
   out.enable_requested = in.supervisor.enable && before == ControllerState::idle;
   out.entered_tracking = step.entered_tracking;
@@ -223,6 +263,8 @@ UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in
     // A fresh run: the chair is at the configured initial pose in the trajectory frame.
     const auto& p = config_.trajectory.initial_pose;
     odometry_.reset({p[0], p[1], p[2]});
+    if (localization_) localization_->rebase(odometry_.pose());
+    pose_ = localization_ ? localization_->corrector().map_pose() : odometry_.pose();
     t0_ns_ = in.now_ns;
     accel_prev_mps2_ = 0.0;
     lag_predictor_.reset();
@@ -257,6 +299,7 @@ UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in
                           (safety.alpha_max > 0.0 && out.lyapunov_v > safety.alpha_max));
   set_status(status_bit::outside_certified_region, outside_w);
   set_status(status_bit::command_shrunk, false);  // the write stage sets it again
+  set_status(status_bit::localization_degraded, localization_ && localization_->degraded());
   set_status(status_bit::enable_rejected, step.enable_reject != fault_bit::none &&
                                               in.supervisor.enable && !step.entered_tracking);
 
@@ -294,6 +337,7 @@ UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in
   out.status = status_;
   publish_snapshot(out, in.now_ns);
   out.reference = switch_.status(out.t_s, duration_s_);
+  if (localization_) out.localization = localization_->status();
   return out;
 }
 

@@ -74,6 +74,8 @@ std::uint32_t present_reasons(const StateMachineInputs& in, const StateMachineCo
   }
   if (in.disable_request) bits |= fault_bit::disabled;
   if (in.trajectory_finished) bits |= fault_bit::trajectory_end;
+  if (in.localization_refused) bits |= fault_bit::localization_refused;
+  if (in.localization_outside_region) bits |= fault_bit::localization_outside_region;
   return bits;
 }
 
@@ -88,6 +90,7 @@ std::uint32_t enable_blockers(const StateMachineInputs& in, const FreshnessChall
   if (in.drive_fault) bits |= fault_bit::drive_fault;
   if (!in.drive_neutral) bits |= fault_bit::drive_not_neutral;
   if (!challenge.accepts(in.enable_challenge)) bits |= fault_bit::stale_challenge;
+  if (in.localization_refused) bits |= fault_bit::localization_refused;
   return bits;
 }
 }  // namespace

@@ -14,16 +14,31 @@ void write_csv_header(std::FILE* file) {
       "time_ns,t_s,state,reasons,status,x,y,theta,xd,yd,thetad,e1,e2,e3,u1r,u2r,u1_raw,u2_raw,"
       "u1,u2,left_radps,right_radps,V,G,latency_ns,compute_ns,drive_fault,drive_fault_code,"
       "drive_fault_node,ref_runtime,ref_id,ref_remaining_s,ref_staged,ref_last_sequence,"
-      "ref_last_refusal,ref_refusal_sequence\n",
+      "ref_last_refusal,ref_refusal_sequence,loc_accepted,loc_refused_non_finite,"
+      "loc_refused_bad_covariance,loc_refused_covariance_too_large,loc_refused_too_old,"
+      "loc_refused_from_future,loc_refused_jump_too_large,loc_refused_in_row,loc_last_refusal,"
+      "loc_superseded,loc_map_to_odom_x,loc_map_to_odom_y,loc_map_to_odom_theta\n",
       file);
 }
+
+namespace {
+
+void write_localization(std::FILE* file, const TelemetryRecord& r) {
+  std::fprintf(file, ",%" PRIu64, r.loc_accepted);
+  for (std::uint64_t n : r.loc_refused) std::fprintf(file, ",%" PRIu64, n);
+  std::fprintf(file, ",%" PRIu32 ",%s,%" PRIu64 ",%.6f,%.6f,%.6f\n", r.loc_refused_in_row,
+               to_string(static_cast<CorrectionRefusal>(r.loc_last_refusal)), r.loc_superseded,
+               r.loc_map_to_odom[0], r.loc_map_to_odom[1], r.loc_map_to_odom[2]);
+}
+
+}  // namespace
 
 void write_csv_record(std::FILE* file, const TelemetryRecord& r) {
   std::fprintf(file,
                "%" PRId64 ",%.4f,%u,%" PRIu32 ",%" PRIu32
                ",%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,"
                "%.4f,%.4f,%.6g,%.6g,%" PRId64 ",%" PRId64 ",%u,0x%08" PRIX32 ",%u,%u,%" PRIu32
-               ",%.4f,%u,%" PRIu32 ",%s,%" PRIu32 "\n",
+               ",%.4f,%u,%" PRIu32 ",%s,%" PRIu32,
                r.time_ns, r.t_s, static_cast<unsigned>(r.state), r.reasons, r.status, r.x[0],
                r.x[1], r.x[2], r.x_d[0], r.x_d[1], r.x_d[2], r.e[0], r.e[1], r.e[2], r.u_r[0],
                r.u_r[1], r.u_raw[0], r.u_raw[1], r.u[0], r.u[1], r.wheel_radps[0], r.wheel_radps[1],
@@ -32,6 +47,7 @@ void write_csv_record(std::FILE* file, const TelemetryRecord& r) {
                static_cast<unsigned>(r.drive_fault_node), r.ref_runtime ? 1U : 0U, r.ref_id,
                r.ref_remaining_s, r.ref_staged ? 1U : 0U, r.ref_last_sequence,
                to_string(static_cast<ReferenceReason>(r.ref_last_refusal)), r.ref_refusal_sequence);
+  write_localization(file, r);
 }
 
 std::expected<void, tclf::Error> CsvTelemetryLogger::start(TelemetrySink& sink,

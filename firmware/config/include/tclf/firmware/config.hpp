@@ -269,6 +269,28 @@ struct EnvelopeConfig {
   EnvelopeCertificate certificate;
 };
 
+// [localization]: map-frame pose corrections from a localizer (firmware/localization). off: the
+// pose is wheel odometry alone; report: corrections are applied, and refusals_in_row refused in
+// a row set the status localization_degraded; stop: the same, and it also stops the chair
+// (fault_bit localization_refused, STOPPING).
+enum class LocalizationMode : std::uint8_t { off, report, stop };
+inline constexpr std::array<const char*, 3> kLocalizationModeNames{"off", "report", "stop"};
+const char* to_string(LocalizationMode mode);
+// Control cycles of odometry history the loop keeps (tclf::firmware::OdometryHistory::kCapacity):
+// max_age_ms must fit in it at loop.period_ms.
+inline constexpr std::int32_t kLocalizationHistoryCycles = 2048;
+
+struct LocalizationConfig {
+  LocalizationMode mode = LocalizationMode::off;
+  std::int32_t max_age_ms = 1000;    // older corrections are refused (latency + margin)
+  double max_position_std_m = 0.25;  // gate on the covariance's xy block (largest eigenvalue)
+  double max_heading_std_rad = 0.2;  // ... and on its θθ entry
+  double max_jump_m = 0.5;           // gate on how far one correction moves the pose
+  double max_jump_rad = 0.35;
+  std::int32_t blend_ms = 500;       // an accepted correction is blended in over this
+  std::int32_t refusals_in_row = 5;  // this many refused in a row: localization_degraded
+};
+
 struct FirmwareConfig {
   ChairConfig chair;
   LimitsConfig limits;
@@ -281,6 +303,7 @@ struct FirmwareConfig {
   SafetyConfig safety;
   DriveConfig drive;
   EnvelopeConfig envelope;
+  LocalizationConfig localization;
 };
 
 // Parse and validate, including Assumption 2 (the reference input stays inside U along the whole

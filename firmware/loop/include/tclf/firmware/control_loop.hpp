@@ -14,6 +14,7 @@
 
 #include "tclf/core/error.hpp"
 #include "tclf/firmware/config.hpp"
+#include "tclf/firmware/localization/correction_channel.hpp"
 #include "tclf/firmware/plant.hpp"
 #include "tclf/firmware/reference/reference_channel.hpp"
 #include "tclf/firmware/state_machine.hpp"
@@ -79,7 +80,7 @@ struct CycleReport {
   std::uint32_t reasons = fault_bit::none;  // fault_bit
   std::uint32_t status = 0;                 // status_bit
   double t_s = 0.0;                         // trajectory time
-  std::array<double, 3> pose{};             // odometry pose
+  std::array<double, 3> pose{};             // pose (map frame with [localization], else odometry)
   std::array<double, 3> error{};            // e = x − x_d (e3 wrapped)
   double lyapunov_v = 0.0;
   std::array<double, 2> command{};      // (v [m/s], ω [rad/s]) sent, as decoded
@@ -87,7 +88,8 @@ struct CycleReport {
   double constraint_g = 0.0;            // G(x, u) of the command sent, ≤ 0
   bool command_sent = false;
   std::int64_t compute_ns = 0;
-  ReferenceStatus reference;  // the active reference, the last request's answer
+  ReferenceStatus reference;        // the active reference, the last request's answer
+  LocalizationStatus localization;  // [localization]: corrections accepted and refused
 };
 
 class ControlLoop {
@@ -121,6 +123,9 @@ class ControlLoop {
   // Where a ReferenceService (reference_service.hpp, off this thread) hands run-time
   // references to the loop; valid as long as the loop.
   [[nodiscard]] ReferenceChannel& reference_channel();
+  // Where a localizer (off this thread, through CorrectionService) hands pose corrections to
+  // the loop; null when [localization] mode = "off". Valid as long as the loop.
+  [[nodiscard]] CorrectionChannel* correction_channel();
 
   // Write the loop stats in a form a person reads (start-up/exit only: uses stdio).
   void print_stats(std::FILE* out) const;

@@ -23,6 +23,7 @@
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/control_loop.hpp"
 #include "tclf/firmware/drive/profiles.hpp"
+#include "tclf/firmware/localization/correction_channel.hpp"
 #include "tclf/firmware/odometry.hpp"
 #include "tclf/firmware/plant.hpp"
 #include "tclf/firmware/reference/reference_channel.hpp"
@@ -117,7 +118,7 @@ struct UpdateOutput {
   bool entered_tracking = false;
   bool enable_requested = false;  // an enable arrived (for the refused-enable count)
   double t_s = 0.0;               // trajectory time
-  Vec<3> x = Vec<3>::Zero();      // odometry pose, x3 unwrapped next to x3d
+  Vec<3> x = Vec<3>::Zero();  // pose (map frame with [localization], else odometry), x3 next to x3d
   Reference<3, 2> ref{};
   Vec<3> e = Vec<3>::Zero();  // x − x_d, e3 wrapped into (−π, π]
   double lyapunov_v = 0.0;
@@ -128,8 +129,9 @@ struct UpdateOutput {
   drive::DriveFault drive_fault = drive::DriveFault::none;  // as the profile reported it
   std::uint32_t drive_fault_code = 0;
   std::uint8_t drive_fault_node = 0;
-  std::uint32_t status = 0;   // status_bit
-  ReferenceStatus reference;  // the active reference and the last request's answer
+  std::uint32_t status = 0;         // status_bit
+  ReferenceStatus reference;        // the active reference and the last request's answer
+  LocalizationStatus localization;  // corrections accepted and refused ([localization])
 };
 
 class UpdateStage {
@@ -151,15 +153,25 @@ class UpdateStage {
   [[nodiscard]] const ConstraintVariant& constraint() const { return constraint_; }
   [[nodiscard]] const Vec<2>& u_prev() const { return u_prev_; }
   [[nodiscard]] const DiffDriveOdometry& odometry() const { return odometry_; }
+  // The chair's pose in the trajectory frame: the map pose with [localization], else odometry.
+  [[nodiscard]] const Pose2d& pose() const { return pose_; }
   [[nodiscard]] std::uint32_t status() const { return status_; }
   // Where ReferenceService hands run-time references in (reference_service.hpp).
   [[nodiscard]] ReferenceChannel& reference_channel() { return *channel_; }
+  // Where a localizer hands pose corrections in (correction_channel.hpp); null when
+  // [localization] mode = "off".
+  [[nodiscard]] CorrectionChannel* correction_channel() {
+    return localization_ ? &localization_->channel() : nullptr;
+  }
 
  private:
   UpdateStage(const FirmwareConfig& config, const Plant& plant, const OdometryParams& odometry,
               const StateMachineConfig& sm);
 
   void integrate_odometry(const drive::DriveInputs& drive);
+  // pose_ from the odometry and the newest correction; the state machine's localization facts.
+  void localize(hal::TimeNs now_ns);
+  void localization_inputs(StateMachineInputs& m, const UpdateOutput& out) const;
   [[nodiscard]] StateMachineInputs machine_inputs(const LoopInputs& in, double e3) const;
   [[nodiscard]] ControlOutput<2> control(double t_s, const Vec<3>& x,
                                          const Reference<3, 2>& ref) const;
@@ -177,6 +189,9 @@ class UpdateStage {
   ConstraintVariant constraint_;
   ControllerVariant controller_;
   DiffDriveOdometry odometry_;
+  // [localization]: allocated once here (the odometry history, about 80 KB), null when off.
+  std::unique_ptr<LoopLocalization> localization_;
+  Pose2d pose_{};
   StateMachine sm_;
   MotorLagPredictor lag_predictor_;
   double duration_s_;

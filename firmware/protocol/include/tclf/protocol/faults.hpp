@@ -62,7 +62,7 @@ struct FaultInfo {
 };
 
 // Rows that share a bus bit share its signal; the DBC comment is the first such row's doc.
-inline constexpr std::array<FaultInfo, 22> kFaultTable = {{
+inline constexpr std::array<FaultInfo, 25> kFaultTable = {{
     {"odometry_timeout", FaultWord::fault, 0, 0, "fault_odometry_timeout", FaultReaction::stop,
      true, ResetPolicy::not_latched, "WheelOdometry timeout ([timeouts] odometry_ms)"},
     {"odometry_lost", FaultWord::fault, 1, 0, "fault_odometry_timeout",
@@ -75,8 +75,8 @@ inline constexpr std::array<FaultInfo, 22> kFaultTable = {{
      "WheelOdometry tick jump beyond the wheel-speed limit"},
     {"drive_status_timeout", FaultWord::fault, 4, 2, "fault_drive_status_timeout",
      FaultReaction::stop_then_fault, true, ResetPolicy::fault_reset, "DriveStatus timeout"},
-    {"drive_fault", FaultWord::fault, 5, 4, "fault_drive_fault", FaultReaction::latch,
-     true, ResetPolicy::fault_reset, "The drive reports a fault"},
+    {"drive_fault", FaultWord::fault, 5, 4, "fault_drive_fault", FaultReaction::latch, true,
+     ResetPolicy::fault_reset, "The drive reports a fault"},
     {"estop", FaultWord::fault, 6, 5, "fault_estop", FaultReaction::fault_now, false,
      ResetPolicy::fault_reset_when_gone, "E-stop requested by supervisor"},
     {"bus_off", FaultWord::fault, 7, 9, "fault_can_bus", FaultReaction::fault_now, false,
@@ -103,6 +103,12 @@ inline constexpr std::array<FaultInfo, 22> kFaultTable = {{
      false, ResetPolicy::fault_reset_when_gone, "SupervisorCommand E2E faulted"},
     {"trajectory", FaultWord::fault, 17, 11, "fault_trajectory", FaultReaction::latch, false,
      ResetPolicy::fault_reset_when_gone, "A request named a trajectory that is not configured"},
+    {"localization_refused", FaultWord::fault, 18, kNoBusBit, nullptr, FaultReaction::stop, true,
+     ResetPolicy::not_latched,
+     "[localization] mode stop: refusals_in_row pose corrections refused in a row"},
+    {"localization_outside_region", FaultWord::fault, 19, kNoBusBit, nullptr, FaultReaction::stop,
+     false, ResetPolicy::not_latched,
+     "A localization correction put V beyond alpha_max (outside W): stopped, not steered back"},
     {"stale_challenge", FaultWord::fault, 24, kNoBusBit, nullptr, FaultReaction::refuse_enable,
      true, ResetPolicy::next_enable,
      "Enable refused: it did not carry the current challenge (replayed or stale)"},
@@ -113,6 +119,9 @@ inline constexpr std::array<FaultInfo, 22> kFaultTable = {{
      ResetPolicy::self_clearing, "The last enable was refused (see enable_reject)"},
     {"command_shrunk", FaultWord::status, 2, kNoBusBit, nullptr, FaultReaction::report, false,
      ResetPolicy::self_clearing, "Quantisation pushed the command outside U; it was shrunk"},
+    {"localization_degraded", FaultWord::status, 3, kNoBusBit, nullptr, FaultReaction::report,
+     false, ResetPolicy::self_clearing,
+     "[localization] refusals_in_row pose corrections refused in a row (until one is accepted)"},
 }};
 
 constexpr std::uint32_t mask_of(const FaultInfo& row) { return std::uint32_t{1} << row.bit; }

@@ -44,6 +44,8 @@ inline constexpr std::uint32_t stale_challenge = of("stale_challenge");
 inline constexpr std::uint32_t drive_status_e2e = of("drive_status_e2e");
 inline constexpr std::uint32_t supervisor_e2e = of("supervisor_e2e");
 inline constexpr std::uint32_t trajectory = of("trajectory");
+inline constexpr std::uint32_t localization_refused = of("localization_refused");
+inline constexpr std::uint32_t localization_outside_region = of("localization_outside_region");
 // Reasons that latch (reaction latch): STOPPING (ramp) from TRACKING, then FAULT until reset;
 // FAULT at once from IDLE. A stream's bad-frame rule fired, or an unknown trajectory.
 inline constexpr std::uint32_t kLatching =
@@ -58,6 +60,7 @@ consteval std::uint32_t of(std::string_view name) {
 inline constexpr std::uint32_t outside_certified_region = of("outside_certified_region");
 inline constexpr std::uint32_t enable_rejected = of("enable_rejected");
 inline constexpr std::uint32_t command_shrunk = of("command_shrunk");
+inline constexpr std::uint32_t localization_degraded = of("localization_degraded");
 }  // namespace status_bit
 
 // The freshness challenge that enable and fault_reset must carry (docs/protocol.md, "Fresh
@@ -134,6 +137,10 @@ struct StateMachineInputs {
   // Loop and controller.
   bool non_finite = false;
   bool trajectory_finished = false;
+  // Localization ([localization]): refusals in a row with mode stop; a correction that put V
+  // beyond alpha_max.
+  bool localization_refused = false;
+  bool localization_outside_region = false;
   std::uint32_t overruns_in_row = 0;
   bool reverse_heading = false;  // |e3| (wrapped) > reverse_heading_rad this cycle
   bool stopped = false;          // command is zero and the chair is at rest

@@ -2,6 +2,7 @@
 // Telemetry from the control loop to a logger thread. The loop pushes one record per cycle into
 // a wait-free single-producer/single-consumer ring of compile-time capacity; when it is full the
 // record is dropped and counted: the loop never waits. A logger thread drains it to CSV.
+#include <array>
 #include <atomic>
 #include <boost/lockfree/spsc_queue.hpp>
 #include <cstddef>
@@ -11,6 +12,7 @@
 #include <thread>
 
 #include "tclf/core/error.hpp"
+#include "tclf/firmware/localization/pose_corrector.hpp"
 
 namespace tclf::firmware {
 
@@ -45,6 +47,15 @@ struct TelemetryRecord {
   std::uint32_t ref_last_sequence = 0;     // of the last request answered
   std::uint8_t ref_last_refusal = 0;       // ReferenceReason of the newest refusal (0 = none)
   std::uint32_t ref_refusal_sequence = 0;  // ... and its request's sequence
+  // [localization] (correction_channel.hpp LocalizationStatus); all 0 when off.
+  std::uint64_t loc_accepted = 0;
+  // Refused, by CorrectionRefusal 1 .. 6: non_finite, bad_covariance, covariance_too_large,
+  // too_old, from_future, jump_too_large.
+  std::array<std::uint64_t, kCorrectionRefusalCount - 1> loc_refused{};
+  std::uint32_t loc_refused_in_row = 0;
+  std::uint8_t loc_last_refusal = 0;  // CorrectionRefusal of the newest refusal (0 = none)
+  std::uint64_t loc_superseded = 0;   // replaced in the channel before the loop took them
+  double loc_map_to_odom[3]{};        // map→odom (x, y, θ) of the latest accepted correction
 };
 
 inline constexpr std::size_t kTelemetryCapacity = 4096;
@@ -69,8 +80,9 @@ class TelemetrySink {
   std::atomic<std::uint64_t> dropped_{0};
 };
 
-// Writes the CSV header line and one line per record. ref_last_refusal is written as the
-// reason's name (reference_reason.hpp), so a log says what to do about it.
+// Writes the CSV header line and one line per record. ref_last_refusal and loc_last_refusal are
+// written as the reason's name (reference_reason.hpp, pose_corrector.hpp), so a log says what to
+// do about it.
 void write_csv_header(std::FILE* file);
 void write_csv_record(std::FILE* file, const TelemetryRecord& record);
 

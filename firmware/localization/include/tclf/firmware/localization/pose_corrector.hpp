@@ -106,8 +106,13 @@ class PoseCorrector {
   const Pose2d& update(std::int64_t now_ns, const Pose2d& odom);
   // In the cycle, after update(): apply a correction at its stamp (O(log history), no heap).
   CorrectionRefusal apply(const PoseCorrection& correction, std::int64_t now_ns);
-  // The odometry was reset to `odom_new` (a fresh run): the map pose carries on where it was,
-  // and the history (in the old odometry frame) is dropped.
+  // A correction refused before it got here (off-thread checks): counted with the rest.
+  CorrectionRefusal count_refusal(CorrectionRefusal reason, std::uint32_t sequence) {
+    return refuse(reason, sequence);
+  }
+  // The odometry was reset to `odom_new` (a fresh run): once corrected, the map pose carries on
+  // where it was; never corrected, it is odom_new. The history (the old odometry frame) is
+  // dropped.
   void rebase(const Pose2d& odom_new);
 
   [[nodiscard]] const Pose2d& map_pose() const { return map_pose_; }
