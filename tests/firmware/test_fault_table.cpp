@@ -70,7 +70,7 @@ TEST(FaultTable, CheckerRejectsPlantedDefects) {
 
 // Every internal constant is its row's bit, and every row has its constant.
 TEST(FaultTable, InternalConstantsAreTheRows) {
-  const std::array<std::pair<std::uint32_t, const char*>, 19> faults = {{
+  const std::array<std::pair<std::uint32_t, const char*>, 21> faults = {{
       {fb::odometry_timeout, "odometry_timeout"},
       {fb::odometry_lost, "odometry_lost"},
       {fb::odometry_e2e, "odometry_e2e"},
@@ -90,11 +90,14 @@ TEST(FaultTable, InternalConstantsAreTheRows) {
       {fb::drive_status_e2e, "drive_status_e2e"},
       {fb::supervisor_e2e, "supervisor_e2e"},
       {fb::trajectory, "trajectory"},
+      {fb::localization_refused, "localization_refused"},
+      {fb::localization_outside_region, "localization_outside_region"},
   }};
-  const std::array<std::pair<std::uint32_t, const char*>, 3> statuses = {{
+  const std::array<std::pair<std::uint32_t, const char*>, 4> statuses = {{
       {sb::outside_certified_region, "outside_certified_region"},
       {sb::enable_rejected, "enable_rejected"},
       {sb::command_shrunk, "command_shrunk"},
+      {sb::localization_degraded, "localization_degraded"},
   }};
   std::size_t fault_rows = 0;
   std::size_t status_rows = 0;
@@ -201,13 +204,14 @@ TEST(FaultTable, ReactionsAreTheStateMachinesLists) {
             fb::drive_status_timeout | fb::drive_fault | fb::reverse_tracking |
                 fb::odometry_implausible | fb::kLatching);
   EXPECT_EQ(reaction_mask(FaultWord::fault, {FaultReaction::stop}),
-            fb::odometry_timeout | fb::disabled | fb::trajectory_end);
+            fb::odometry_timeout | fb::disabled | fb::trajectory_end | fb::localization_refused |
+                fb::localization_outside_region);
   EXPECT_EQ(reaction_mask(FaultWord::fault, {FaultReaction::fault_when_stopping}),
             fb::odometry_lost);
   EXPECT_EQ(protocol::refuses_enable_mask(), fb::odometry_timeout | fb::odometry_e2e |
                                                  fb::drive_status_timeout | fb::drive_status_e2e |
                                                  fb::drive_fault | fb::drive_not_neutral |
-                                                 fb::stale_challenge);
+                                                 fb::stale_challenge | fb::localization_refused);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "loop_harness.hpp"
 #include "tclf/firmware/localization/correction_channel.hpp"
+#include "tclf/firmware/localization/localization_config.hpp"
 
 namespace tclf::firmware {
 namespace {
@@ -25,10 +26,7 @@ FirmwareConfig localized_config(LocalizationMode mode) {
 }
 
 LocalizationParams params_of(const FirmwareConfig& config) {
-  LocalizationParams p;
-  p.max_position_std_m = config.localization.max_position_std_m;
-  p.max_heading_std_rad = config.localization.max_heading_std_rad;
-  return p;
+  return localization_params(config.localization);
 }
 
 // The pose the loop reported k cycles ago, offset in the map: what a localizer that sees the
@@ -160,14 +158,20 @@ TEST(LoopLocalization, ACorrectionThatLeavesWStops) {
   EXPECT_LE(h.drive().max_g, 0.0);
 }
 
-// Without a correction the same chair outside W is reported only (as everywhere else).
-TEST(LoopLocalization, OutsideWWithoutACorrectionIsReportedOnly) {
+// A chair already outside W (here: always, alpha_max tiny) is reported only, as everywhere
+// else, corrections or not: only a correction that takes it out of W stops it.
+TEST(LoopLocalization, OutsideWBeforeACorrectionIsReportedOnly) {
   FirmwareConfig config = localized_config(LocalizationMode::report);
-  config.safety.alpha_max = 1e-6;
+  config.safety.alpha_max = 1e-9;
   LoopHarness h(config);
+  CorrectionService service(params_of(config), *h.loop().correction_channel());
   ASSERT_TRUE(h.start_tracking());
+  Recorder rec;
+  for (int i = 0; i < 100; ++i) rec.add(h.tick());
+  ASSERT_EQ(service.submit(shifted(rec.ago(5), 0.05, 1)), CorrectionRefusal::none);
   CycleReport r;
   for (int i = 0; i < 100; ++i) r = h.tick();
+  EXPECT_EQ(r.localization.counters.accepted, 1U);
   EXPECT_EQ(r.state, ControllerState::tracking);
   EXPECT_NE(r.status & status_bit::outside_certified_region, 0U);
 }

@@ -98,6 +98,20 @@ TEST(WheelchairModel, SlipMovesTheChairLessThanTheEncodersSay) {
   EXPECT_GT(burst.pose().theta_rad, 0.1);
 }
 
+// A scale error per wheel: the encoder counts (1 + error) of the wheel's turn; the chair moves
+// as the wheel does.
+TEST(WheelchairModel, OdometryScaleErrorChangesTheCountsNotTheMotion) {
+  WheelchairParams p = ideal();
+  p.odom_scale_error_left = 0.02;
+  p.odom_scale_error_right = -0.01;
+  WheelchairModel model(p);
+  for (int i = 0; i < 100; ++i) model.step({5.0, 5.0}, 0.01);
+  EXPECT_NEAR(model.pose().x_m, 5.0 * p.wheel_radius_m, 1e-12);
+  EXPECT_NEAR(model.pose().theta_rad, 0.0, 1e-12);
+  EXPECT_NEAR(model.left_angle_rad(), 5.0 * 1.02, 1e-12);
+  EXPECT_NEAR(model.right_angle_rad(), 5.0 * 0.99, 1e-12);
+}
+
 TEST(WheelchairModel, DriveClampsEachWheelToItsRatedSpeed) {
   const WheelchairParams p = ideal();
   WheelchairModel model(p);

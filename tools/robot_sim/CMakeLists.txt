@@ -10,7 +10,7 @@ target_link_libraries(tclf_wheelchair_model PUBLIC tclf_protocol PRIVATE tclf_co
 # The drive-profile front ends (cia402_front_end.cpp, odrive_front_end.cpp) put the simulated
 # drives of tools/drive_sim on the bus; SimConfig holds the [drive] table (tclf_config).
 tclf_add_library(tclf_robot_sim STATIC src/robot_sim_node.cpp src/sim_config.cpp
-                 src/cia402_front_end.cpp src/odrive_front_end.cpp)
+                 src/cia402_front_end.cpp src/odrive_front_end.cpp src/sim_localizer.cpp)
 target_link_libraries(tclf_robot_sim PUBLIC tclf_wheelchair_model tclf_protocol tclf_hal tclf_core
                                             tclf_config
                                      PRIVATE tclf_toml tclf_cia402_slave tclf_odrive_axis_sim)

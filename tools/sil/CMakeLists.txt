@@ -1,8 +1,8 @@
 # tclf-sil: the firmware ControlLoop + the simulated wheelchair, lock-step on the virtual bus.
 # Binaries go to <build>/bin, next to tclf-controller, which execs its sibling tclf-sil for --sil.
-tclf_add_library(tclf_sil STATIC src/sil_runner.cpp)
+tclf_add_library(tclf_sil STATIC src/sil_runner.cpp src/sil_localization.cpp)
 target_include_directories(tclf_sil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(tclf_sil PUBLIC tclf_core PRIVATE tclf_loop tclf_bootstrap tclf_config tclf_robot_sim
+target_link_libraries(tclf_sil PUBLIC tclf_core PRIVATE tclf_loop tclf_localization tclf_bootstrap tclf_config tclf_robot_sim
                                                       tclf_hal_virtual tclf_hal_clock tclf_protocol)
 
 tclf_add_executable(tclf_sil_tool src/main.cpp)

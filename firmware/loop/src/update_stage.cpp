@@ -5,6 +5,7 @@
 
 #include "tclf/core/angle.hpp"
 #include "tclf/core/constraints/constraint.hpp"
+#include "tclf/firmware/localization/localization_config.hpp"
 #include "tclf/firmware/loop_stages.hpp"
 
 namespace tclf::firmware {
@@ -17,21 +18,6 @@ constexpr double kRestSpeedMps = 0.02;
 constexpr double kRestYawRateRadps = 0.05;
 
 bool is_zero(const Vec<2>& u) { return u(0) == 0.0 && u(1) == 0.0; }
-
-static_assert(OdometryHistory::kCapacity == static_cast<std::size_t>(kLocalizationHistoryCycles),
-              "config validates localization.max_age_ms against this capacity");
-
-LocalizationParams localization_params(const LocalizationConfig& c) {
-  LocalizationParams p;
-  p.max_age_s = static_cast<double>(c.max_age_ms) * 1e-3;
-  p.max_position_std_m = c.max_position_std_m;
-  p.max_heading_std_rad = c.max_heading_std_rad;
-  p.max_jump_m = c.max_jump_m;
-  p.max_jump_rad = c.max_jump_rad;
-  p.blend_s = static_cast<double>(c.blend_ms) * 1e-3;
-  p.refusals_to_report = static_cast<std::uint32_t>(c.refusals_in_row);
-  return p;
-}
 
 }  // namespace
 
@@ -131,17 +117,21 @@ void UpdateStage::localize(hal::TimeNs now_ns) {
   pose_ = localization_ ? localization_->step(now_ns, odometry_.pose()) : odometry_.pose();
 }
 
-// [localization] mode stop: refusals in a row stop the chair. In any mode, a correction (the
-// cycle it is accepted and while it is blended in) that puts V beyond alpha_max stops it too:
-// W is left by re-estimating the pose, not by tracking, and steering back hard is not safe.
-void UpdateStage::localization_inputs(StateMachineInputs& m, const UpdateOutput& out) const {
+// [localization] mode stop: refusals in a row stop the chair. In any mode, a correction accepted
+// inside W that takes V beyond alpha_max (the cycle it is accepted or while it is blended in)
+// stops it too: the pose was re-estimated out of W, and steering back hard is not safe. A chair
+// already outside W (a start transient) is reported as everywhere else.
+void UpdateStage::localization_inputs(StateMachineInputs& m, const UpdateOutput& out) {
   if (!localization_) return;
   m.localization_refused =
       config_.localization.mode == LocalizationMode::stop && localization_->degraded();
   const double alpha_max = config_.safety.alpha_max;
-  m.localization_outside_region = localization_->correcting() && alpha_max > 0.0 &&
-                                  sm_.state() == ControllerState::tracking &&
-                                  UnicycleTclf::V(out.e, out.ref) > alpha_max;
+  const bool tracking = sm_.state() == ControllerState::tracking;
+  const double v = UnicycleTclf::V(out.e, out.ref);
+  if (localization_->accepted_now()) correction_from_inside_ = inside_w_;
+  m.localization_outside_region = localization_->correcting() && correction_from_inside_ &&
+                                  alpha_max > 0.0 && tracking && v > alpha_max;
+  inside_w_ = tracking && alpha_max > 0.0 && v <= alpha_max;
 }
 
 StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in, double e3) const {

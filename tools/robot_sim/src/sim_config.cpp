@@ -287,7 +287,7 @@ std::expected<SimConfig, Error> sim_config_of(const firmware::FirmwareConfig& sh
 
   const toml::table* sim = root["sim"].as_table();
   if (sim == nullptr) return config;
-  static constexpr std::array<std::string_view, 16> kKnown{"motor_time_constant_s",
+  static constexpr std::array<std::string_view, 22> kKnown{"motor_time_constant_s",
                                                            "odom_noise",
                                                            "slip",
                                                            "latency_ms",
@@ -302,7 +302,13 @@ std::expected<SimConfig, Error> sim_config_of(const firmware::FirmwareConfig& sh
                                                            "settle_s",
                                                            "odrive_watchdog_at_power_up",
                                                            "odrive_vel_limit_turns_per_s",
-                                                           "cia402_max_motor_speed"};
+                                                           "cia402_max_motor_speed",
+                                                           "odom_scale_error_left",
+                                                           "odom_scale_error_right",
+                                                           "localizer_rate_hz",
+                                                           "localizer_latency_ms",
+                                                           "localizer_position_std_m",
+                                                           "localizer_heading_std_rad"};
   for (auto&& [key, node] : *sim) {
     const std::string_view k = key.str();
     bool known = false;
@@ -313,7 +319,9 @@ std::expected<SimConfig, Error> sim_config_of(const firmware::FirmwareConfig& sh
           "[sim] unknown key '%.*s' (allowed: motor_time_constant_s, odom_noise, slip, "
           "latency_ms, odometry_rate_hz, drive_status_rate_hz, ground_truth_rate_hz, "
           "watchdog_ms, initial_pose_true, faults, seed, drive_wheel_speed_radps, settle_s, "
-          "odrive_watchdog_at_power_up, odrive_vel_limit_turns_per_s, cia402_max_motor_speed)",
+          "odrive_watchdog_at_power_up, odrive_vel_limit_turns_per_s, cia402_max_motor_speed, "
+          "odom_scale_error_left, odom_scale_error_right, localizer_rate_hz, "
+          "localizer_latency_ms, localizer_position_std_m, localizer_heading_std_rad)",
           static_cast<int>(k.size()), k.data()));
     }
   }
@@ -324,7 +332,8 @@ std::expected<SimConfig, Error> sim_config_of(const firmware::FirmwareConfig& sh
     double* out;
   };
   double seed = static_cast<double>(m.seed);
-  const std::array<NumberKey, 12> numbers{{
+  SimLocalizerParams& loc = config.localizer;
+  const std::array<NumberKey, 18> numbers{{
       {"motor_time_constant_s", 0.0, 5.0, &m.motor_time_constant_s},
       {"odom_noise", 0.0, 0.5, &m.odom_noise},
       {"slip", 0.0, 0.9, &m.slip},
@@ -337,6 +346,12 @@ std::expected<SimConfig, Error> sim_config_of(const firmware::FirmwareConfig& sh
       {"settle_s", 0.0, 60.0, &config.settle_s},
       {"odrive_vel_limit_turns_per_s", 0.0, 1000.0, &config.odrive_vel_limit_turns_per_s},
       {"cia402_max_motor_speed", 0.0, 4294967295.0, &config.cia402_max_motor_speed},
+      {"odom_scale_error_left", -0.2, 0.2, &m.odom_scale_error_left},
+      {"odom_scale_error_right", -0.2, 0.2, &m.odom_scale_error_right},
+      {"localizer_rate_hz", 0.0, 50.0, &loc.rate_hz},
+      {"localizer_latency_ms", 0.0, 1000.0, &loc.latency_ms},
+      {"localizer_position_std_m", 0.0, 1.0, &loc.position_std_m},
+      {"localizer_heading_std_rad", 0.0, 1.0, &loc.heading_std_rad},
   }};
   for (const NumberKey& n : numbers) {
     if (auto r = read_number(*sim, "sim", n.key, n.lo, n.hi, *n.out); !r) {
@@ -347,6 +362,7 @@ std::expected<SimConfig, Error> sim_config_of(const firmware::FirmwareConfig& sh
     return std::unexpected(r.error());
   }
   m.seed = static_cast<std::uint64_t>(seed);
+  loc.seed = m.seed + 1;  // its own stream, from the same [sim] seed
   if (auto r =
           read_bool(*sim, "sim", "odrive_watchdog_at_power_up", config.odrive_watchdog_at_power_up);
       !r) {

@@ -117,7 +117,10 @@ void WheelchairModel::substep(double left_cmd, double right_cmd, double dt_s) {
     heading_sin_ = std::sin(pose_.theta_rad);
   }
 
-  // Encoders see the wheel rotation (not the ground), plus noise on each increment.
+  // Encoders see the wheel rotation (not the ground), with each wheel's scale error and noise on
+  // each increment.
+  left_dangle *= 1.0 + params_.odom_scale_error_left;
+  right_dangle *= 1.0 + params_.odom_scale_error_right;
   if (params_.odom_noise > 0.0) {
     left_dangle *= 1.0 + params_.odom_noise * noise_(rng_);
     right_dangle *= 1.0 + params_.odom_noise * noise_(rng_);

@@ -17,7 +17,8 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: tclf-sil --config FILE --out DIR [--duration S] [--scenario NAME] [--settle S]\n"
-    "                [--drive-profile tclf|cia402|odrive] [--candump FILE] [--quiet]\n"
+    "                [--drive-profile tclf|cia402|odrive] [--candump FILE] [--no-localizer]\n"
+    "                [--quiet]\n"
     "Runs the firmware's control loop against the simulated wheelchair on an in-process virtual\n"
     "bus, lock-step and deterministic. Writes DIR/NAME.csv, DIR/NAME.json and\n"
     "DIR/NAME_boundary.csv and prints the summary JSON on stdout.\n"
@@ -32,6 +33,8 @@ constexpr const char* kUsage =
     "                         controller and the simulated drives\n"
     "      --candump FILE     also every frame of the virtual bus as a candump -L log\n"
     "                         (canplayer, tclf-hil replay)\n"
+    "      --no-localizer     [sim]'s simulated localizer sends nothing: the same run on\n"
+    "                         odometry alone (to compare with [localization])\n"
     "  -q, --quiet            no summary on stdout\n"
     "      --sil              ignored (tclf-controller --sil passes its arguments on)\n"
     "  -h, --help             this text\n"
@@ -52,7 +55,7 @@ bool parse_seconds(const char* text, double& out) {
 
 // 0: go on; -1: exit 0 (--help, --version); otherwise the exit status.
 int parse_options(int argc, char** argv, tclf::sil::SilOptions& options) {
-  enum { kSettle = 256, kCandump, kSil };
+  enum { kSettle = 256, kCandump, kSil, kNoLocalizer };
   static const option kOptions[] = {{"config", required_argument, nullptr, 'c'},
                                     {"out", required_argument, nullptr, 'o'},
                                     {"duration", required_argument, nullptr, 'd'},
@@ -60,6 +63,7 @@ int parse_options(int argc, char** argv, tclf::sil::SilOptions& options) {
                                     {"settle", required_argument, nullptr, kSettle},
                                     {"drive-profile", required_argument, nullptr, 'p'},
                                     {"candump", required_argument, nullptr, kCandump},
+                                    {"no-localizer", no_argument, nullptr, kNoLocalizer},
                                     {"quiet", no_argument, nullptr, 'q'},
                                     {"sil", no_argument, nullptr, kSil},
                                     {"help", no_argument, nullptr, 'h'},
@@ -93,6 +97,9 @@ int parse_options(int argc, char** argv, tclf::sil::SilOptions& options) {
         break;
       case 'q':
         options.quiet = true;
+        break;
+      case kNoLocalizer:
+        options.localizer = false;
         break;
       case kSil:
         break;

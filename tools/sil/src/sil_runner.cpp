@@ -6,6 +6,7 @@
 #include <limits>
 #include <numbers>
 
+#include "sil_localization.hpp"
 #include "tclf/core/angle.hpp"
 #include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/build.hpp"
@@ -96,6 +97,22 @@ void write_candump_line(std::FILE* file, const hal::CanFrame& frame, hal::TimeNs
 
 SilError failure(const Error& error) { return SilError{std::string(error.message())}; }
 
+void append_localization(std::string& out, const SilSummary& s) {
+  append_number(out, "final_position_error_m", s.final_position_error_m);
+  append_number(out, "final_estimate_error_m", s.final_estimate_error_m);
+  append_count(out, "corrections_sent", s.corrections_sent);
+  append_count(out, "corrections_accepted", s.corrections_accepted);
+  append_count(out, "corrections_refused", s.corrections_refused);
+}
+
+void summarize_localization(SilSummary& summary, const SilLocalization& localization,
+                            const firmware::ControlLoop& loop) {
+  const firmware::LocalizationStatus& status = loop.last_report().localization;
+  summary.corrections_sent = localization.submitted();
+  summary.corrections_accepted = status.counters.accepted;
+  summary.corrections_refused = status.counters.refused_total();
+}
+
 }  // namespace
 
 std::string to_json(const SilSummary& s) {
@@ -115,6 +132,7 @@ std::string to_json(const SilSummary& s) {
   append_count(out, "command_frames", s.command_frames);
   append_count(out, "tracking_cycles", s.tracking_cycles);
   append_count(out, "drive_over_limit", s.drive_over_limit);
+  append_localization(out, s);
   out += "\"final_state\": \"" + s.final_state + "\"}";
   return out;
 }
@@ -160,6 +178,7 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
   if (!loop) return std::unexpected(failure(loop.error()));
   robot_sim::RobotSimNode drive(*sim_config, **drive_bus, clock);
   drive.start();
+  SilLocalization localization(*sim_config, *config, *loop, options.localizer);
 
   FileCloser csv;
   if (!options.out_dir.empty()) {
@@ -228,6 +247,7 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
       next_enable_ns = now_ns + 200'000'000;
     }
     drive.poll();
+    localization.step(now_ns, drive.model().pose());
     const firmware::CycleReport report = loop->cycle();
     ++summary.cycles;
 
@@ -290,6 +310,8 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
       summary.iae_error_norm += e_norm * dt_s;
       summary.final_error_norm = e_norm;
       summary.final_true_error_norm = std::sqrt(tx * tx + ty * ty + tth * tth);
+      summary.final_position_error_m = std::hypot(tx, ty);
+      summary.final_estimate_error_m = std::hypot(x_est(0) - truth.x_m, x_est(1) - truth.y_m);
       if (report.t_s >= 0.5 * trajectory_s) {
         const double position_error_m = std::hypot(tx, ty);
         late_sum_m += position_error_m;
@@ -323,6 +345,7 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
   summary.max_wakeup_latency_us = static_cast<double>(stats.wake_latency.max_ns()) * 1e-3;
   summary.final_state = firmware::to_string(loop->state());
   summary.drive_over_limit = drive.stats().commands_over_limit;
+  summarize_localization(summary, localization, *loop);
   if (summary.command_frames == 0) summary.max_constraint_value = NAN;
   if (late_cycles > 0)
     summary.late_mean_position_error_m = late_sum_m / static_cast<double>(late_cycles);

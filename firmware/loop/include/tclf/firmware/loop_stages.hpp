@@ -171,7 +171,7 @@ class UpdateStage {
   void integrate_odometry(const drive::DriveInputs& drive);
   // pose_ from the odometry and the newest correction; the state machine's localization facts.
   void localize(hal::TimeNs now_ns);
-  void localization_inputs(StateMachineInputs& m, const UpdateOutput& out) const;
+  void localization_inputs(StateMachineInputs& m, const UpdateOutput& out);
   [[nodiscard]] StateMachineInputs machine_inputs(const LoopInputs& in, double e3) const;
   [[nodiscard]] ControlOutput<2> control(double t_s, const Vec<3>& x,
                                          const Reference<3, 2>& ref) const;
@@ -192,6 +192,8 @@ class UpdateStage {
   // [localization]: allocated once here (the odometry history, about 80 KB), null when off.
   std::unique_ptr<LoopLocalization> localization_;
   Pose2d pose_{};
+  bool inside_w_ = false;                // TRACKING with V ≤ alpha_max, as of the last cycle
+  bool correction_from_inside_ = false;  // the correction under way was accepted inside W
   StateMachine sm_;
   MotorLagPredictor lag_predictor_;
   double duration_s_;

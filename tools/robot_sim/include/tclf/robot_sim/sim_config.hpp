@@ -13,6 +13,7 @@
 
 #include "tclf/core/error.hpp"
 #include "tclf/firmware/config.hpp"
+#include "tclf/robot_sim/sim_localizer.hpp"
 #include "tclf/robot_sim/wheelchair_model.hpp"
 
 namespace tclf::robot_sim {
@@ -74,6 +75,8 @@ struct SimConfig {
   double odrive_vel_limit_turns_per_s = 0.0;
   double cia402_max_motor_speed = 0.0;
   double settle_s = 0.5;  // SIL: time from start to the first enable
+  // SIL: the simulated localizer (localizer_* keys); rate 0 = none.
+  SimLocalizerParams localizer;
   std::array<FaultEvent, kMaxFaults> faults{};
   std::size_t fault_count = 0;
 };

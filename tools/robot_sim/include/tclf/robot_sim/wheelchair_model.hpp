@@ -5,9 +5,9 @@
 //
 // What it models, per wheel: the drive's own speed clamp (symmetric, per wheel), a first-order
 // motor lag, wheel slip (ground speed = (1 - slip) * wheel surface speed), encoder quantisation
-// into 24-bit wrapped tick counters as the protocol carries them, and odometry noise (a seeded PRNG
-// on the encoder increments: deterministic). The true pose is integrated with exact arcs over
-// sub-steps of at most 1 ms.
+// into 24-bit wrapped tick counters as the protocol carries them, odometry noise (a seeded PRNG
+// on the encoder increments: deterministic) and a scale error per wheel on those increments. The
+// true pose is integrated with exact arcs over sub-steps of at most 1 ms.
 #include <cstdint>
 #include <random>
 
@@ -26,6 +26,10 @@ struct WheelchairParams {
   double motor_time_constant_s = 0.05;  // 0 = no lag
   double odom_noise = 0.0;              // relative std of each encoder increment (0.01 = 1 %)
   double slip = 0.0;  // fraction of wheel surface speed lost to slip, both wheels, 0..<1
+  // Odometry scale error per wheel: the encoder reports (1 + error) × the wheel's turn over the
+  // ground (a wheel radius the firmware has wrong, a worn or soft tyre). 0 = exact.
+  double odom_scale_error_left = 0.0;
+  double odom_scale_error_right = 0.0;
   std::uint64_t seed = 1;
 };
 

@@ -27,6 +27,9 @@ struct SilOptions {
   // Non-empty: overrides [drive] profile ("tclf", "cia402", "odrive") for the controller and the
   // simulated drives alike (the scenario name gets "_<profile>" when it is the file's stem).
   std::string drive_profile;
+  // false (--no-localizer): [sim]'s simulated localizer sends nothing, so [localization] gets no
+  // corrections: the same run on odometry alone.
+  bool localizer = true;
 };
 
 struct SilSummary {
@@ -49,7 +52,15 @@ struct SilSummary {
   std::uint64_t overruns = 0;
   std::uint64_t tracking_cycles = 0;
   std::uint64_t drive_over_limit = 0;  // commands the simulated drive had to clamp
-  std::string final_state;             // IDLE / TRACKING / STOPPING / FAULT
+  // At the last TRACKING cycle: ‖p_true − p_d‖ and ‖p_est − p_true‖ (the estimate the loop
+  // tracks in: odometry, or the map pose with [localization]).
+  double final_position_error_m = 0.0;
+  double final_estimate_error_m = 0.0;
+  // [localization]: corrections the simulated localizer sent, and what the loop did with them.
+  std::uint64_t corrections_sent = 0;
+  std::uint64_t corrections_accepted = 0;
+  std::uint64_t corrections_refused = 0;
+  std::string final_state;  // IDLE / TRACKING / STOPPING / FAULT
   std::string csv_path;
   std::string json_path;
 };

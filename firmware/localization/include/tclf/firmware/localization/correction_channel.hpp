@@ -79,6 +79,7 @@ class LoopLocalization {
   const Pose2d& step(std::int64_t now_ns, const Pose2d& odom);
   void rebase(const Pose2d& odom_new) { corrector_.rebase(odom_new); }
 
+  [[nodiscard]] bool accepted_now() const { return accepted_now_; }
   // A correction was accepted this cycle, or one is still being blended in.
   [[nodiscard]] bool correcting() const { return accepted_now_ || corrector_.blending(); }
   [[nodiscard]] bool degraded() const { return corrector_.degraded(); }
