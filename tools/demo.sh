@@ -69,7 +69,7 @@ find_bin() {
 }
 sil=$(find_bin tclf-sil)
 
-scenarios=(paper wheelchair wheelchair_limits)
+scenarios=(paper wheelchair wheelchair_limits localized)
 for name in "${scenarios[@]}"; do
   echo "tclf demo: SIL scenario $name"
   "$sil" --config "firmware/deploy/$name.toml" --out "$out" --scenario "$name" --quiet
