@@ -155,6 +155,18 @@ TEST(SupervisorStatus, EveryRefusalReasonPrintsItsNameAndAction) {
             "reference=config t=0.00 s remaining=0.00 s last_sequence=0 last_refusal=ok");
 }
 
+// The localization page's counters, once there are any, with the refusal's name.
+TEST(SupervisorStatus, TheReferenceLineCarriesTheLocalizationCounters) {
+  protocol::ReferenceReport report;
+  report.loc_accepted = 12;
+  report.loc_refused = 2;
+  report.loc_refused_in_row = 1;
+  report.loc_last_refusal = 6;
+  EXPECT_EQ(format_reference(report),
+            "reference=config t=0.00 s remaining=0.00 s last_sequence=0 last_refusal=ok "
+            "localization: accepted=12 refused=2 in_row=1 last_refusal=jump_too_large");
+}
+
 TEST(SupervisorStatus, AnUnknownGitRevisionSaysSo) {
   protocol::FirmwareIdentity identity;
   identity.major = 0;

@@ -176,5 +176,45 @@ TEST(LoopLocalization, OutsideWBeforeACorrectionIsReportedOnly) {
   EXPECT_NE(r.status & status_bit::outside_certified_region, 0U);
 }
 
+// ReferenceStatus page localization: the counters every status period, and a refusal at once.
+TEST(LoopLocalization, TheCountersGoOnTheBusAndARefusalAtOnce) {
+  const FirmwareConfig config = localized_config(LocalizationMode::report);
+  LoopHarness h(config);
+  CorrectionService service(params_of(config), *h.loop().correction_channel());
+  hal::VirtualCanEndpointConfig only_reference;
+  only_reference.filters[0] = {
+      protocol::message_info(protocol::MessageKind::reference_status).can_id, 0x7FF, false};
+  only_reference.filter_count = 1;
+  hal::VirtualCanEndpoint* listener = *h.bus().attach(only_reference);
+  protocol::ReferenceReport seen;
+  int localization_pages = 0;
+  const auto drain = [&] {
+    hal::CanFrame frame;
+    while (listener->receive(frame, 0).ok()) {
+      const auto d = protocol::decode_reference_status(frame);
+      ASSERT_TRUE(d);
+      if (d->msg.page == protocol::ReferencePage::localization) ++localization_pages;
+      (void)protocol::merge_reference_page(d->msg, seen);
+    }
+  };
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 50; ++i) h.tick();
+  ASSERT_EQ(service.submit(shifted(h.loop().last_report(), 0.01, 1)), CorrectionRefusal::none);
+  for (int i = 0; i < 20; ++i) h.tick();  // two status periods
+  drain();
+  EXPECT_GE(localization_pages, 2);
+  EXPECT_EQ(seen.loc_accepted, 1U);
+  EXPECT_EQ(seen.loc_refused, 0U);
+  PoseCorrection late = shifted(h.loop().last_report(), 0.0, 2);
+  late.stamp_ns += 1'000'000'000;                            // from the future
+  ASSERT_EQ(service.submit(late), CorrectionRefusal::none);  // the loop refuses it
+  h.tick();                                                  // taken and refused
+  h.tick();                                                  // the page goes out
+  drain();
+  EXPECT_EQ(seen.loc_refused, 1U);
+  EXPECT_EQ(seen.loc_refused_in_row, 1U);
+  EXPECT_EQ(seen.loc_last_refusal, static_cast<std::uint8_t>(CorrectionRefusal::from_future));
+}
+
 }  // namespace
 }  // namespace tclf::firmware

@@ -89,7 +89,7 @@ TEST_F(LoopReferenceStatusTest, ThePagesGoOutEveryStatusPeriodOnePerCycle) {
   ASSERT_EQ(h_.config().loop.period_ms, 10);
   ticks(200);  // 2 s in IDLE on the config's [trajectory]
   std::array<int, protocol::kReferencePageCount> count{};
-  std::array<int, protocol::kReferencePageCount> last_tick{-1, -1, -1};
+  std::array<int, protocol::kReferencePageCount> last_tick{-1, -1, -1, -1};
   for (std::size_t i = 0; i < pages_.size(); ++i) {
     const auto page = static_cast<std::size_t>(pages_[i].msg.page);
     if (last_tick[page] >= 0) {

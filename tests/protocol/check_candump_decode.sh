@@ -29,4 +29,5 @@ expect "alive_counter=10 page=config config_hash=2309737967"
 expect "page=progress runtime_active=runtime staged=0 last_refused=1 last_refusal=replace_too_far progress=12.34 s remaining=saturated"
 expect "page=request runtime_active=runtime staged=0 last_refused=1 last_refusal=replace_too_far last_sequence=70000"
 expect "alive_counter=13 page=trajectory runtime_active=runtime staged=0 last_refused=1 last_refusal=replace_too_far active_id=12648430"
-[ "$(grep -c '\[ok\]' <<<"$out")" -eq 15 ] || { echo "not every frame decoded [ok]" >&2; exit 1; }
+expect "page=localization runtime_active=runtime staged=0 last_refused=1 last_refusal=replace_too_far loc_accepted=1000 loc_refused=7 loc_refused_in_row=3 loc_last_refusal=too_old"
+[ "$(grep -c '\[ok\]' <<<"$out")" -eq 16 ] || { echo "not every frame decoded [ok]" >&2; exit 1; }

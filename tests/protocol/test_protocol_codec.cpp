@@ -44,7 +44,7 @@ std::vector<int> expect_paged_reserved_bits(MessageKind kind, std::uint8_t page_
       ++tested[page];
     }
   }
-  for (const unsigned page : {3U, 15U}) {
+  for (const unsigned page : {static_cast<unsigned>(page_count), 15U}) {
     hal::CanFrame f = encode(Msg{}, 0);
     f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0x0F) | (page << 4U));
     refresh_crc(f);
@@ -595,28 +595,35 @@ ReferenceReport sample_reference_report() {
   r.remaining_s = 700.0;
   r.last_sequence = 70000;
   r.active_id = 0xC0FFEEU;
+  r.loc_accepted = 1000;
+  r.loc_refused = 7;
+  r.loc_refused_in_row = 3;
+  r.loc_last_refusal = 4;  // too_old
   return r;
 }
 
 // Golden frames, worked out by hand from the table:
-//   byte 1  alive counter (bits 8..11) | page << 4 (bits 12..15): 0x01, 0x12, 0x23
+//   byte 1  alive counter (bits 8..11) | page << 4 (bits 12..15): 0x01, 0x12, 0x23, 0x34
 //   byte 2  runtime_active (bit 16) = 1, staged (17) = 0, last_refused (18) = 1: 0b101 = 0x05
 //   byte 3  last_refusal = replace_too_far = 61 = 0x3D
 //   page 0  progress 12.34 s / 0.01 = 1234 = 0x04D2 -> D2 04; remaining 700 s >= 655.35 s
 //           saturates at 65535 -> FF FF
 //   page 1  last_sequence 70000 = 0x00011170 -> 70 11 01 00
 //   page 2  active_id 0x00C0FFEE -> EE FF C0 00
+//   page 3  loc_accepted 1000 = 0x03E8 -> E8 03; loc_refused 7 -> 07; loc_refused_in_row 3
+//           (bits 56..60) | loc_last_refusal too_old = 4 (bits 61..63) << 5 -> 0x83
 //   byte 0  CRC-8 SAE J1850 over Data ID 0xA280 (0x80, 0xA2) and bytes 1..7, computed
 //           independently of the codec.
-constexpr std::array<std::array<std::uint8_t, 8>, 3> kReferenceGolden = {{
+constexpr std::array<std::array<std::uint8_t, 8>, 4> kReferenceGolden = {{
     {0x18, 0x01, 0x05, 0x3D, 0xD2, 0x04, 0xFF, 0xFF},
     {0x46, 0x12, 0x05, 0x3D, 0x70, 0x11, 0x01, 0x00},
     {0xDE, 0x23, 0x05, 0x3D, 0xEE, 0xFF, 0xC0, 0x00},
+    {0xD9, 0x34, 0x05, 0x3D, 0xE8, 0x03, 0x07, 0x83},
 }};
 
 TEST(ReferenceStatus, PagesEncodeToTheGoldenFrames) {
   const auto pages = reference_frames(sample_reference_report());
-  ASSERT_EQ(pages.size(), 3U);
+  ASSERT_EQ(pages.size(), 4U);
   for (std::size_t i = 0; i < pages.size(); ++i) {
     const hal::CanFrame f = encode(pages[i], static_cast<std::uint8_t>(1 + i));
     EXPECT_EQ(f.id, 0x280U);
@@ -646,6 +653,10 @@ TEST(ReferenceStatus, GoldenFramesDecodeAndMergeIntoTheReport) {
   EXPECT_DOUBLE_EQ(merged.remaining_s, kReferenceTimeMaxS);  // saturated
   EXPECT_EQ(merged.last_sequence, 70000U);
   EXPECT_EQ(merged.active_id, 0xC0FFEEU);
+  EXPECT_EQ(merged.loc_accepted, 1000U);
+  EXPECT_EQ(merged.loc_refused, 7U);
+  EXPECT_EQ(merged.loc_refused_in_row, 3U);
+  EXPECT_EQ(merged.loc_last_refusal, 4U);
 }
 
 // 10 ms steps; 65535 means "655.35 s or more", never a value rounded up to it.

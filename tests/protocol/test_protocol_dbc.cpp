@@ -344,6 +344,10 @@ TEST(Dbc, ReferenceStatusPagesDecodedWithTheDbcMatchTheCodec) {
   report.remaining_s = 1000.0;
   report.last_sequence = 0xFFFFFFF0U;
   report.active_id = 42;
+  report.loc_accepted = 65535;
+  report.loc_refused = 200;
+  report.loc_refused_in_row = 31;
+  report.loc_last_refusal = 6;
   std::uint8_t counter = 0;
   std::vector<std::map<std::string, double>> decoded;
   for (const ReferenceStatus& page : reference_frames(report)) {
@@ -351,7 +355,7 @@ TEST(Dbc, ReferenceStatusPagesDecodedWithTheDbcMatchTheCodec) {
     ASSERT_TRUE(decode_reference_status(f));
     decoded.push_back(dbc_values(f));
   }
-  ASSERT_EQ(decoded.size(), 3U);
+  ASSERT_EQ(decoded.size(), 4U);
   for (std::size_t i = 0; i < decoded.size(); ++i) {
     EXPECT_EQ(decoded[i].at("page"), static_cast<double>(i));
     EXPECT_EQ(decoded[i].at("runtime_active"), 1);
@@ -366,6 +370,14 @@ TEST(Dbc, ReferenceStatusPagesDecodedWithTheDbcMatchTheCodec) {
   EXPECT_FALSE(decoded[1].contains("active_id"));
   EXPECT_EQ(decoded[2].at("active_id"), 42);
   EXPECT_FALSE(decoded[2].contains("progress"));
+  EXPECT_EQ(decoded[3].at("loc_accepted"), 65535);
+  EXPECT_EQ(decoded[3].at("loc_refused"), 200);
+  EXPECT_EQ(decoded[3].at("loc_refused_in_row"), 31);
+  EXPECT_EQ(decoded[3].at("loc_last_refusal"), 6);
+  EXPECT_FALSE(decoded[3].contains("active_id"));
+  const auto& loc_names = committed(0x280).values.at("loc_last_refusal");
+  ASSERT_EQ(loc_names.size(), kCorrectionRefusalValues.size());
+  for (const ValueName& v : kCorrectionRefusalValues) EXPECT_EQ(loc_names.at(v.raw), v.name);
   const auto& names = committed(0x280).values.at("last_refusal");
   ASSERT_EQ(names.size(), kReferenceReasons.size());
   for (const ReferenceReasonInfo& info : kReferenceReasons) {

@@ -4,27 +4,20 @@
 #include <cmath>
 
 #include "tclf/core/angle.hpp"
+#include "tclf/protocol/messages.hpp"
 
 namespace tclf::firmware {
 
+// The names are the bus's value table (ReferenceStatus.loc_last_refusal): one list.
+static_assert(protocol::kCorrectionRefusalValues.size() == kCorrectionRefusalCount);
+static_assert(protocol::kCorrectionRefusalValues[6].raw ==
+              static_cast<std::int32_t>(CorrectionRefusal::jump_too_large));
+
 const char* to_string(CorrectionRefusal reason) {
-  switch (reason) {
-    case CorrectionRefusal::none:
-      return "none";
-    case CorrectionRefusal::non_finite:
-      return "non_finite";
-    case CorrectionRefusal::bad_covariance:
-      return "bad_covariance";
-    case CorrectionRefusal::covariance_too_large:
-      return "covariance_too_large";
-    case CorrectionRefusal::too_old:
-      return "too_old";
-    case CorrectionRefusal::from_future:
-      return "from_future";
-    case CorrectionRefusal::jump_too_large:
-      return "jump_too_large";
-  }
-  return "unknown";
+  const auto code = static_cast<std::size_t>(reason);
+  return code < protocol::kCorrectionRefusalValues.size()
+             ? protocol::kCorrectionRefusalValues[code].name
+             : "unknown";
 }
 
 std::uint64_t LocalizationCounters::refused_total() const {

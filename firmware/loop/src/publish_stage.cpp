@@ -21,8 +21,18 @@ std::uint32_t saturate_u32(std::uint64_t value) {
              : static_cast<std::uint32_t>(value);
 }
 
-protocol::ReferenceReport report_of(const ReferenceStatus& s) {
+// The localization page's fields: counters that wrap as the bus carries them, the row saturated.
+void add_localization(protocol::ReferenceReport& r, const LocalizationStatus& l) {
+  r.loc_accepted = static_cast<std::uint16_t>(l.counters.accepted & 0xFFFFU);
+  r.loc_refused = static_cast<std::uint8_t>(l.counters.refused_total() & 0xFFU);
+  r.loc_refused_in_row = static_cast<std::uint8_t>(
+      std::min<std::uint32_t>(l.counters.refused_in_row, protocol::kLocalizationInRowMax));
+  r.loc_last_refusal = static_cast<std::uint8_t>(l.counters.last_refusal);
+}
+
+protocol::ReferenceReport report_of(const ReferenceStatus& s, const LocalizationStatus& l) {
   protocol::ReferenceReport r;
+  add_localization(r, l);
   r.runtime_active = s.runtime_active;
   r.staged = s.staged;
   r.last_refusal = s.last_refusal;
@@ -65,7 +75,7 @@ constexpr unsigned kAllReferencePages = (1U << protocol::kReferencePageCount) - 
 // The order in which pending pages go out: the answer first, then the active reference.
 constexpr std::array<protocol::ReferencePage, protocol::kReferencePageCount> kReferencePageOrder{
     protocol::ReferencePage::request, protocol::ReferencePage::trajectory,
-    protocol::ReferencePage::progress};
+    protocol::ReferencePage::localization, protocol::ReferencePage::progress};
 
 }  // namespace
 
@@ -95,11 +105,12 @@ void PublishStage::send_telemetry(const UpdateOutput& cmd, const WriteOutput& se
 }
 
 // Every status period all pages, one per cycle; a new answer or refusal sends the request page,
-// another active reference the trajectory page, in this cycle (so a client never waits a period
-// for its answer). A page the bus refused goes again next cycle.
+// another active reference the trajectory page, a refused pose correction the localization page,
+// in this cycle (so a client never waits a period for its answer). A page the bus refused goes
+// again next cycle.
 void PublishStage::send_reference_status(hal::TimeNs now_ns, const ReferenceStatus& reference,
-                                         BusWriter& out) {
-  const protocol::ReferenceReport now = report_of(reference);
+                                         const LocalizationStatus& localization, BusWriter& out) {
+  const protocol::ReferenceReport now = report_of(reference, localization);
   if (now_ns >= next_reference_ns_) {
     reference_pending_ = kAllReferencePages;
     next_reference_ns_ = now_ns + status_period_ns_;
@@ -111,6 +122,9 @@ void PublishStage::send_reference_status(hal::TimeNs now_ns, const ReferenceStat
   }
   if (now.active_id != was.active_id || now.runtime_active != was.runtime_active) {
     reference_pending_ |= page_bit(protocol::ReferencePage::trajectory);
+  }
+  if (now.loc_refused != was.loc_refused) {
+    reference_pending_ |= page_bit(protocol::ReferencePage::localization);
   }
   for (const protocol::ReferencePage page : kReferencePageOrder) {
     if ((reference_pending_ & page_bit(page)) == 0) continue;
@@ -150,7 +164,7 @@ void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const Wr
     }
     next_status_ns_ = now_ns + status_period_ns_;
   }
-  send_reference_status(now_ns, cmd.reference, out);
+  send_reference_status(now_ns, cmd.reference, cmd.localization, out);
   version_.publish(now_ns, out);
 
   if (sink_ == nullptr) return;

@@ -66,6 +66,12 @@ void check_ranges(const protocol::AnyMessageValue& value) {
     require_in_range(r->remaining_s, 0.0, protocol::kReferenceTimeMaxS, false);
     if (r->page != protocol::ReferencePage::request) require(r->last_sequence == 0);
     if (r->page != protocol::ReferencePage::trajectory) require(r->active_id == 0);
+    if (r->page != protocol::ReferencePage::localization) {
+      require(r->loc_accepted == 0 && r->loc_refused == 0 && r->loc_refused_in_row == 0 &&
+              r->loc_last_refusal == 0);
+    }
+    require(r->loc_refused_in_row <= protocol::kLocalizationInRowMax);
+    require(r->loc_last_refusal < protocol::kCorrectionRefusalValues.size());
     require(std::string_view(tclf::to_string(r->last_refusal)) != "unknown");
   } else if (const auto* o = std::get_if<protocol::WheelOdometry>(&value)) {
     require(o->left_ticks <= protocol::kTickCounterMask &&

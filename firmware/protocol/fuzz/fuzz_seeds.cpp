@@ -56,7 +56,9 @@ hal::CanFrame frame_of(MessageKind kind, int i, std::uint8_t counter) {
                tclf::kReferenceReasons[static_cast<std::size_t>(i) % tclf::kReferenceReasons.size()]
                    .reason,
                0.37 * i, 700.0 - 0.37 * i, static_cast<std::uint32_t>(i),
-               static_cast<std::uint32_t>(i * 2654435761U)})[i % kReferencePageCount],
+               static_cast<std::uint32_t>(i * 2654435761U), static_cast<std::uint16_t>(i * 977),
+               static_cast<std::uint8_t>(i), static_cast<std::uint8_t>(i % 32),
+               static_cast<std::uint8_t>(i % 7)})[i % kReferencePageCount],
           counter);
   }
   return {};

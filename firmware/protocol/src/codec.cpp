@@ -708,7 +708,14 @@ constexpr std::size_t kRsProgress = kFirstSignal + 5;
 constexpr std::size_t kRsRemaining = kFirstSignal + 6;
 constexpr std::size_t kRsSequence = kFirstSignal + 7;
 constexpr std::size_t kRsActiveId = kFirstSignal + 8;
-static_assert(detail::kReferenceStatusSignals.size() == kRsActiveId + 1);
+constexpr std::size_t kRsLocAccepted = kFirstSignal + 9;
+constexpr std::size_t kRsLocRefused = kFirstSignal + 10;
+constexpr std::size_t kRsLocInRow = kFirstSignal + 11;
+constexpr std::size_t kRsLocRefusal = kFirstSignal + 12;
+static_assert(detail::kReferenceStatusSignals.size() == kRsLocRefusal + 1);
+static_assert(detail::kReferenceStatusSignals[kRsLocInRow].maximum == kLocalizationInRowMax);
+static_assert(detail::kReferenceStatusSignals[kRsLocRefusal].maximum ==
+              kCorrectionRefusalValues.size() - 1);
 static_assert(detail::kReferenceStatusSignals[kRsPage].maximum == kReferencePageCount - 1);
 static_assert(detail::kReferenceStatusSignals[kRsProgress].maximum == kReferenceTimeMaxS);
 static_assert(detail::kReferenceStatusSignals[kRsSequence].length == 32 &&
@@ -757,6 +764,14 @@ hal::CanFrame encode(const ReferenceStatus& msg, std::uint8_t alive_counter) {
     case ReferencePage::trajectory:
       p.put_raw(kRsActiveId, msg.active_id);
       break;
+    case ReferencePage::localization:
+      p.put_raw(kRsLocAccepted, msg.loc_accepted);
+      p.put_raw(kRsLocRefused, msg.loc_refused);
+      p.put_raw(kRsLocInRow, std::min<std::int64_t>(msg.loc_refused_in_row, kLocalizationInRowMax));
+      // A code the table does not know would not decode: never sent.
+      p.put_raw(kRsLocRefusal,
+                msg.loc_last_refusal < kCorrectionRefusalValues.size() ? msg.loc_last_refusal : 0);
+      break;
   }
   return p.finish(alive_counter);
 }
@@ -769,7 +784,10 @@ std::expected<Decoded<ReferenceStatus>, DecodeError> decode_reference_status(
     return std::unexpected(checked.error());
   }
   const Unpacker u(info, checked->bits);
-  if (!u.in_range(kRsPage) || !is_reference_reason(u.raw(kRsRefusal))) {
+  // The localization page's reason code only there: other pages use those bits otherwise.
+  if (!u.in_range(kRsPage) || !is_reference_reason(u.raw(kRsRefusal)) ||
+      (u.raw(kRsPage) == static_cast<std::int64_t>(ReferencePage::localization) &&
+       !u.in_range(kRsLocRefusal))) {
     return std::unexpected(DecodeError::out_of_range);
   }
   ReferenceStatus msg;
@@ -788,6 +806,12 @@ std::expected<Decoded<ReferenceStatus>, DecodeError> decode_reference_status(
       break;
     case ReferencePage::trajectory:
       msg.active_id = static_cast<std::uint32_t>(u.raw(kRsActiveId));
+      break;
+    case ReferencePage::localization:
+      msg.loc_accepted = static_cast<std::uint16_t>(u.raw(kRsLocAccepted));
+      msg.loc_refused = static_cast<std::uint8_t>(u.raw(kRsLocRefused));
+      msg.loc_refused_in_row = static_cast<std::uint8_t>(u.raw(kRsLocInRow));
+      msg.loc_last_refusal = static_cast<std::uint8_t>(u.raw(kRsLocRefusal));
       break;
   }
   return Decoded<ReferenceStatus>{msg, checked->alive_counter};
@@ -811,6 +835,12 @@ ReferenceStatus reference_page(const ReferenceReport& report, ReferencePage page
     case ReferencePage::trajectory:
       msg.active_id = report.active_id;
       break;
+    case ReferencePage::localization:
+      msg.loc_accepted = report.loc_accepted;
+      msg.loc_refused = report.loc_refused;
+      msg.loc_refused_in_row = report.loc_refused_in_row;
+      msg.loc_last_refusal = report.loc_last_refusal;
+      break;
   }
   return msg;
 }
@@ -818,7 +848,8 @@ ReferenceStatus reference_page(const ReferenceReport& report, ReferencePage page
 std::array<ReferenceStatus, kReferencePageCount> reference_frames(const ReferenceReport& report) {
   return {reference_page(report, ReferencePage::progress),
           reference_page(report, ReferencePage::request),
-          reference_page(report, ReferencePage::trajectory)};
+          reference_page(report, ReferencePage::trajectory),
+          reference_page(report, ReferencePage::localization)};
 }
 
 bool merge_reference_page(const ReferenceStatus& page, ReferenceReport& report) {
@@ -833,6 +864,12 @@ bool merge_reference_page(const ReferenceStatus& page, ReferenceReport& report) 
       break;
     case ReferencePage::trajectory:
       report.active_id = page.active_id;
+      break;
+    case ReferencePage::localization:
+      report.loc_accepted = page.loc_accepted;
+      report.loc_refused = page.loc_refused;
+      report.loc_refused_in_row = page.loc_refused_in_row;
+      report.loc_last_refusal = page.loc_last_refusal;
       break;
   }
   report.runtime_active = page.runtime_active;

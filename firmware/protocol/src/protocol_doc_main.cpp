@@ -74,6 +74,10 @@ void print_sample_log() {
   report.remaining_s = 700.0;  // saturates
   report.last_sequence = 70000;
   report.active_id = 0xC0FFEEU;
+  report.loc_accepted = 1000;
+  report.loc_refused = 7;
+  report.loc_refused_in_row = 3;
+  report.loc_last_refusal = 4;  // too_old
   for (const ReferenceStatus& page : reference_frames(report)) {
     print_candump_line(encode(page, counter++));
   }

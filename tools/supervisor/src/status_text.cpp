@@ -25,7 +25,8 @@ bool same(const protocol::FirmwareIdentity& a, const protocol::FirmwareIdentity&
 bool news(const protocol::ReferenceReport& a, const protocol::ReferenceReport& b) {
   return a.runtime_active != b.runtime_active || a.active_id != b.active_id ||
          a.staged != b.staged || a.last_sequence != b.last_sequence ||
-         a.last_refused != b.last_refused || a.last_refusal != b.last_refusal;
+         a.last_refused != b.last_refused || a.last_refusal != b.last_refusal ||
+         a.loc_refused != b.loc_refused;
 }
 
 // "a,b,c" of the flag bits of `flags` (bit k = ControllerStatus flag bit first + k), or "none".
@@ -126,6 +127,17 @@ std::string format_reference(const protocol::ReferenceReport& report) {
     out += std::string(report.last_refused ? " (this request: " : " (an earlier request: ") +
            action_of(report.last_refusal) + ")";
   }
+  if (report.loc_accepted != 0 || report.loc_refused != 0) {
+    const auto refusal = report.loc_last_refusal;
+    std::snprintf(text, sizeof text,
+                  " localization: accepted=%u refused=%u in_row=%u last_refusal=%s",
+                  unsigned{report.loc_accepted}, unsigned{report.loc_refused},
+                  unsigned{report.loc_refused_in_row},
+                  refusal < protocol::kCorrectionRefusalValues.size()
+                      ? protocol::kCorrectionRefusalValues[refusal].name
+                      : "unknown");
+    out += text;
+  }
   return out;
 }
 
@@ -166,7 +178,11 @@ std::optional<StatusMonitor::Line> StatusMonitor::on_reference(
     const protocol::ReferenceStatus& page) {
   if (!protocol::merge_reference_page(page, reference_)) return std::nullopt;
   reference_pages_seen_ |= 1U << static_cast<unsigned>(page.page);
-  if (reference_pages_seen_ != (1U << protocol::kReferencePageCount) - 1U) return std::nullopt;
+  // The set: progress, request and trajectory; the localization page (a controller without
+  // [localization] sends zeros there) adds to the line once it came.
+  constexpr unsigned kReferenceSet =
+      (1U << static_cast<unsigned>(protocol::ReferencePage::localization)) - 1U;
+  if ((reference_pages_seen_ & kReferenceSet) != kReferenceSet) return std::nullopt;
   if (printed_reference_ && !news(*printed_reference_, reference_)) return std::nullopt;
   printed_reference_ = reference_;
   return Line{Line::reference, format_reference(reference_)};

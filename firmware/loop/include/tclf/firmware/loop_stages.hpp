@@ -246,7 +246,8 @@ class PublishStage {
 
  private:
   void send_telemetry(const UpdateOutput& cmd, const WriteOutput& sent, BusWriter& out);
-  void send_reference_status(hal::TimeNs now_ns, const ReferenceStatus& reference, BusWriter& out);
+  void send_reference_status(hal::TimeNs now_ns, const ReferenceStatus& reference,
+                             const LocalizationStatus& localization, BusWriter& out);
 
   TelemetrySink* sink_;
   hal::TimeNs status_period_ns_;

@@ -254,8 +254,18 @@ struct FirmwareIdentity {
 // one frame, so ReferenceStatus is multiplexed like FirmwareVersion. Every page carries the flags
 // and the last refusal; the controller sends the pages every status period and a page at once
 // when its content changes (a new answer, a new refusal, another active reference).
-enum class ReferencePage : std::uint8_t { progress = 0, request = 1, trajectory = 2 };
-inline constexpr std::uint8_t kReferencePageCount = 3;
+// Page localization carries the pose corrections' counters ([localization]; all 0 when off).
+enum class ReferencePage : std::uint8_t {
+  progress = 0,
+  request = 1,
+  trajectory = 2,
+  localization = 3
+};
+inline constexpr std::uint8_t kReferencePageCount = 4;
+
+// On the bus: the localization counters wrap (accepted modulo 2^16, refused modulo 2^8: a
+// receiver takes differences); refusals in a row saturate at 31.
+inline constexpr std::uint32_t kLocalizationInRowMax = 31;
 
 // What a receiver knows once it has every page.
 struct ReferenceReport {
@@ -267,6 +277,10 @@ struct ReferenceReport {
   double remaining_s = 0.0;                            // duration - t
   std::uint32_t last_sequence = 0;  // of the last request answered (accepted or refused)
   std::uint32_t active_id = 0;      // trajectory_id of the active run-time reference (0: config)
+  std::uint16_t loc_accepted = 0;   // pose corrections accepted (modulo 2^16)
+  std::uint8_t loc_refused = 0;     // ... refused, every reason (modulo 2^8)
+  std::uint8_t loc_refused_in_row = 0;  // ... refused since the last accepted (≤ 31)
+  std::uint8_t loc_last_refusal = 0;    // CorrectionRefusal of the newest (0 = none)
 };
 
 // On the bus: t and remaining in 10 ms steps, 0 .. 655.34 s; 655.35 s (raw 65535, "saturated")
@@ -284,6 +298,10 @@ struct ReferenceStatus {
   double remaining_s = 0.0;                            // page progress
   std::uint32_t last_sequence = 0;                     // page request
   std::uint32_t active_id = 0;                         // page trajectory
+  std::uint16_t loc_accepted = 0;                      // page localization
+  std::uint8_t loc_refused = 0;                        // page localization
+  std::uint8_t loc_refused_in_row = 0;                 // page localization
+  std::uint8_t loc_last_refusal = 0;                   // page localization
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -615,16 +633,27 @@ inline constexpr auto kReferenceReasonValues = [] {
 }();
 inline constexpr double kReferenceReasonMax =
     static_cast<double>(kReferenceReasons[kReferenceReasons.size() - 1].reason);
-inline constexpr std::array<ValueName, 3> kReferencePageValues = {
-    {{0, "progress"}, {1, "request"}, {2, "trajectory"}}};
+inline constexpr std::array<ValueName, 4> kReferencePageValues = {
+    {{0, "progress"}, {1, "request"}, {2, "trajectory"}, {3, "localization"}}};
+}  // namespace detail
+// Why a pose correction was refused (firmware/localization CorrectionRefusal, whose names these
+// are): the codes of ReferenceStatus.loc_last_refusal.
+inline constexpr std::array<ValueName, 7> kCorrectionRefusalValues = {{{0, "none"},
+                                                                       {1, "non_finite"},
+                                                                       {2, "bad_covariance"},
+                                                                       {3, "covariance_too_large"},
+                                                                       {4, "too_old"},
+                                                                       {5, "from_future"},
+                                                                       {6, "jump_too_large"}}};
+namespace detail {
 inline constexpr std::array<ValueName, 2> kRuntimeActiveValues = {
     {{0, "config_trajectory"}, {1, "runtime"}}};
 inline constexpr std::array<ValueName, 1> kSaturatedU16 = {{{65535, "saturated"}}};
 
-inline constexpr std::array<SignalInfo, 11> kReferenceStatusSignals = {{
+inline constexpr std::array<SignalInfo, 15> kReferenceStatusSignals = {{
     kCrcSignal,
     kAliveCounterSignal,
-    {"page", 12, 4, false, 1.0, 0.0, 0.0, 2.0, "", kReferencePageValues,
+    {"page", 12, 4, false, 1.0, 0.0, 0.0, 3.0, "", kReferencePageValues,
      "Which fields this frame carries", kMultiplexor},
     {"runtime_active", 16, 1, false, 1.0, 0.0, 0.0, 1.0, "", kRuntimeActiveValues,
      "Active reference: 0 = the config's [trajectory], 1 = a run-time request"},
@@ -661,6 +690,44 @@ inline constexpr std::array<SignalInfo, 11> kReferenceStatusSignals = {{
      {},
      "trajectory_id of the active run-time reference (0 with the config's [trajectory])",
      2},
+    {"loc_accepted",
+     32,
+     16,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     65535.0,
+     "",
+     {},
+     "Pose corrections accepted ([localization]), modulo 65536",
+     3},
+    {"loc_refused",
+     48,
+     8,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     255.0,
+     "",
+     {},
+     "Pose corrections refused, every reason, modulo 256",
+     3},
+    {"loc_refused_in_row",
+     56,
+     5,
+     false,
+     1.0,
+     0.0,
+     0.0,
+     31.0,
+     "",
+     {},
+     "Pose corrections refused since the last accepted one (31 = 31 or more)",
+     3},
+    {"loc_last_refusal", 61, 3, false, 1.0, 0.0, 0.0, 6.0, "", kCorrectionRefusalValues,
+     "Reason of the newest refused pose correction (none = none yet)", 3},
 }};
 
 }  // namespace detail
