@@ -21,8 +21,18 @@ std::uint32_t saturate_u32(std::uint64_t value) {
              : static_cast<std::uint32_t>(value);
 }
 
-protocol::ReferenceReport report_of(const ReferenceStatus& s) {
+// The localization page's fields: counters that wrap as the bus carries them, the row saturated.
+void add_localization(protocol::ReferenceReport& r, const LocalizationStatus& l) {
+  r.loc_accepted = static_cast<std::uint16_t>(l.counters.accepted & 0xFFFFU);
+  r.loc_refused = static_cast<std::uint8_t>(l.counters.refused_total() & 0xFFU);
+  r.loc_refused_in_row = static_cast<std::uint8_t>(
+      std::min<std::uint32_t>(l.counters.refused_in_row, protocol::kLocalizationInRowMax));
+  r.loc_last_refusal = static_cast<std::uint8_t>(l.counters.last_refusal);
+}
+
+protocol::ReferenceReport report_of(const ReferenceStatus& s, const LocalizationStatus& l) {
   protocol::ReferenceReport r;
+  add_localization(r, l);
   r.runtime_active = s.runtime_active;
   r.staged = s.staged;
   r.last_refusal = s.last_refusal;
@@ -46,6 +56,19 @@ void add_reference(TelemetryRecord& rec, const ReferenceStatus& s) {
   rec.ref_stale_requests = s.stale_requests;
 }
 
+void add_localization(TelemetryRecord& rec, const LocalizationStatus& s) {
+  rec.loc_accepted = s.counters.accepted;
+  for (std::size_t k = 0; k < rec.loc_refused.size(); ++k) {
+    rec.loc_refused[k] = s.counters.refused[k + 1];  // [0] is CorrectionRefusal::none
+  }
+  rec.loc_refused_in_row = s.counters.refused_in_row;
+  rec.loc_last_refusal = static_cast<std::uint8_t>(s.counters.last_refusal);
+  rec.loc_superseded = s.superseded;
+  rec.loc_map_to_odom[0] = s.map_to_odom.x_m;
+  rec.loc_map_to_odom[1] = s.map_to_odom.y_m;
+  rec.loc_map_to_odom[2] = s.map_to_odom.theta_rad;
+}
+
 constexpr unsigned page_bit(protocol::ReferencePage page) {
   return 1U << static_cast<unsigned>(page);
 }
@@ -53,7 +76,7 @@ constexpr unsigned kAllReferencePages = (1U << protocol::kReferencePageCount) - 
 // The order in which pending pages go out: the answer first, then the active reference.
 constexpr std::array<protocol::ReferencePage, protocol::kReferencePageCount> kReferencePageOrder{
     protocol::ReferencePage::request, protocol::ReferencePage::trajectory,
-    protocol::ReferencePage::progress};
+    protocol::ReferencePage::localization, protocol::ReferencePage::progress};
 
 }  // namespace
 
@@ -83,11 +106,12 @@ void PublishStage::send_telemetry(const UpdateOutput& cmd, const WriteOutput& se
 }
 
 // Every status period all pages, one per cycle; a new answer or refusal sends the request page,
-// another active reference the trajectory page, in this cycle (so a client never waits a period
-// for its answer). A page the bus refused goes again next cycle.
+// another active reference the trajectory page, a refused pose correction the localization page,
+// in this cycle (so a client never waits a period for its answer). A page the bus refused goes
+// again next cycle.
 void PublishStage::send_reference_status(hal::TimeNs now_ns, const ReferenceStatus& reference,
-                                         BusWriter& out) {
-  const protocol::ReferenceReport now = report_of(reference);
+                                         const LocalizationStatus& localization, BusWriter& out) {
+  const protocol::ReferenceReport now = report_of(reference, localization);
   if (now_ns >= next_reference_ns_) {
     reference_pending_ = kAllReferencePages;
     next_reference_ns_ = now_ns + status_period_ns_;
@@ -99,6 +123,9 @@ void PublishStage::send_reference_status(hal::TimeNs now_ns, const ReferenceStat
   }
   if (now.active_id != was.active_id || now.runtime_active != was.runtime_active) {
     reference_pending_ |= page_bit(protocol::ReferencePage::trajectory);
+  }
+  if (now.loc_refused != was.loc_refused) {
+    reference_pending_ |= page_bit(protocol::ReferencePage::localization);
   }
   for (const protocol::ReferencePage page : kReferencePageOrder) {
     if ((reference_pending_ & page_bit(page)) == 0) continue;
@@ -138,7 +165,7 @@ void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const Wr
     }
     next_status_ns_ = now_ns + status_period_ns_;
   }
-  send_reference_status(now_ns, cmd.reference, out);
+  send_reference_status(now_ns, cmd.reference, cmd.localization, out);
   version_.publish(now_ns, out);
 
   if (sink_ == nullptr) return;
@@ -168,6 +195,7 @@ void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const Wr
   rec.drive_fault_code = cmd.drive_fault_code;
   rec.drive_fault_node = cmd.drive_fault_node;
   add_reference(rec, cmd.reference);
+  add_localization(rec, cmd.localization);
   if (!sink_->try_push(rec)) ++stats.telemetry_dropped;
 }
 

@@ -6,6 +6,7 @@
 #include <limits>
 #include <numbers>
 
+#include "sil_localization.hpp"
 #include "tclf/core/angle.hpp"
 #include "tclf/firmware/bootstrap.hpp"
 #include "tclf/firmware/build.hpp"
@@ -104,6 +105,22 @@ Vec<3> tracked_reference(const firmware::CycleReport& report) {
           wrap_angle(report.pose[2] - report.error[2])};
 }
 
+void append_localization(std::string& out, const SilSummary& s) {
+  append_number(out, "final_position_error_m", s.final_position_error_m);
+  append_number(out, "final_estimate_error_m", s.final_estimate_error_m);
+  append_count(out, "corrections_sent", s.corrections_sent);
+  append_count(out, "corrections_accepted", s.corrections_accepted);
+  append_count(out, "corrections_refused", s.corrections_refused);
+}
+
+void summarize_localization(SilSummary& summary, const SilLocalization& localization,
+                            const firmware::ControlLoop& loop) {
+  const firmware::LocalizationStatus& status = loop.last_report().localization;
+  summary.corrections_sent = localization.submitted();
+  summary.corrections_accepted = status.counters.accepted;
+  summary.corrections_refused = status.counters.refused_total();
+}
+
 }  // namespace
 
 std::string to_json(const SilSummary& s) {
@@ -123,6 +140,7 @@ std::string to_json(const SilSummary& s) {
   append_count(out, "command_frames", s.command_frames);
   append_count(out, "tracking_cycles", s.tracking_cycles);
   append_count(out, "drive_over_limit", s.drive_over_limit);
+  append_localization(out, s);
   out += "\"final_state\": \"" + s.final_state + "\"";
   if (!s.requests.empty()) out += ", \"requests\": " + answers_json(s.requests);
   out += "}";
@@ -175,6 +193,7 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
   if (!client) return std::unexpected(client.error());
   robot_sim::RobotSimNode drive(*sim_config, **drive_bus, clock);
   drive.start();
+  SilLocalization localization(*sim_config, *config, *loop, options.localizer);
 
   FileCloser csv;
   if (!options.out_dir.empty()) {
@@ -248,6 +267,7 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
       next_enable_ns = now_ns + 200'000'000;
     }
     drive.poll();
+    localization.step(now_ns, drive.model().pose());
     const firmware::CycleReport report = loop->cycle();
     ++summary.cycles;
     const double sil_t_s = static_cast<double>(now_ns - kStartNs) * 1e-9;
@@ -313,6 +333,8 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
       summary.iae_error_norm += e_norm * dt_s;
       summary.final_error_norm = e_norm;
       summary.final_true_error_norm = std::sqrt(tx * tx + ty * ty + tth * tth);
+      summary.final_position_error_m = std::hypot(tx, ty);
+      summary.final_estimate_error_m = std::hypot(x_est(0) - truth.x_m, x_est(1) - truth.y_m);
       if (report.t_s >= 0.5 * trajectory_s) {
         const double position_error_m = std::hypot(tx, ty);
         late_sum_m += position_error_m;
@@ -352,6 +374,7 @@ std::expected<SilSummary, SilError> run_scenario(const SilOptions& options) {
                          summary.requests)) {
     return std::unexpected(SilError{"cannot write the request answers in " + options.out_dir});
   }
+  summarize_localization(summary, localization, *loop);
   if (summary.command_frames == 0) summary.max_constraint_value = NAN;
   if (late_cycles > 0)
     summary.late_mean_position_error_m = late_sum_m / static_cast<double>(late_cycles);
