@@ -203,6 +203,20 @@ class LoopHarness {
     return report;
   }
 
+  // One cycle, then the clock moves on `periods` periods: the loop overran and the runner
+  // dropped the deadlines in between (runner.cpp), while the drive kept moving.
+  CycleReport tick_late(int periods) {
+    const hal::TimeNs period = loop_->period_ns();
+    drive_->step(clock_.now_ns(), period);
+    const CycleReport report = loop_->cycle();
+    for (int i = 0; i < periods; ++i) {
+      clock_.advance_ns(period);
+      if (i + 1 < periods) drive_->step(clock_.now_ns(), period);
+    }
+    read_status();
+    return report;
+  }
+
   // Ticks until pred(report) holds or max_ticks pass; returns whether it held.
   template <class Pred>
   bool tick_until(Pred pred, int max_ticks) {

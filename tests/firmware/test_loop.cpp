@@ -423,6 +423,34 @@ TEST(Loop, DisableRampsDownWithinTheDecelerationLimitThenIdle) {
   expect_commands_admissible(h);
 }
 
+// A controlled stop takes the time the deceleration limit gives, whatever the cycles the loop
+// missed: with every other deadline dropped (an overrun each cycle), the ramp steps over the
+// time since the previous cycle, not one period, and the drive still sees at most the
+// deceleration limit over that time.
+TEST(Loop, AStopTakesTheSameTimeWhenTheLoopMissesEveryOtherCycle) {
+  const auto stop_time_ms = [](int periods_per_cycle) {
+    LoopHarness h;
+    EXPECT_TRUE(h.start_tracking());
+    for (int i = 0; i < 150; ++i) h.tick();
+    h.supervisor(Action::disable);
+    const std::int64_t start_ns = h.loop().last_report().now_ns;
+    for (int i = 0; i < 600; ++i) {
+      const CycleReport r = h.tick_late(periods_per_cycle);
+      if (r.state == ControllerState::idle) {
+        EXPECT_LE(h.drive().max_dv_mps,
+                  h.config().limits.accel_mps2 * 0.01 * periods_per_cycle + 1e-3);
+        return static_cast<double>(r.now_ns - start_ns) * 1e-6;
+      }
+    }
+    ADD_FAILURE() << "no IDLE";
+    return 0.0;
+  };
+  const double on_time_ms = stop_time_ms(1);
+  const double late_ms = stop_time_ms(2);
+  EXPECT_GT(on_time_ms, 100.0);
+  EXPECT_NEAR(late_ms, on_time_ms, 40.0);  // within a few cycles, not twice as long
+}
+
 TEST(Loop, StatusHeartbeatAndTelemetryAreSentAndTheSinkGetsRecords) {
   auto sink = std::make_unique<TelemetrySink>();
   LoopHarness h(test_config(), sink.get());

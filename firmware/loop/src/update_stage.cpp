@@ -60,6 +60,8 @@ UpdateStage::UpdateStage(const FirmwareConfig& config, const Plant& plant,
       lag_predictor_(config.controller.motor_lag_s),  // [controller] motor_lag_s
       duration_s_(duration_of(trajectory_)),
       dt_s_(static_cast<double>(config.loop.period_ms) * 1e-3),
+      cycle_dt_s_(dt_s_),
+      period_ns_(static_cast<hal::TimeNs>(config.loop.period_ms) * kNsPerMs),
       odometry_fault_ns_(static_cast<hal::TimeNs>(config.timeouts.odometry_fault_ms) * kNsPerMs) {
   const auto& p = config.trajectory.initial_pose;
   odometry_.reset({p[0], p[1], p[2]});
@@ -203,16 +205,16 @@ Vec<2> UpdateStage::rate_limited(const Vec<3>& x, const Vec<2>& target) const {
   const LimitsConfig& limits = config_.limits;
   const Vec<2> delta = target - from;
   double s = 1.0;
-  const double dv_max = limits.accel_mps2 * dt_s_;
-  const double dw_max = limits.yaw_accel_radps2 * dt_s_;
+  const double dv_max = limits.accel_mps2 * cycle_dt_s_;
+  const double dw_max = limits.yaw_accel_radps2 * cycle_dt_s_;
   if (std::abs(delta(0)) > dv_max) s = std::min(s, dv_max / std::abs(delta(0)));
   if (std::abs(delta(1)) > dw_max) s = std::min(s, dw_max / std::abs(delta(1)));
   if (limits.jerk_mps3 > 0.0 && std::abs(delta(0)) > 0.0) {
     // s·Δv/dt must stay within accel_prev ± jerk·dt. s stays in [0, 1], so convexity holds; when
     // the jerk band cannot be met on this segment, the acceleration limit alone applies.
-    const double accel_full = delta(0) / dt_s_;
-    double s_lo = (accel_prev_mps2_ - limits.jerk_mps3 * dt_s_) / accel_full;
-    double s_hi = (accel_prev_mps2_ + limits.jerk_mps3 * dt_s_) / accel_full;
+    const double accel_full = delta(0) / cycle_dt_s_;
+    double s_lo = (accel_prev_mps2_ - limits.jerk_mps3 * cycle_dt_s_) / accel_full;
+    double s_hi = (accel_prev_mps2_ + limits.jerk_mps3 * cycle_dt_s_) / accel_full;
     if (s_lo > s_hi) std::swap(s_lo, s_hi);
     const double lo = std::max(0.0, s_lo);
     const double hi = std::min(s, s_hi);
@@ -223,6 +225,7 @@ Vec<2> UpdateStage::rate_limited(const Vec<3>& x, const Vec<2>& target) const {
 
 UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in_row) {
   UpdateOutput out;
+  cycle_dt_s_ = cycle_interval_s(in.now_ns);
   integrate_odometry(in.drive);
   localize(in.now_ns);
 
@@ -331,10 +334,20 @@ UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in
   return out;
 }
 
+// At least half a period (no step of nothing after a late wake-up, no division by zero), at
+// most kMaxCycleSteps periods; one period exactly when on time.
+double UpdateStage::cycle_interval_s(hal::TimeNs now_ns) {
+  const hal::TimeNs since_ns = now_ns - last_cycle_ns_;
+  const bool first = last_cycle_ns_ < 0;
+  last_cycle_ns_ = now_ns;
+  if (first || since_ns == period_ns_) return dt_s_;
+  return std::clamp(static_cast<double>(since_ns) * 1e-9, 0.5 * dt_s_, kMaxCycleSteps * dt_s_);
+}
+
 void UpdateStage::commit(const Vec<2>& u_sent) {
-  accel_prev_mps2_ = (u_sent(0) - u_prev_(0)) / dt_s_;
+  accel_prev_mps2_ = (u_sent(0) - u_prev_(0)) / cycle_dt_s_;
   u_prev_ = u_sent;
-  lag_predictor_.advance(u_sent, dt_s_);
+  lag_predictor_.advance(u_sent, cycle_dt_s_);
 }
 
 }  // namespace tclf::firmware

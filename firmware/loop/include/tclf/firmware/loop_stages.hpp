@@ -169,6 +169,7 @@ class UpdateStage {
               const StateMachineConfig& sm);
 
   void integrate_odometry(const drive::DriveInputs& drive);
+  [[nodiscard]] double cycle_interval_s(hal::TimeNs now_ns);
   // pose_ from the odometry and the newest correction; the state machine's localization facts.
   void localize(hal::TimeNs now_ns);
   void localization_inputs(StateMachineInputs& m, const UpdateOutput& out);
@@ -197,7 +198,16 @@ class UpdateStage {
   StateMachine sm_;
   MotorLagPredictor lag_predictor_;
   double duration_s_;
-  double dt_s_;                    // the control period
+  double dt_s_;  // the control period
+  // Time since the previous cycle, what the rate limits and the lag predictor step over: after
+  // an overrun the runner drops the missed deadlines (runner.cpp), so a cycle can come k
+  // periods after the one before; stepping one period then stretched a controlled stop k-fold.
+  // Capped at kMaxCycleSteps periods: the drive held the last command that long, and a longer
+  // gap (a stall) gets no bigger step than that.
+  static constexpr double kMaxCycleSteps = 3.0;
+  double cycle_dt_s_;
+  hal::TimeNs period_ns_;
+  hal::TimeNs last_cycle_ns_ = -1;
   hal::TimeNs odometry_fault_ns_;  // no valid odometry this long: FAULT
   hal::TimeNs last_sample_ns_ = 0;
   hal::TimeNs last_first_sample_ns_ = 0;  // WheelAngles::first_stamp_ns of the last sample
