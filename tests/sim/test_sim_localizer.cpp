@@ -11,14 +11,14 @@
 namespace tclf::robot_sim {
 namespace {
 
-constexpr std::int64_t kMs = 1'000'000;
+constexpr std::int64_t kNsPerMs = 1'000'000;
 
 TEST(SimLocalizer, OffWithoutARate) {
   SimLocalizer localizer(SimLocalizerParams{});
   EXPECT_FALSE(localizer.enabled());
   localizer.observe(0, {});
   LocalizerFix fix;
-  EXPECT_FALSE(localizer.deliver(10'000 * kMs, fix));
+  EXPECT_FALSE(localizer.deliver(10'000 * kNsPerMs, fix));
 }
 
 // 5 Hz, 150 ms: the fix measured at 0 arrives at 150 ms (not at 140), stamped 0; the next is
@@ -31,17 +31,17 @@ TEST(SimLocalizer, DeliversEachFixItsLatencyLaterWithTheMeasurementStamp) {
   p.heading_std_rad = 0.0;
   SimLocalizer localizer(p);
   std::vector<LocalizerFix> got;
-  for (std::int64_t t = 0; t <= 1000 * kMs; t += 10 * kMs) {
+  for (std::int64_t t = 0; t <= 1000 * kNsPerMs; t += 10 * kNsPerMs) {
     localizer.observe(t, {static_cast<double>(t) * 1e-9, 0.0, 0.0});  // 1 m/s along x
     LocalizerFix fix;
     while (localizer.deliver(t, fix)) {
-      EXPECT_EQ(t, fix.stamp_ns + 150 * kMs) << "delivered at " << t;
+      EXPECT_EQ(t, fix.stamp_ns + 150 * kNsPerMs) << "delivered at " << t;
       got.push_back(fix);
     }
   }
   ASSERT_EQ(got.size(), 5U);  // measured at 0, 200, ..., 800 ms
   for (std::size_t k = 0; k < got.size(); ++k) {
-    EXPECT_EQ(got[k].stamp_ns, static_cast<std::int64_t>(k) * 200 * kMs);
+    EXPECT_EQ(got[k].stamp_ns, static_cast<std::int64_t>(k) * 200 * kNsPerMs);
     EXPECT_DOUBLE_EQ(got[k].pose.x_m, static_cast<double>(k) * 0.2);
     EXPECT_EQ(got[k].sequence, k + 1);
   }
@@ -56,7 +56,7 @@ TEST(SimLocalizer, NoiseIsSeededAndOfTheConfiguredSize) {
   int n = 0;
   SimLocalizer a(p);
   SimLocalizer b(p);
-  for (std::int64_t t = 0; t < 200'000 * kMs; t += 20 * kMs) {
+  for (std::int64_t t = 0; t < 200'000 * kNsPerMs; t += 20 * kNsPerMs) {
     a.observe(t, {});
     b.observe(t, {});
     LocalizerFix fa;
