@@ -35,28 +35,57 @@ ctest --preset ci -j2 -LE vcan
 # (docs/results/ci-run-time.md). So it gets CPU 0 to itself, and the other stages run beside it
 # on the other CPUs; once the guest is done, they get every CPU. On one CPU: one stage after the
 # other.
-side_stages=(tools/ci/fuzz.sh tools/ci/cross.sh tools/ci/aarch64-system.sh)
+# Each entry is a stage, or stages joined by " + " that run at the same time (the emulated
+# aarch64 machine uses one CPU, the armhf build the rest).
+side_stages=(tools/ci/fuzz.sh "tools/ci/cross.sh aarch64"
+             "tools/ci/aarch64-system.sh + tools/ci/cross.sh armhf")
+# The fuzzers start from their generated seeds in a clean clone: CI runs them 30 s (most of what
+# libFuzzer finds from those seeds comes early); tools/ci/fuzz.sh alone runs 60 s.
+export TCLF_FUZZ_SECONDS=${TCLF_FUZZ_SECONDS:-30}
 cpus=$(nproc)
 if [ "$cpus" -lt 2 ]; then
-  for stage in tools/ci/vcan.sh "${side_stages[@]}"; do
-    step "$stage"
-    "$stage"
+  for group in tools/ci/vcan.sh "${side_stages[@]}"; do
+    IFS='+' read -r -a stages <<<"$group"
+    for stage in "${stages[@]}"; do
+      step "$stage"
+      # shellcheck disable=SC2086  # a stage is a command and its arguments
+      $stage
+    done
   done
   step "all stages passed"
   exit 0
 fi
 
 side_log=build/ci/side-stages.log
+export TCLF_SIDE_LOG=$side_log
 step "tools/ci/vcan.sh on CPU 0; beside it on CPUs 1-$((cpus - 1)): ${side_stages[*]} (log: $side_log)"
 # Its own process group (job control on for this job), so that its processes can be moved to
 # every CPU below, and stopped if this script ends first.
 set -m
 # shellcheck disable=SC2016  # the loop's variables are the inner shell's
 taskset -c "1-$((cpus - 1))" bash -c '
-  for stage in "$@"; do
-    printf "\n==== tclf test (beside the vcan stage): %s (at %ds)\n" "$stage" \
-      $(($(date +%s) - TCLF_TEST_T0))
-    "$stage" || { echo "tclf test: FAIL: $stage"; exit 1; }
+  set -u
+  for group in "$@"; do
+    IFS="+" read -r -a stages <<<"$group"
+    pids=()
+    for i in "${!stages[@]}"; do
+      printf "\n==== tclf test (beside the vcan stage): %s (at %ds)\n" "${stages[$i]}" \
+        $(($(date +%s) - TCLF_TEST_T0))
+      if [ "${#stages[@]}" = 1 ]; then
+        ${stages[$i]} || { echo "tclf test: FAIL: ${stages[$i]}"; exit 1; }
+      else
+        ${stages[$i]} >"$TCLF_SIDE_LOG.$i" 2>&1 &
+        pids+=($!)
+      fi
+    done
+    failed=0
+    for i in "${!pids[@]}"; do
+      wait "${pids[$i]}" || { echo "tclf test: FAIL: ${stages[$i]}"; failed=1; }
+      printf "\n---- output of %s:\n" "${stages[$i]}"
+      cat "$TCLF_SIDE_LOG.$i"
+      rm -f "$TCLF_SIDE_LOG.$i"
+    done
+    [ "$failed" = 0 ] || exit 1
   done' side-stages "${side_stages[@]}" >"$side_log" 2>&1 &
 side=$!
 set +m
