@@ -148,9 +148,9 @@ if(TCLF_TEST_LINKER AND TCLF_BUILD_TESTS)
 endif()
 option(TCLF_VCAN_TESTS "Build the tests that need a vcan0 (label vcan)" ON)
 # Unity build of the test binaries: up to N files of a folder compiled as one translation unit, so
-# the Eigen and core templates they share are instantiated once (tests/core: 31 s of compiler time
-# instead of 69 s). 0: every file on its own (the default, for quick rebuilds of one file); the
-# CI presets set 8. The files of a folder must then not define the same names at namespace scope:
+# the Eigen and core templates they share are instantiated once (the stage times with and without:
+# docs/results/ci-run-time.md). 0: every file on its own (the default, for quick rebuilds of one
+# file); the CI presets set 8. The files of a folder must then not define the same names at namespace scope:
 # shared helpers go into the folder's header (e.g. tests/firmware/loop_harness.hpp).
 set(TCLF_TEST_UNITY_BUILD 0 CACHE STRING "Files per unity translation unit of a test binary (0: off)")
 
