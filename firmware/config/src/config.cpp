@@ -436,13 +436,16 @@ void check_tables(const toml::table& root, std::string_view source, ConfigUse us
   for (const auto& [key, node] : root) {
     bool known = false;
     for (const char* name : config_sections()) known = known || key.str() == name;
+    // Appended, not "literal" + std::string: GCC 12 at -O3 reports a false -Wrestrict inside
+    // libstdc++'s operator+ here.
+    std::string text;
     if (!known) {
-      errors.push_back(at(
-          source, node,
-          "unknown top-level key or table [" + std::string(key.str()) + "]; known: " + sections));
+      text.append("unknown top-level key or table [").append(key.str()).append("]; known: ");
+      text.append(sections);
     } else if (!node.is_table()) {
-      errors.push_back(at(source, node, "[" + std::string(key.str()) + "] must be a table"));
+      text.append("[").append(key.str()).append("] must be a table");
     }
+    if (!text.empty()) errors.push_back(at(source, node, text));
   }
   if (use != ConfigUse::deployment) return;
   for (const char* section : kRequiredSections) {
