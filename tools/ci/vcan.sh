@@ -34,14 +34,18 @@ echo "tclf vcan: $expected vcan test(s) in $build"
 
 # One ctest run in one guest boot; -j1: the tests take vcan0 down and up, they must not overlap.
 #   run_group JUNIT BACKEND CTEST_LABEL_ARGS...   (BACKEND "" = the way tools/with-vcan picks)
+# The QEMU guest runs at nice -10 (where allowed): a CPU-bound process at nice 0 on its CPU then
+# takes a tenth of it, and the guest's stalls stay under about 70 ms. Not SCHED_FIFO: the
+# emulated CPU's thread would then starve QEMU's own timer thread on that CPU.
 rc=0
 run_group() {
-  local junit=$1 backend=$2 status
+  local junit=$1 backend=$2 status prio=()
   shift 2
   rm -f "$junit"
   [ "$(ctest --test-dir "$build" -L vcan "$@" -N | sed -n 's/^Total Tests: *//p')" = 0 ] && return 0
+  [ "$backend" = qemu ] && prio=(nice -n -10)
   set +e
-  TCLF_VCAN_BACKEND=${backend:-${TCLF_VCAN_BACKEND:-}} ${TCLF_VCAN_WRAPPER:-tools/with-vcan} \
+  TCLF_VCAN_BACKEND=${backend:-${TCLF_VCAN_BACKEND:-}} "${prio[@]}" ${TCLF_VCAN_WRAPPER:-tools/with-vcan} \
     ctest --test-dir "$build" -L vcan "$@" --output-on-failure --output-junit "$junit"
   status=$?
   set -e

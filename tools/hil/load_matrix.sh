@@ -54,16 +54,17 @@ for mode in idle load; do
     set +e
     status=0
     : >"$run/ctest.log"
-    # As tools/ci/vcan.sh (on CPU 0, as tools/test.sh runs it): a UML guest, then a QEMU one.
+    # As tools/ci/vcan.sh (on CPU 0, as tools/test.sh runs it): a UML guest, then a QEMU one at
+    # nice -10.
     for group in "-LE guest_qemu" "-L guest_qemu"; do
       # shellcheck disable=SC2086  # the group is two arguments
       [ "$(ctest --test-dir "$build" -R "$tests" $group -N | sed -n 's/^Total Tests: *//p')" = 0 ] &&
         continue
-      backend=
-      [ "$group" = "-L guest_qemu" ] && backend=qemu
+      backend= prio=()
+      [ "$group" = "-L guest_qemu" ] && backend=qemu prio=(nice -n -10)
       # shellcheck disable=SC2086
-      TCLF_VCAN_BACKEND=$backend taskset -c 0 tools/with-vcan ctest --test-dir "$build" -R "$tests" \
-        $group --output-on-failure >>"$run/ctest.log" 2>&1
+      TCLF_VCAN_BACKEND=$backend "${prio[@]}" taskset -c 0 tools/with-vcan \
+        ctest --test-dir "$build" -R "$tests" $group --output-on-failure >>"$run/ctest.log" 2>&1
       rc=$?
       [ "$status" = 0 ] && status=$rc
     done
