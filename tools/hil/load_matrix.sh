@@ -84,6 +84,6 @@ for mode in idle load; do
   done
 done
 PYTHONPATH="$top" /usr/bin/python3 -m tools.hil.load_matrix "$keep" \
-  --command "${TCLF_LOAD_MATRIX_TESTS:+TCLF_LOAD_MATRIX_TESTS='$tests' }tools/hil/load_matrix.sh $runs $build" \
+  --command "${TCLF_LOAD_MATRIX_TESTS:+TCLF_LOAD_MATRIX_TESTS='$tests' }${TCLF_LOAD_MATRIX_OUT:+TCLF_LOAD_MATRIX_OUT=$out }tools/hil/load_matrix.sh $runs $build" \
   --commit "$(git -C "$top" rev-parse --short HEAD 2>/dev/null || echo unknown)" >"$out"
 echo "load_matrix: wrote $out"
