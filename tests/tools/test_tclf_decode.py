@@ -71,6 +71,24 @@ class Frames(unittest.TestCase):
         self.assertEqual(tclf.decode(messages, 0x7FF, data), (None, "unknown-id", []))
         self.assertEqual(tclf.decode(messages, 0x200, b"", rtr=True), ("ControllerStatus", "rtr", []))
 
+    def test_undefined_page_is_a_bad_frame(self):
+        # FirmwareVersion 0x480 (Data ID 0xA480): page (byte 1, bits 4..7) 0..2 are the DBC's;
+        # a frame with a right CRC and counter at page 5 is malformed, as cantools refuses it
+        # ("expected multiplexer id 0, 1 or 2").
+        messages = tclf.parse_dbc(tclf.DEFAULT_DBC)
+
+        def frame(page):
+            body = bytes([page << 4 | 1, 1, 2, 3, 0, 0, 0])
+            return bytes([tclf.crc8_sae_j1850(bytes([0x80, 0xA4]) + body)]) + body
+
+        name, status, fields = tclf.decode(messages, 0x480, frame(0))
+        self.assertEqual((name, status), ("FirmwareVersion", "ok"))
+        self.assertIn("version_patch=3", fields)
+        name, status, fields = tclf.decode(messages, 0x480, frame(5))
+        self.assertEqual((name, status), ("FirmwareVersion", "unknown-page"))
+        self.assertFalse([f for f in fields if f.startswith("version_")], fields)
+        self.assertEqual(run("--strict", log=f"(1.0) vcan0 480#{frame(5).hex()}\n").returncode, 1)
+
     def test_controller_messages(self):
         # What stays on the bus with any drive profile: no DRIVE sender or receiver.
         messages = tclf.parse_dbc(tclf.DEFAULT_DBC)

@@ -14,7 +14,8 @@ an 11-bit message of the DBC (a DBC marks 29-bit messages with bit 31 of the BO_
 11-bit IDs only, so such a frame is shown as an extended frame that is not tclf's. An RTR frame
 (110#R, 110#R4) is shown as an RTR request, never decoded as data. Only little-endian (Intel)
 signals, which is all tclf uses; multiplexed messages (M / mN signals) print the signals of the
-frame's page.
+frame's page, and a page the DBC does not define is a bad frame (unknown-page), as DBC tools
+such as cantools refuse it.
 
 Library use (tools/hil, tools/demo.sh, the CANopen and ODrive decoders):
     messages = parse_dbc(DEFAULT_DBC)
@@ -178,6 +179,15 @@ def signal_values(msg, data):
     return values
 
 
+def page_defined(msg, data):
+    """False when msg is multiplexed and the frame's "M" value is none of its "mN" pages."""
+    bits = int.from_bytes(data, "little")
+    pages = {s["multiplex"] for s in msg["signals"] if s["multiplex"] not in ("", "M")}
+    mux = [s for s in msg["signals"] if s["multiplex"] == "M"]
+    return not (mux and pages) or \
+        f"m{(bits >> mux[0]['start']) & ((1 << mux[0]['length']) - 1)}" in pages
+
+
 # Statuses of decode() that are no fault of the frame: --strict counts every other one.
 GOOD_STATUSES = ("ok", "rtr")
 
@@ -186,7 +196,8 @@ def decode(messages, can_id, data, extended=False, rtr=False, fd=False):
     """(name or None, status, ["signal=value", ...]). status: ok, rtr (a remote request: no data
     to decode), unknown-id (an 11-bit ID the table lacks), extended-id (a 29-bit ID the table
     lacks: every one for tclf.dbc, whose messages are 11-bit), wrong-dlc, wrong-crc,
-    invalid-counter, fd-frame (tclf is classic CAN)."""
+    invalid-counter, unknown-page (a multiplexed message's page the DBC does not define), fd-frame
+    (tclf is classic CAN)."""
     msg = messages.get(can_id | DBC_EXTENDED_FLAG if extended else can_id)
     if msg is None:
         return None, "extended-id" if extended else "unknown-id", []
@@ -203,6 +214,8 @@ def decode(messages, can_id, data, extended=False, rtr=False, fd=False):
             status = "wrong-crc"
     if status == "ok" and (data[1] & 0x0F) == 15:
         status = "invalid-counter"
+    if status == "ok" and not page_defined(msg, data):
+        status = "unknown-page"
     fields = []
     for s, _, value in signal_values(msg, data):
         text = value if isinstance(value, str) else f"{value:.10g}" + (s["unit"] and f" {s['unit']}")
