@@ -123,14 +123,28 @@ class Golden(unittest.TestCase):
         self.assertIn("Axis_Error=MOTOR_FAILED", d5["text"])
 
     def test_clear_errors_per_firmware(self):
-        # Clear_Errors: ID = 0x20 | 0x18 = 0x38. 0.5.6: no data (can-protocol.csv). 0.6: one byte,
-        # Identify (ODriveArduino can_simple_messages.hpp msg_length = 1).
-        self.assertEqual((frame("038#", "0.5")["name"], frame("038#", "0.5")["status"]),
-                         ("Clear_Errors", "ok"))
-        self.assertEqual(frame("038#01", "0.5")["status"], "long")
+        # Clear_Errors: ID = 0x20 | 0x18 = 0x38.
+        # 0.5.6: no data (can-protocol.csv), and any frame clears: do_command dispatches it
+        # without looking at the length and the callback ignores the frame (ODrive
+        # Firmware/communication/can/can_simple.cpp:143-144, 386-388 at fw-v0.5.6).
+        for data in ("", "01", "0102030405060708"):
+            d = frame(f"038#{data}", "0.5")
+            self.assertEqual((d["name"], d["status"], d["signals"]), ("Clear_Errors", "ok", {}))
+        # 0.6: byte 0 = Identify (ODriveArduino src/can_simple_messages.hpp:663-692,
+        # msg_length = 1; ODriveResources examples/can_enumerate.py:53-59 sends 01 / 00 to
+        # start / stop identifying), or no byte at all (ODriveResources
+        # botwheel-explorer/bot_ctrl.py:91-95 sends data=b'').
+        empty = frame("038#", "0.6")
+        self.assertEqual((empty["name"], empty["status"], empty["signals"]),
+                         ("Clear_Errors", "ok", {}))
         self.assertEqual(frame("038#00", "0.6")["status"], "ok")
         self.assertEqual(frame("038#01", "0.6")["signals"], {"Identify": 1})
-        self.assertEqual(frame("038#", "0.6")["status"], "short")
+        self.assertEqual(frame("038#0100", "0.6")["status"], "long")
+        # The DBCs: 0 bytes for both, so DBC tools decode the empty frame too; Identify, an
+        # optional signal, is in the message comment only.
+        for fw in gen.FIRMWARES:
+            self.assertIn("BO_ 56 Axis1_Clear_Errors: 0 Master\n\n",
+                          gen.dbc_text(fw, gen.COMMITTED_NODES))
 
     def test_enable_sequence_commands(self):
         # Set_Controller_Mode node 2: ID = 2 << 5 | 0x0B = 0x4B; Control_Mode u32 = 2 VELOCITY,
@@ -227,6 +241,12 @@ class GeneratedDbc(unittest.TestCase):
                         self.assertEqual(s.length, 32, s.name)
                     used |= bits
                 self.assertLessEqual(m.length, m.longest, m.name)
+                for s in m.optional:  # past the message's length, within its longest frame
+                    bits = ((1 << s.length) - 1) << s.start
+                    self.assertFalse(used & bits, f"{m.name}.{s.name} overlaps")
+                    self.assertGreaterEqual(s.start, 8 * m.length, s.name)
+                    self.assertLessEqual(s.start + s.length, 8 * m.longest, s.name)
+                    used |= bits
 
     def test_generator_command_line(self):
         r = subprocess.run([sys.executable, GENERATOR, "--firmware", "0.5", "--nodes", "3"],

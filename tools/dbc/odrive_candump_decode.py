@@ -9,7 +9,9 @@ The messages of each firmware version are those of tools/dbc/odrive_cansimple_db
 the committed DBCs odrive_cansimple_fw0_5.dbc / _fw0_6.dbc are generated from). The 11-bit ID is
 node_id << 5 | cmd_id, so a frame's message is cmd_id = ID & 0x1F at any node 0..63. A 29-bit
 frame is never CANSimple here (ODrive 0.5 can be set to 29-bit IDs; tclf uses 11-bit ones). An
-RTR frame, or a data frame of length 0, at a message ODrive sends is a request for it.
+RTR frame, or a data frame of length 0, at a message ODrive sends is a request for it. A signal
+the firmware reads only when the frame has its bytes (0.6 Clear_Errors' Identify) is decoded
+when it is there; the DBCs, which have no optional signals, leave it out.
 The controller's own frames (tools/dbc/tclf_candump_decode.py's controller_messages of
 firmware/protocol/tclf.dbc: ControllerStatus, telemetry, SupervisorCommand) are named as such
 and not counted by --strict unless they fail their own checks (--dbc none: CANSimple only).
@@ -36,14 +38,16 @@ GOOD_STATUSES = ("ok", "request")
 
 
 def _message_dict(m):
-    """One Message as the dict tools/hil and this decoder read."""
+    """One Message as the dict tools/hil and this decoder read. Its optional signals (past the
+    message's length, not in the DBC) come last, with "optional": True."""
     return {"name": m.name, "sender": m.sender, "dlc": m.length, "max_dlc": m.longest,
             "requestable": m.requestable,
             "signals": [{"name": s.name, "start": s.start, "length": s.length,
                          "signed": s.kind == "s", "float": s.kind == "f", "scale": s.scale,
-                         "offset": 0.0, "unit": s.unit, "bitset": s.bitset}
-                        for s in m.signals],
-            "values": {s.name: dict(s.choices) for s in m.signals if s.choices}}
+                         "offset": 0.0, "unit": s.unit, "bitset": s.bitset,
+                         "optional": s in m.optional}
+                        for s in m.signals + m.optional],
+            "values": {s.name: dict(s.choices) for s in m.signals + m.optional if s.choices}}
 
 
 class CanSimple:

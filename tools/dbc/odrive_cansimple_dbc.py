@@ -26,6 +26,10 @@ Sources (each value table and layout below names its own):
   [ROS]  odriverobotics/ros_odrive (ODrive's ROS 2 node for firmware 0.6): msg/AxisState.msg,
          odrive_node/src/odrive_can_node.cpp (Set_Axis_State sent with 4 bytes, Clear_Errors with
          1 byte).
+  [RES]  odriverobotics/ODriveResources (ODrive's examples for firmware 0.6):
+         examples/can_enumerate.py, botwheel-explorer/bot_ctrl.py. ODrive's repository has no
+         0.6 firmware source (its tags end at fw-v0.5.6), so these and [ARD] are what ODrive
+         publishes of 0.6's CANSimple.
 """
 import argparse
 import os
@@ -66,6 +70,10 @@ class Message(NamedTuple):
     max_length: int = 0   # longest frame that is still this message (0: = length)
     requestable: bool = True  # ODrive-sent: an RTR (or empty frame) asks the axis for it
     host_sends_too: bool = False
+    # Signals past `length` bytes that a frame may carry (up to max_length). A DBC message has
+    # one length and no optional signals, so the DBC names these in the message comment only;
+    # odrive_candump_decode decodes them when the frame has their bytes.
+    optional: tuple = ()
 
     @property
     def longest(self):
@@ -227,7 +235,10 @@ def _fw05():
         _pair(0x15, "Get_Sensorless_Estimates", "ODrive", "Sensorless_Pos_Estimate",
               "Sensorless_Vel_Estimate", "rev", "rev/s"),
         Message(0x16, "Reboot", 0, "Host", comment="No data: the board resets."),
-        Message(0x18, "Clear_Errors", 0, "Host", comment="No data."),
+        # Any frame clears: do_command dispatches MSG_CLEAR_ERRORS without looking at len or
+        # rtr, and clear_errors_callback ignores the frame [056 can_simple.cpp:143-144,386-388].
+        Message(0x18, "Clear_Errors", 0, "Host", max_length=8,
+                comment="No data (any data is ignored)."),
         Message(0x19, "Set_Linear_Count", 8, "Host", (Signal("Position", 0, 32, "s", "counts"),)),
         _one(0x1C, "Get_ADC_Voltage", "ODrive", "ADC_Voltage", "V", requestable=False,
              comment="Asked for by a data frame with the GPIO number in byte 0 (not RTR)."),
@@ -268,9 +279,14 @@ def _fw06():
             host_sends_too=True, comment="Node ID by serial number; sent by host and axis."),
         _pair(0x15, "Get_Temperature", "ODrive", "FET_Temperature", "Motor_Temperature", "degC"),
         Message(0x16, "Reboot", 1, "Host", (u8("Action", 0, REBOOT_ACTION_06),)),
-        Message(0x18, "Clear_Errors", 1, "Host", (u8("Identify", 0),),
-                comment="Identify 1 = also blink the LED. One byte, as ODrive's ROS node "
-                        "sends it ([ROS])."),
+        # ODrive's 0.6 DBC gives one byte, Identify [ARD can_simple_messages.hpp:663-692
+        # msg_length = 1]; ODrive's own host code sends it both ways: an empty frame
+        # [RES botwheel-explorer/bot_ctrl.py:91-95] and Identify 1 / 0 to start / stop the LED
+        # blink [RES examples/can_enumerate.py:53-59]. So the DBC has 0 bytes (every tool
+        # decodes both frames) and Identify is optional.
+        Message(0x18, "Clear_Errors", 0, "Host", max_length=1, optional=(u8("Identify", 0),),
+                comment="Empty, or byte 0 = Identify: 1 = also blink the LED until a frame "
+                        "with Identify 0 (optional, so not a DBC signal)."),
         _one(0x19, "Set_Absolute_Position", "Host", "Position", "rev"),
         _pair(0x1C, "Get_Torques", "ODrive", "Torque_Target", "Torque_Estimate", "Nm"),
         _pair(0x1D, "Get_Powers", "ODrive", "Electrical_Power", "Mechanical_Power", "W"),
