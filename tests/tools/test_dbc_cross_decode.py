@@ -1,14 +1,17 @@
 """Standard DBC tools against tclf's decoders: 1,000 random frames per DBC (tclf.dbc and the
-generated ODrive DBCs of firmware 0.5 and 0.6, nodes 1 and 2), decoded by a third-party DBC
-library and by tools/dbc/tclf_candump_decode.py / odrive_candump_decode.py; every signal's raw
+generated ODrive DBCs of firmware 0.5 and 0.6, nodes 1 and 2), decoded by two third-party DBC
+libraries and by tools/dbc/tclf_candump_decode.py / odrive_candump_decode.py; every signal's raw
 and physical value and value-table name must agree, and 29-bit frames and RTR frames at the
 same numeric IDs must NOT decode as the 11-bit messages.
-    /usr/bin/python3 -m unittest discover -s tests/tools -p 'test_dbc_cross_decode.py' -v
+    PYTHONPATH=tests/third_party/python \
+        /usr/bin/python3 -m unittest discover -s tests/tools -p 'test_dbc_cross_decode.py' -v
 
-The libraries, from Debian packages only (no PyPI, nothing fetched or committed):
-  canmatrix  Debian python3-canmatrix (tools/lib/deps.sh installs it); required.
-  cantools   not packaged by Debian 12; its test runs when `import cantools` works (a system
-             that has it), else it is skipped and says so.
+The libraries; both are required (a missing one fails the test, it is never skipped):
+  canmatrix  Debian python3-canmatrix (tools/lib/deps.sh installs it).
+  cantools   not packaged by Debian 12: vendored in tests/third_party/python (its README says
+             which version and why), reached through PYTHONPATH, which the CMake test sets.
+             It loads every DBC with strict=True (overlapping signals, signals past the
+             message's length, duplicate IDs or names are errors).
 Both read the DBC files themselves; tclf's decoders read tclf.dbc (tclf_candump_decode's own
 parser) and ODrive's message data (odrive_cansimple_dbc.MESSAGES, which the DBCs are generated
 from), so the check covers the DBC writer, the DBC text and the decoders at once."""
@@ -27,6 +30,10 @@ import tclf_candump_decode as tclf  # noqa: E402
 TCLF_DBC = os.path.join(TOP, "firmware", "protocol", "tclf.dbc")
 FRAMES_PER_DBC = 1000
 SEED = 20260601
+
+
+class Refused(Exception):
+    """The library refuses a frame of the message's length (cantools: an undefined page)."""
 
 
 class Canmatrix:
@@ -60,7 +67,7 @@ class Canmatrix:
 
 
 class Cantools:
-    """cantools, when the system has it (not in Debian 12)."""
+    """cantools (vendored, tests/third_party/python) behind the same calls."""
 
     def __init__(self):
         import cantools
@@ -82,12 +89,18 @@ class Cantools:
         return msg.name, msg.length, {s.name: {int(k): str(v) for k, v in (s.choices or {}).items()}
                                       for s in msg.signals}
 
-    def decode(self, msg, data):
-        try:  # cantools' defaults: a shorter frame is an error, a longer one is cut
+    @staticmethod
+    def decode(msg, data):
+        """As Canmatrix.decode: cantools cuts a longer frame to the message's length and refuses
+        a shorter one (by default; 38.0.2 raises bitstruct's ValueError for it)."""
+        if len(data) < msg.length:
+            return None
+        from cantools.database import DecodeError
+        try:
             raw = msg.decode(bytes(data), decode_choices=False, scaling=False)
             phys = msg.decode(bytes(data), decode_choices=False, scaling=True)
-        except self.lib.database.DecodeError:
-            return None
+        except DecodeError as e:
+            raise Refused(str(e)) from None
         return {k: (raw[k], float(phys[k])) for k in raw}
 
 
@@ -138,19 +151,17 @@ def choice_bits(signals):
 
 
 class CrossCheck:
-    """The checks, for one reference library (a mixin: subclasses set REFERENCE)."""
+    """The checks, for one reference library (a mixin: subclasses set REFERENCE and HOW, what
+    to do when it cannot be imported)."""
     REFERENCE = None
+    HOW = ""
 
     @classmethod
     def setUpClass(cls):
         try:
             cls.ref = cls.REFERENCE()
-        except ImportError as e:
-            raise unittest.SkipTest(cls.skip_text(e)) from None
-
-    @staticmethod
-    def skip_text(error):
-        return str(error)
+        except ImportError as e:  # required: a missing library is a failure, not a skip
+            raise AssertionError(f"{e}: {cls.HOW}") from None
 
     def check_signals(self, where, ref_values, ref_choices, ours, our_tables):
         """ours: {signal: (raw, value, text)}; our_tables: the decoder's value tables."""
@@ -173,10 +184,15 @@ class CrossCheck:
         choices = {cid: choice_bits([(s["start"], s["length"], ours[cid]["values"].get(
             s["name"], {})) for s in ours[cid]["signals"]]) for cid in ids}
         unknown = [i for i in range(0x800) if i not in ours]
-        seen = {"data": 0, "extended": 0, "rtr": 0, "unknown": 0, "compared": 0}
+        seen = {"data": 0, "extended": 0, "rtr": 0, "unknown": 0, "compared": 0, "refused": 0}
         for kind, cid, ext, rtr, data in frames(random.Random(SEED), ids, lengths, choices,
                                                  unknown):
             seen[kind] += 1
+            if kind == "data" and len(data) == 8 and ours[cid]["data_id"] is not None and \
+                    data[7] & 1:  # half the E2E frames with a right CRC, so their status is seen
+                did = ours[cid]["data_id"]
+                data = bytes([tclf.crc8_sae_j1850(bytes([did & 0xFF, did >> 8]) + data[1:])]) + \
+                    data[1:]
             where = f"tclf.dbc {kind} {cid:X}#{data.hex().upper()}"
             ref_msg = self.ref.lookup(db, cid, ext)
             name, status, _ = tclf.decode(ours, cid, data, ext, rtr)
@@ -194,14 +210,24 @@ class CrossCheck:
             if len(data) != 8:  # every tclf message is 8 bytes; the decoder takes no other
                 self.assertEqual(status, "wrong-dlc", where)
                 continue
-            ref_values = self.ref.decode(ref_msg, data)
-            self.assertIn(status, ("ok", "wrong-crc", "invalid-counter"), where)
+            self.assertIn(status, ("ok", "wrong-crc", "invalid-counter", "unknown-page"), where)
+            page_defined = tclf.page_defined(ours[cid], data)
+            self.assertEqual(status == "unknown-page", not page_defined and status not in
+                             ("wrong-crc", "invalid-counter"), where)
+            try:
+                ref_values = self.ref.decode(ref_msg, data)
+            except Refused:  # cantools: a multiplexed message's page the DBC does not define
+                self.assertFalse(page_defined, where)
+                seen["refused"] += 1
+                continue
             values = {s["name"]: (raw, value if not isinstance(value, str) else
                                   raw * s["scale"] + s["offset"], value)
                       for s, raw, value in tclf.signal_values(ours[cid], data)}
             self.check_signals(where, ref_values, ref_choices, values, ours[cid]["values"])
             seen["compared"] += 1
         self.assert_mix(seen)
+        if isinstance(self.ref, Cantools):  # frames at undefined pages were refused
+            self.assertGreaterEqual(seen["refused"], 20, seen)
 
     def assert_mix(self, seen):
         # The random mix did exercise each kind of frame.
@@ -252,6 +278,11 @@ class CrossCheck:
             self.assertEqual(d["status"], "ok" if len(data) <= m.longest else "long", where)
             texts = dict(part.split("=", 1) for part in d["text"].split()[3:] if "=" in part)
             values = {k: (d["raw"][k], v, texts[k]) for k, v in d["signals"].items()}
+            # An optional signal (not in the DBC) is decoded exactly when the frame has it.
+            self.assertEqual({s.name for s in m.optional if s.start + s.length <= 8 * len(data)},
+                             {s.name for s in m.optional} & set(values), where)
+            for s in m.optional:
+                values.pop(s.name, None)
             self.check_signals(where, ref_values, ref_choices, values,
                                decoder_tables[cid & 0x1F])
             seen["compared"] += 1
@@ -268,26 +299,62 @@ class CrossCheck:
             db = self.ref.load(path)
             self.assertIsNotNone(self.ref.lookup(db, 0x21 if "odrive" in path else 0x200, False))
 
+    def test_empty_clear_errors(self):
+        # Clear_Errors (0x18) at node 1 = 0x038: the empty frame is valid in 0.5.6 and 0.6
+        # (odrive_cansimple_dbc.py names ODrive's sources), so the library decodes it, with no
+        # signals, as does odrive_candump_decode; a 1-byte 0.6 frame adds Identify, which the
+        # DBC, having no optional signals, leaves out.
+        for fw in gen.FIRMWARES:
+            db = self.ref.load(gen.committed_path(fw))
+            msg = self.ref.lookup(db, 0x038, False)
+            self.assertEqual(self.ref.describe(msg), ("Axis1_Clear_Errors", 0, {}), fw)
+            for data in (b"", b"\x01"):
+                self.assertEqual(self.ref.decode(msg, data), {}, fw)
+            d = od.decode_frame(0x038, b"", fw)
+            self.assertEqual((d["name"], d["status"], d["signals"]), ("Clear_Errors", "ok", {}))
+            self.assertEqual(od.decode_frame(0x038, b"\x01", fw)["signals"],
+                             {"Identify": 1} if fw == "0.6" else {})
+            self.assertIsNone(self.ref.lookup(db, 0x038, True), fw)  # 29-bit: not CANSimple
+
 
 class WithCanmatrix(CrossCheck, unittest.TestCase):
     REFERENCE = Canmatrix
-
-    @classmethod
-    def setUpClass(cls):
-        try:
-            cls.ref = Canmatrix()
-        except ImportError as e:  # required: a missing package is a failure, not a skip
-            raise AssertionError(f"{e}: install Debian's python3-canmatrix (tools/lib/deps.sh "
-                                 "TCLF_BUILD_PACKAGES)") from None
+    HOW = "install Debian's python3-canmatrix (tools/lib/deps.sh TCLF_BUILD_PACKAGES)"
 
 
 class WithCantools(CrossCheck, unittest.TestCase):
     REFERENCE = Cantools
+    HOW = ("run with PYTHONPATH=tests/third_party/python (the vendored cantools; ctest sets it) "
+           "and Debian's python3-bitstruct, python3-diskcache, python3-can and "
+           "python3-typing-extensions (tools/lib/deps.sh TCLF_BUILD_PACKAGES)")
 
-    @staticmethod
-    def skip_text(error):
-        return (f"cantools not importable ({error}); Debian 12 has no package for it, so the "
-                "cross-check runs against canmatrix only")
+    def test_generated_dbc_is_the_table(self):
+        # The generator's DBC for other nodes (the edges 0 and 63: IDs 0x000..0x7FF), loaded
+        # strictly, holds each message of the table as the decoder knows it: ID, length,
+        # sender, every signal's layout, sign, type, scale, unit and value table, cycle time.
+        for fw in gen.FIRMWARES:
+            db = self.ref.lib.database.load_string(gen.dbc_text(fw, [0, 63]),
+                                                   database_format="dbc", strict=True)
+            self.assertEqual(len(db.messages), 2 * len(gen.MESSAGES[fw]), fw)
+            for node in (0, 63):
+                for cmd, m in gen.MESSAGES[fw].items():
+                    msg = db.get_message_by_frame_id(node << 5 | cmd)
+                    where = f"fw {fw} {msg.name}"
+                    axis = f"ODrive_Axis{node}"
+                    senders = {axis if m.sender == "ODrive" else gen.HOST} | \
+                        ({gen.HOST} if m.host_sends_too else set())  # BO_TX_BU_
+                    self.assertEqual((msg.name, msg.length, msg.is_extended_frame,
+                                      set(msg.senders), msg.cycle_time or 0),
+                                     (f"Axis{node}_{m.name}", m.length, False, senders,
+                                      m.cycle_ms), where)
+                    self.assertEqual(
+                        [(s.name, s.start, s.length, s.byte_order, s.is_signed, s.is_float,
+                          s.scale, s.offset, s.unit or "",
+                          {int(k): str(v) for k, v in (s.choices or {}).items()})
+                         for s in msg.signals],
+                        [(s.name, s.start, s.length, "little_endian", s.kind in "sf",
+                          s.kind == "f", s.scale, 0, s.unit, dict(s.choices or {}))
+                         for s in m.signals], where)
 
 
 if __name__ == "__main__":

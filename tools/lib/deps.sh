@@ -19,13 +19,16 @@ tclf_ensure_packages() {
 }
 
 # Packages for building and running the native tests. lld links the test binaries
-# (TCLF_TEST_LINKER, cmake/TclfTargets.cmake). python3-canmatrix: the third-party DBC library
-# tests/tools/test_dbc_cross_decode.py checks tools/dbc's decoders against (Debian 12 has no
-# cantools package). help2man, dpkg-dev (dpkg-shlibdeps), xz-utils and lintian: the Debian
-# packages and their checks (cmake/TclfPackage.cmake, tests/package/).
+# (TCLF_TEST_LINKER, cmake/TclfTargets.cmake). python3-canmatrix, and python3-bitstruct,
+# python3-diskcache, python3-can and python3-typing-extensions for the cantools vendored in
+# tests/third_party/python (Debian 12 has no cantools package): the third-party DBC libraries
+# tests/tools/test_dbc_cross_decode.py checks tools/dbc's decoders against. help2man, dpkg-dev
+# (dpkg-shlibdeps), xz-utils and lintian: the Debian packages and their checks
+# (cmake/TclfPackage.cmake, tests/package/).
 TCLF_BUILD_PACKAGES=(cmake g++ make lld libeigen3-dev libtomlplusplus-dev libboost-dev libgtest-dev
                      libgmock-dev googletest libbenchmark-dev coinor-libipopt-dev pkg-config
                      python3 python3-numpy python3-matplotlib python3-canmatrix
+                     python3-bitstruct python3-diskcache python3-can python3-typing-extensions
                      help2man dpkg-dev xz-utils lintian)
 
 # Packages of tools/ci/cross.sh (aarch64 and armhf cross builds, the aarch64 unit tests under
