@@ -328,6 +328,18 @@ class WithCantools(CrossCheck, unittest.TestCase):
            "and Debian's python3-bitstruct, python3-diskcache, python3-can and "
            "python3-typing-extensions (tools/lib/deps.sh TCLF_BUILD_PACKAGES)")
 
+    def test_strict_refuses_a_signal_past_the_length(self):
+        # The strict load is what makes "loads" mean something: Identify written as a DBC
+        # signal of the 0-byte Clear_Errors does not fit and is refused (non-strict loads it).
+        good = gen.dbc_text("0.6", [1])
+        head = "BO_ 56 Axis1_Clear_Errors: 0 Master\n"
+        self.assertIn(head, good)
+        bad = good.replace(head, head + ' SG_ Identify : 0|8@1+ (1,0) [0|255] "" ODrive_Axis1\n')
+        load = self.ref.lib.database.load_string
+        with self.assertRaisesRegex(self.ref.lib.database.Error, "Identify does not fit"):
+            load(bad, database_format="dbc", strict=True)
+        load(bad, database_format="dbc", strict=False)
+
     def test_generated_dbc_is_the_table(self):
         # The generator's DBC for other nodes (the edges 0 and 63: IDs 0x000..0x7FF), loaded
         # strictly, holds each message of the table as the decoder knows it: ID, length,
