@@ -10,8 +10,8 @@ The libraries; both are required (a missing one fails the test, it is never skip
   canmatrix  Debian python3-canmatrix (tools/lib/deps.sh installs it).
   cantools   not packaged by Debian 12: vendored in tests/third_party/python (its README says
              which version and why), reached through PYTHONPATH, which the CMake test sets.
-             It loads every DBC with strict=True (overlapping signals, signals past the
-             message's length, duplicate IDs or names are errors).
+             It loads every DBC with strict=True (overlapping signals and signals past the
+             message's length are errors), and reads the generator's DBC back as the table.
 Both read the DBC files themselves; tclf's decoders read tclf.dbc (tclf_candump_decode's own
 parser) and ODrive's message data (odrive_cansimple_dbc.MESSAGES, which the DBCs are generated
 from), so the check covers the DBC writer, the DBC text and the decoders at once."""
