@@ -64,6 +64,12 @@ class Golden(unittest.TestCase):
         # An RTR at a message the host sends asks for nothing: not ok, and never decoded.
         d = frame("02D#", rtr=True)
         self.assertEqual((d["name"], d["status"], d["signals"]), ("Set_Input_Vel", "rtr", {}))
+        self.assertEqual(d["text"], "node 1 Set_Input_Vel RTR frame (nothing answers it)")
+        # 0.5.6 runs a command that comes as RTR: do_command checks rtr only for Get_ messages
+        # (ODrive Firmware/communication/can/can_simple.cpp:58-164 at fw-v0.5.6).
+        self.assertEqual(frame("038#", "0.5", rtr=True)["text"],
+                         "node 1 Clear_Errors RTR frame (fw 0.5.6 carries out the command all "
+                         "the same)")
 
     def test_extended_ids_never_match(self):
         # 0x0000002D as a 29-bit ID has the numeric value of node 1 Set_Input_Vel: not CANSimple.

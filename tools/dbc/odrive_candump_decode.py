@@ -89,8 +89,11 @@ class CanSimple:
                                               f"({'RTR' if rtr else 'empty frame'})")
             return out
         if rtr:  # at a message the host sends, or one ODrive sends only as an answer
-            out.update(status="rtr", text=f"node {node} {msg['name']} RTR frame (nothing "
-                                          f"answers it)")
+            # 0.5.6 checks rtr for the Get_ messages only: it carries out a command sent as RTR
+            # (ODrive Firmware/communication/can/can_simple.cpp:58-164 at fw-v0.5.6, do_command).
+            why = ("fw 0.5.6 carries out the command all the same" if self.firmware == "0.5" and
+                   msg["sender"] == "Host" else "nothing answers it")
+            out.update(status="rtr", text=f"node {node} {msg['name']} RTR frame ({why})")
             return out
         status = "short" if len(data) < msg["dlc"] else "long" if len(data) > msg["max_dlc"] \
             else "ok"
