@@ -7,7 +7,7 @@
 The one source of the ODrive message definitions of tclf's tools: tools/dbc/odrive_candump_decode
 decodes from MESSAGES, and the committed tools/dbc/odrive_cansimple_fw0_5.dbc and
 odrive_cansimple_fw0_6.dbc are this program's output for nodes 1 and 2 (the left and right
-axes of docs/drives/odrive.md); tests/tools/test_odrive_dbc_decode.py regenerates and compares them.
+axes of docs/drives/odrive.md); tests/tools/test_odrive_decode.py regenerates and compares them.
 
 Like ODrive's own tools/create_can_dbc.py, each message is written once per node, named
 Axis<node>_<message> at ID node << 5 | cmd_id, sent by ODrive_Axis<node> or Master, so that
