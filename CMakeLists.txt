@@ -23,6 +23,25 @@ include(TclfDocs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
+# ROS 2 on the wire without ROS (firmware/ros2, tools/nav): Eclipse Cyclone DDS 0.10, the line
+# rmw_cyclonedds_cpp uses in Humble and Jazzy (Debian: cyclonedds-dev, cyclonedds-tools for idlc).
+# On by default where it is found; every other feature builds without it.
+find_package(CycloneDDS 0.10 CONFIG QUIET)
+option(TCLF_WITH_DDS "Build the ROS 2 DDS transport (firmware/ros2) and tclf-nav" ${CycloneDDS_FOUND})
+if(TCLF_WITH_DDS)
+  if(NOT CycloneDDS_FOUND)
+    message(FATAL_ERROR "TCLF_WITH_DDS=ON but Cyclone DDS was not found: apt-get install "
+                        "cyclonedds-dev cyclonedds-tools (cross: cyclonedds-dev:arm64), or "
+                        "configure with -DTCLF_WITH_DDS=OFF")
+  endif()
+  enable_language(C)  # idlc generates C
+  message(STATUS "tclf: ROS 2 over DDS (TCLF_WITH_DDS): on, Cyclone DDS ${CycloneDDS_VERSION} "
+                 "from ${CycloneDDS_DIR}")
+else()
+  message(STATUS "tclf: ROS 2 over DDS (TCLF_WITH_DDS): off (Cyclone DDS "
+                 "${CycloneDDS_FOUND}: install cyclonedds-dev cyclonedds-tools to build it)")
+endif()
+
 # Before any add_subdirectory: tools/ registers tests of its own (bench_readme_tables).
 if(TCLF_BUILD_TESTS)
   enable_testing()

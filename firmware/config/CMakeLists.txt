@@ -7,7 +7,8 @@ target_compile_definitions(tclf_toml INTERFACE TOML_EXCEPTIONS=0 TOML_HEADER_ONL
 
 # tclf_config: parse + validate the firmware TOML; build trajectory and constraint objects.
 tclf_add_library(tclf_config STATIC src/config.cpp src/config_schema.cpp src/certificate.cpp src/build.cpp
-                                      src/config_fingerprint.cpp src/config_overlay.cpp)
+                                      src/config_fingerprint.cpp src/config_overlay.cpp
+                                      src/ros2_names.cpp)
 add_library(tclf::config ALIAS tclf_config)
 target_include_directories(tclf_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tclf_config PUBLIC tclf_core PRIVATE tclf_toml)

@@ -6,6 +6,7 @@ tclf_add_gtest(test_state_machine.cpp LINKLIBS tclf_state_machine LABELS firmwar
 tclf_add_gtest(test_fault_table.cpp LINKLIBS tclf_state_machine LABELS firmware)
 tclf_add_gtest(test_config.cpp LINKLIBS tclf_config LABELS firmware
                DEFINITIONS TCLF_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/firmware/deploy")
+tclf_add_gtest(test_ros2_config.cpp LINKLIBS tclf_config LABELS firmware)
 # The certificate of W: the start-up check, and tclf-controller refusing a stale one.
 tclf_add_gtest(test_certificate.cpp LINKLIBS tclf_config LABELS firmware
                DEFINITIONS TCLF_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/firmware/deploy")

@@ -19,6 +19,7 @@
 #include "tclf/core/trajectories/validate.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/config_schema.hpp"
+#include "tclf/firmware/ros2_names.hpp"
 
 namespace tclf::firmware {
 
@@ -127,6 +128,8 @@ std::expected<void, Error> check_row(const ConfigKey& row, const FirmwareConfig&
     }
     case KeyType::triple:
       return check_numbers(row, row.key, *row.triple_at(const_cast<FirmwareConfig&>(c)));
+    case KeyType::name:
+      return check_ros2_name_length(row, *row.name_at(const_cast<FirmwareConfig&>(c)));
     case KeyType::waypoints: {
       const TrajectoryConfig& t = c.trajectory;
       if (t.waypoint_count > kMaxWaypoints) {
@@ -199,6 +202,9 @@ class Reader {
       }
       case KeyType::triple:
         return numbers(row, node, row.key, *row.triple_at(config_));
+      case KeyType::name:
+        if (!node.is_string()) return wrong_type(row, "a string", node);
+        return read_ros2_name(row, *node.value<std::string_view>(), *row.name_at(config_));
       case KeyType::waypoints:
         return waypoints(row, node);
       case KeyType::certificate:
@@ -934,6 +940,7 @@ std::expected<ConfigObjects, tclf::Error> check_config_rules(const FirmwareConfi
   if (auto drive = validate_drive(config.drive, config.loop); !drive) {
     return Unexpected(drive.error());
   }
+  if (auto ros2 = validate_ros2(config.ros2, config.loop); !ros2) return Unexpected(ros2.error());
   if (auto odrive = validate_odrive(config.drive); !odrive) return Unexpected(odrive.error());
   return build_and_check(config);
 }

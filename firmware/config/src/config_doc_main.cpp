@@ -39,6 +39,7 @@ void print_range(const ConfigKey& row) {
       }
       break;
     case KeyType::text:
+    case KeyType::name:
       std::printf("%g … %g characters", row.min, row.max);
       break;
     case KeyType::certificate:
@@ -65,7 +66,12 @@ void print_default(const ConfigKey& row, const FirmwareConfig& defaults) {
     case KeyType::integer:
     case KeyType::choice:
     case KeyType::text:
+    case KeyType::name:
       format_value(row, defaults, value, sizeof value);
+      if (value[0] == '\0') {
+        std::printf("`\"\"`");  // an empty name (the root namespace)
+        return;
+      }
       std::printf(row.type == KeyType::integer ? "%s" : "`%s`", value);
       return;
   }
@@ -88,7 +94,8 @@ int print_effective(const char* path) {
       std::printf("%s[%s]\n", section == config_schema().front().section ? "" : "\n", section);
     }
     format_value(row, *config, value, sizeof value);
-    const bool quoted = row.type == KeyType::choice || row.type == KeyType::text;
+    const bool quoted =
+        row.type == KeyType::choice || row.type == KeyType::text || row.type == KeyType::name;
     std::printf(quoted ? "%s = \"%s\"\n" : "%s = %s\n", row.key, value);
   }
   return 0;

@@ -22,6 +22,8 @@ const char* to_string(KeyType type) {
       return "[[t, x, y], ...]";
     case KeyType::certificate:
       return "table";
+    case KeyType::name:
+      return "string";
   }
   return "unknown";
 }
@@ -74,6 +76,18 @@ constexpr ConfigKey text(const char* section, const char* key, bool w, const cha
   ConfigKey row{section, key, KeyType::text, "", 1.0, 15.0, w, doc};
   row.text_at = [](FirmwareConfig& c) {
     static_assert(std::is_same_v<decltype(&(c.*S.*M)), std::array<char, 16>*>);
+    return &(c.*S.*M);
+  };
+  return row;
+}
+
+// A ROS 2 name of min_length .. 63 characters.
+template <auto S, auto M>
+constexpr ConfigKey ros2_name_row(const char* section, const char* key, double min_length,
+                                  const char* doc) {
+  ConfigKey row{section, key, KeyType::name, "", min_length, kRos2NameCapacity - 1.0, kNoW, doc};
+  row.name_at = [](FirmwareConfig& c) {
+    static_assert(std::is_same_v<decltype(&(c.*S.*M)), Ros2Name*>);
     return &(c.*S.*M);
   };
   return row;
@@ -400,11 +414,66 @@ constexpr std::array kSchema{
     integer<&C::localization, &LocalizationConfig::refusals_in_row>(
         "localization", "refusals_in_row", "", 1, 1000, kNoW,
         "This many refused in a row: status localization_degraded (mode stop: STOPPING)"),
+    // [ros2]
+    choice<&C::ros2, &Ros2Config::mode>(
+        "ros2", "mode", kRos2ModeNames,
+        kNoW,
+        "on: the ROS 2 DDS transport joins the graph (firmware/ros2, docs/ros2.md); needs a build "
+        "with TCLF_WITH_DDS"),
+    integer<&C::ros2, &Ros2Config::domain_id>("ros2", "domain_id", "", 0, 232, kNoW,
+                                              "DDS domain (ROS_DOMAIN_ID of the other nodes)"),
+    ros2_name_row<&C::ros2, &Ros2Config::node_namespace>(
+        "ros2", "namespace", 0, "Namespace of relative topic names: \"\" or \"/robot1\""),
+    ros2_name_row<&C::ros2, &Ros2Config::node_name>("ros2", "node_name", 1,
+                                                    "Node name: diagnostics names and ~/topics"),
+    ros2_name_row<&C::ros2, &Ros2Config::timed_path_topic>(
+        "ros2", "timed_path_topic", 1,
+        "nav_msgs/msg/Path in: timed waypoints (each pose's header.stamp is its time)"),
+    ros2_name_row<&C::ros2, &Ros2Config::untimed_path_topic>(
+        "ros2", "untimed_path_topic", 1,
+        "nav_msgs/msg/Path in: an untimed path, followed at cruise_speed_mps (Nav2: \"plan\")"),
+    choice<&C::ros2, &Ros2Config::correction_source>(
+        "ros2", "correction_source", kRos2CorrectionSourceNames, kNoW,
+        "map → odom correction: tf = map_frame → odom_frame on tf_topic; pose = the chair's "
+        "pose on pose_topic"),
+    ros2_name_row<&C::ros2, &Ros2Config::tf_topic>("ros2", "tf_topic", 1,
+                                                   "tf2_msgs/msg/TFMessage in and out"),
+    ros2_name_row<&C::ros2, &Ros2Config::pose_topic>(
+        "ros2", "pose_topic", 1,
+        "geometry_msgs/msg/PoseWithCovarianceStamped in (correction_source = pose)"),
+    ros2_name_row<&C::ros2, &Ros2Config::map_frame>("ros2", "map_frame", 1,
+                                                    "Frame of paths and corrections"),
+    ros2_name_row<&C::ros2, &Ros2Config::odom_frame>("ros2", "odom_frame", 1,
+                                                     "Frame of the odometry"),
+    ros2_name_row<&C::ros2, &Ros2Config::base_frame>("ros2", "base_frame", 1,
+                                                     "The chair's frame (odometry child frame)"),
+    ros2_name_row<&C::ros2, &Ros2Config::odom_topic>("ros2", "odom_topic", 1,
+                                                     "nav_msgs/msg/Odometry out"),
+    choice<&C::ros2, &Ros2Config::publish_odom_tf>(
+        "ros2", "publish_odom_tf", kRos2SwitchNames, kNoW,
+        "on: odom_frame → base_frame on tf_topic (off when another node publishes it)"),
+    integer<&C::ros2, &Ros2Config::odom_period_ms>("ros2", "odom_period_ms", "ms", 1, 1000, kNoW,
+                                                   "Odometry and odom → base_frame period"),
+    ros2_name_row<&C::ros2, &Ros2Config::diagnostics_topic>(
+        "ros2", "diagnostics_topic", 1, "diagnostic_msgs/msg/DiagnosticArray out"),
+    integer<&C::ros2, &Ros2Config::diagnostics_period_ms>("ros2", "diagnostics_period_ms", "ms",
+                                                          100, 60000, kNoW, "Diagnostics period"),
+    ros2_name_row<&C::ros2, &Ros2Config::results_topic>(
+        "ros2", "results_topic", 1, "tclf_msgs/msg/TrajectoryRequestResult out"),
+    number<&C::ros2, &Ros2Config::cruise_speed_mps>(
+        "ros2", "cruise_speed_mps", "m/s", 0.05, 3.0, kNoW,
+        "Speed along an untimed path (nav_msgs/msg/Path carries none)"),
+    integer<&C::ros2, &Ros2Config::max_requests_per_s>(
+        "ros2", "max_requests_per_s", "1/s", 1, 100, kNoW,
+        "Paths taken per second on each path topic; more are dropped and counted"),
+    integer<&C::ros2, &Ros2Config::max_sample_size_kib>(
+        "ros2", "max_sample_size_kib", "KiB", 128, 65536, kNoW,
+        "Larger DDS samples are dropped before reassembly (Cyclone DDS Internal/MaxSampleSize)"),
 };
 
-constexpr std::array<const char*, 14> kSections{
-    "chair",    "limits", "constraint", "controller", "trajectory",   "loop", "can",
-    "timeouts", "safety", "drive",      "envelope",   "localization", "sim",  "sil"};
+constexpr std::array<const char*, 15> kSections{
+    "chair",  "limits", "constraint", "controller",   "trajectory", "loop", "can", "timeouts",
+    "safety", "drive",  "envelope",   "localization", "ros2",       "sim",  "sil"};
 
 constexpr bool rows_are_sane() {
   for (const ConfigKey& row : kSchema) {
@@ -472,6 +541,9 @@ std::size_t format_value(const ConfigKey& row, const FirmwareConfig& c, char* ou
       n = std::snprintf(out, size, "[%.17g, %.17g, %.17g]", v[0], v[1], v[2]);
       break;
     }
+    case KeyType::name:
+      n = std::snprintf(out, size, "%s", row.name_at(const_cast<FirmwareConfig&>(c))->data());
+      break;
     case KeyType::waypoints:
     case KeyType::certificate:
       n = std::snprintf(out, size, "%s", "");

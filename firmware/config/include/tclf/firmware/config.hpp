@@ -192,6 +192,50 @@ struct DriveConfig {
   std::array<char, 16> odrive_endpoints_hw_version{'6', '.', '2', '.', '0'};
 };
 
+// [ros2]: the ROS 2 peer over DDS (firmware/ros2, docs/ros2.md). Names are ROS 2 names: topics
+// relative to namespace unless absolute ("/tf"), frames as tf2 writes them (no leading '/').
+enum class Ros2Mode : std::uint8_t { off, on };
+// Where the map → odom correction comes from: the transform map_frame → odom_frame on tf_topic
+// (AMCL, slam_toolbox), or the chair's pose in the map on pose_topic (AMCL's amcl_pose).
+enum class Ros2CorrectionSource : std::uint8_t { tf, pose, none };
+enum class Ros2Switch : std::uint8_t { off, on };
+inline constexpr std::array<const char*, 2> kRos2ModeNames{"off", "on"};
+inline constexpr std::array<const char*, 3> kRos2CorrectionSourceNames{"tf", "pose", "none"};
+inline constexpr std::array<const char*, 2> kRos2SwitchNames{"off", "on"};
+
+// A ROS 2 name (topic, namespace, node or frame id): up to 63 characters and the NUL.
+inline constexpr std::size_t kRos2NameCapacity = 64;
+using Ros2Name = std::array<char, kRos2NameCapacity>;
+consteval Ros2Name ros2_name(std::string_view text) {
+  Ros2Name name{};
+  for (std::size_t i = 0; i < text.size() && i + 1 < name.size(); ++i) name[i] = text[i];
+  return name;
+}
+
+struct Ros2Config {
+  Ros2Mode mode = Ros2Mode::off;
+  std::int32_t domain_id = 0;  // ROS_DOMAIN_ID
+  Ros2Name node_namespace{};   // "" = the root namespace
+  Ros2Name node_name = ros2_name("tclf");
+  Ros2Name timed_path_topic = ros2_name("tclf/timed_path");
+  Ros2Name untimed_path_topic = ros2_name("tclf/path");
+  Ros2CorrectionSource correction_source = Ros2CorrectionSource::tf;
+  Ros2Name tf_topic = ros2_name("/tf");
+  Ros2Name pose_topic = ros2_name("amcl_pose");
+  Ros2Name map_frame = ros2_name("map");
+  Ros2Name odom_frame = ros2_name("odom");
+  Ros2Name base_frame = ros2_name("base_link");
+  Ros2Name odom_topic = ros2_name("odom");
+  Ros2Switch publish_odom_tf = Ros2Switch::on;  // odom → base_link on tf_topic
+  std::int32_t odom_period_ms = 20;
+  Ros2Name diagnostics_topic = ros2_name("/diagnostics");
+  std::int32_t diagnostics_period_ms = 1000;
+  Ros2Name results_topic = ros2_name("tclf/request_results");
+  double cruise_speed_mps = 0.5;            // speed along an untimed path
+  std::int32_t max_requests_per_s = 5;      // per path topic; more are dropped and counted
+  std::int32_t max_sample_size_kib = 1024;  // Cyclone DDS Internal/MaxSampleSize
+};
+
 // "a.b.c", each part 0..255 (an ODrive fw_version / hw_version as flat_endpoints.json and
 // Get_Version give it); nullopt for anything else.
 std::optional<std::array<std::uint8_t, 3>> parse_dotted_version(std::string_view text);
@@ -304,6 +348,7 @@ struct FirmwareConfig {
   DriveConfig drive;
   EnvelopeConfig envelope;
   LocalizationConfig localization;
+  Ros2Config ros2;
 };
 
 // Parse and validate, including Assumption 2 (the reference input stays inside U along the whole

@@ -21,6 +21,7 @@ enum class KeyType : std::uint8_t {
   triple,       // [a, b, c], each in [min, max]
   waypoints,    // 2 .. kMaxWaypoints [t_s, x_m, y_m], each in [min, max]
   certificate,  // inline table written by tools/estimate-region
+  name,         // a ROS 2 name of min .. max (≤ 63) characters (ros2_names.hpp checks its form)
 };
 
 const char* to_string(KeyType type);
@@ -42,6 +43,7 @@ struct ConfigKey {
   std::uint8_t* (*choice_at)(FirmwareConfig&) = nullptr;
   std::array<char, 16>* (*text_at)(FirmwareConfig&) = nullptr;
   std::array<double, 3>* (*triple_at)(FirmwareConfig&) = nullptr;
+  Ros2Name* (*name_at)(FirmwareConfig&) = nullptr;
 
   [[nodiscard]] double number_in(const FirmwareConfig& c) const {
     return *number_at(const_cast<FirmwareConfig&>(c));  // read only
