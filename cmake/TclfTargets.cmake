@@ -3,9 +3,10 @@
 #   tclf_add_executable(name ...)   add_executable + the common flags
 #   tclf_add_gtest(file.cpp LINKLIBS ... [LABELS ...])  one CTest test named after its file, in
 #                                                       its folder's test binary
+#   tclf_add_generated_c_library(name ...)  generated C (idlc) with the C subset of the warnings
 # The common flags (tclf_add_common_flags): warnings as errors, -fno-exceptions -fno-rtti.
 # tclf_check_target_flags() fails the configure on a target of core/, hal/, firmware/ or tools/
-# that got neither those nor the test flags.
+# that got none of those, the generated-C or the test flags.
 
 set(TCLF_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
                   -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
@@ -68,6 +69,19 @@ function(_tclf_add_target command name)
   else()
     tclf_add_common_flags(${name})
   endif()
+endfunction()
+
+# tclf_add_generated_c_library(<name> <sources...>): a static library of generated C (idlc's
+# output): the C subset of the common warnings, as errors. Its headers are the generator's, so
+# users include them as system headers.
+set(TCLF_C_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+                    -Wcast-align -Wnull-dereference -Wdouble-promotion -Wformat=2
+                    -Wimplicit-fallthrough -Werror)
+function(tclf_add_generated_c_library name)
+  add_library(${name} STATIC ${ARGN})
+  target_compile_options(${name} PRIVATE ${TCLF_C_WARNINGS})
+  set_target_properties(${name} PROPERTIES TCLF_FLAGS generated-c C_STANDARD 11
+                                           C_STANDARD_REQUIRED ON)
 endfunction()
 
 # tclf_check_target_flags(<folder>...): every compiled target defined in these top-level folders

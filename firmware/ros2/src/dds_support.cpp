@@ -1,0 +1,180 @@
+#include "tclf/ros2/detail/dds_support.hpp"
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <mutex>
+#include <string>
+
+namespace tclf::ros2::detail {
+
+namespace {
+
+using Unexpected = std::unexpected<tclf::Error>;
+
+// ------------------------------------------------------------------------------------ domains
+
+struct DomainSlot {
+  dds_domainid_t id = 0;
+  dds_entity_t handle = 0;
+  int refs = 0;
+};
+std::mutex domains_mutex;
+std::array<DomainSlot, 8> domains{};
+
+// ------------------------------------------------------------------------------- the log sink
+
+constexpr std::size_t kMaxTopics = 32;
+struct TopicEntry {
+  std::array<char, 256> name{};
+  TopicLogCounters counters;
+};
+std::array<TopicEntry, kMaxTopics> topics{};
+std::atomic<std::size_t> topic_count{0};  // entries [0, count) are complete
+std::mutex topics_mutex;
+std::once_flag sink_installed;
+
+std::atomic<std::int64_t> last_print_s{0};
+std::atomic<std::uint64_t> suppressed{0};
+
+std::int64_t monotonic_s() {
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  return now.tv_sec;
+}
+
+void count(DroppedKind kind, std::string_view topic) {
+  const std::size_t n = topic_count.load(std::memory_order_acquire);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (topic != std::string_view(topics[i].name.data())) continue;
+    auto& counter =
+        kind == DroppedKind::malformed ? topics[i].counters.malformed : topics[i].counters.oversize;
+    counter.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+// Runs on Cyclone's threads: counts, then prints at most one line a second.
+void sink(void*, const dds_log_data_t* data) {
+  const std::string_view message(data->message, data->size);
+  std::string_view topic;
+  const DroppedKind kind = classify_log_message(message, topic);
+  if (kind != DroppedKind::none) count(kind, topic);
+  const std::int64_t now = monotonic_s();
+  std::int64_t last = last_print_s.load(std::memory_order_relaxed);
+  if (now == last || !last_print_s.compare_exchange_strong(last, now)) {
+    suppressed.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  const std::uint64_t skipped = suppressed.exchange(0, std::memory_order_relaxed);
+  std::fprintf(stderr, "tclf-ros2: cyclonedds: %.*s", static_cast<int>(message.size()),
+               message.data());
+  if (skipped > 0)
+    std::fprintf(stderr, " (and %llu more)", static_cast<unsigned long long>(skipped));
+  std::fputc('\n', stderr);
+}
+
+// The token "TOPIC/TYPE" of a message: topic names hold '/', type names do not.
+std::string_view topic_of(std::string_view topic_and_type) {
+  const std::size_t slash = topic_and_type.rfind('/');
+  return slash == std::string_view::npos ? std::string_view{} : topic_and_type.substr(0, slash);
+}
+
+}  // namespace
+
+// q_receive.c (0.10.2): "data(application, vendor %u.%u): GUID #SEQ: deserialization TOPIC/TYPE
+// failed (REASON)" and "dropping oversize (N > MAX) sample SEQ from remote writer GUID
+// TOPIC/TYPE".
+DroppedKind classify_log_message(std::string_view message, std::string_view& dds_topic) {
+  dds_topic = {};
+  if (const std::size_t at = message.find(": deserialization "); at != std::string_view::npos) {
+    const std::size_t start = at + std::strlen(": deserialization ");
+    const std::size_t end = message.find(" failed", start);
+    if (end == std::string_view::npos) return DroppedKind::none;
+    dds_topic = topic_of(message.substr(start, end - start));
+    return DroppedKind::malformed;
+  }
+  if (message.starts_with("dropping oversize") &&
+      message.find(" SPDP ") == std::string_view::npos) {
+    std::string_view rest = message;
+    while (!rest.empty() && (rest.back() == '\n' || rest.back() == ' ')) rest.remove_suffix(1);
+    const std::size_t space = rest.rfind(' ');
+    dds_topic = topic_of(space == std::string_view::npos ? rest : rest.substr(space + 1));
+    return DroppedKind::oversize;
+  }
+  return DroppedKind::none;
+}
+
+TopicLogCounters* log_counters_for(std::string_view dds_topic) {
+  std::call_once(sink_installed, [] { dds_set_log_sink(&sink, nullptr); });
+  const std::lock_guard lock(topics_mutex);
+  const std::size_t n = topic_count.load(std::memory_order_relaxed);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (dds_topic == std::string_view(topics[i].name.data())) return &topics[i].counters;
+  }
+  if (n == kMaxTopics || dds_topic.size() >= topics[n].name.size()) return nullptr;
+  std::memcpy(topics[n].name.data(), dds_topic.data(), dds_topic.size());
+  topics[n].name[dds_topic.size()] = '\0';
+  topic_count.store(n + 1, std::memory_order_release);
+  return &topics[n].counters;
+}
+
+std::expected<DomainRef, Error> DomainRef::acquire(dds_domainid_t id, std::int32_t max_sample_kib) {
+  const std::lock_guard lock(domains_mutex);
+  DomainSlot* free_slot = nullptr;
+  for (DomainSlot& slot : domains) {
+    if (slot.refs > 0 && slot.id == id) {
+      ++slot.refs;
+      DomainRef ref;
+      ref.id_ = id;
+      ref.held_ = true;
+      return ref;
+    }
+    if (slot.refs == 0 && free_slot == nullptr) free_slot = &slot;
+  }
+  if (free_slot == nullptr) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument, "more than 8 DDS domains"));
+  }
+  // Empty fragments are ignored, so the comma may always be there (rmw_cyclonedds_cpp).
+  std::string config = "<CycloneDDS><Domain Id=\"any\"><Internal><MaxSampleSize>" +
+                       std::to_string(static_cast<long long>(max_sample_kib) * 1024) +
+                       "B</MaxSampleSize></Internal></Domain></CycloneDDS>,";
+  if (const char* uri = std::getenv("CYCLONEDDS_URI"); uri != nullptr) config += uri;
+  dds_entity_t handle = dds_create_domain(id, config.c_str());
+  if (handle == DDS_RETCODE_PRECONDITION_NOT_MET) {
+    handle = 0;  // made already in this process, not through here: use it as it is, never delete
+  } else if (handle < 0) {
+    return Unexpected(Error::make(ErrorCode::io,
+                                  "cannot create DDS domain %u (%s): check CYCLONEDDS_URI",
+                                  static_cast<unsigned>(id), dds_strretcode(handle)));
+  }
+  *free_slot = DomainSlot{id, handle, 1};
+  DomainRef ref;
+  ref.id_ = id;
+  ref.held_ = true;
+  return ref;
+}
+
+DomainRef& DomainRef::operator=(DomainRef&& other) noexcept {
+  if (this != &other) {
+    release();
+    id_ = other.id_;
+    held_ = other.held_;
+    other.held_ = false;
+  }
+  return *this;
+}
+
+void DomainRef::release() {
+  if (!held_) return;
+  held_ = false;
+  const std::lock_guard lock(domains_mutex);
+  for (DomainSlot& slot : domains) {
+    if (slot.refs > 0 && slot.id == id_ && --slot.refs == 0 && slot.handle > 0) {
+      dds_delete(slot.handle);
+    }
+  }
+}
+
+}  // namespace tclf::ros2::detail
