@@ -9,3 +9,6 @@ function(tclf_add_dds_gtest source)
 endfunction()
 
 tclf_add_dds_gtest(test_ros2_golden_cdr.cpp LINKLIBS tclf_ros2 LABELS ros2)
+tclf_add_dds_gtest(test_ros2_decode.cpp LINKLIBS tclf_ros2 tclf_test_alloc_counter LABELS ros2)
+tclf_add_dds_gtest(test_ros2_participant.cpp LINKLIBS tclf_ros2 LABELS ros2)
+tclf_add_gtest(test_ros2_outbox.cpp LINKLIBS tclf_ros2 tclf_test_alloc_counter LABELS ros2)

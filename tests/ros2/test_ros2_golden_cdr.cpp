@@ -27,6 +27,7 @@
 
 #include "builtin_interfaces/msg/Time.h"
 #include "cdr_codec.hpp"
+#include "cdr_writer.hpp"
 #include "dds_test_support.hpp"
 #include "diagnostic_msgs/msg/DiagnosticArray.h"
 #include "geometry_msgs/msg/PoseStamped.h"
@@ -484,6 +485,15 @@ TEST(GoldenDecoders, PoseWithCovarianceStamped) {
     EXPECT_EQ(c.heading_rad, 0.0);
     EXPECT_EQ(c.covariance, (std::array<double, 9>{0.25, 0, 0, 0, 0.25, 0, 0, 0, 4.0}));
   }
+}
+
+// The test-side writer (test_ros2_decode.cpp builds its samples with it) writes the golden Path.
+TEST(GoldenTestWriter, WritesTheGoldenPath) {
+  CdrWriter w;
+  w.header(1700000000, 250000000, "map").u32(2);
+  w.header(1700000000, 250000000, "map").pose(1.0, -2.0, 0.5, 0.0, 0.0, 0.6, 0.8);
+  w.header(1700000001, 250000000, "").pose(0.25, 4.0, -1.0, 0.0, 0.0, 0.0, 1.0);
+  EXPECT_EQ(to_hex(w.bytes()), to_hex(kPathGolden));
 }
 
 class GoldenEncoders : public WithParticipant {};
