@@ -12,3 +12,21 @@ tclf_add_dds_gtest(test_ros2_golden_cdr.cpp LINKLIBS tclf_ros2 LABELS ros2)
 tclf_add_dds_gtest(test_ros2_decode.cpp LINKLIBS tclf_ros2 tclf_test_alloc_counter LABELS ros2)
 tclf_add_dds_gtest(test_ros2_participant.cpp LINKLIBS tclf_ros2 LABELS ros2)
 tclf_add_gtest(test_ros2_outbox.cpp LINKLIBS tclf_ros2 tclf_test_alloc_counter LABELS ros2)
+
+# The transport alone in a process of its own (the RTPS capture, tclf-nav's round trip, figures).
+add_executable(tclf_ros2_test_node ros2_node_main.cpp)
+target_link_libraries(tclf_ros2_test_node PRIVATE tclf_ros2)
+tclf_add_test_flags(tclf_ros2_test_node)
+
+# The announced topic and type names and QoS of every endpoint, from Wireshark's RTPS dissector
+# (tshark; needs root or dumpcap's capture capabilities). Captures the domain's ports on every
+# interface and fails on any packet that is not 127.0.0.1 → 127.0.0.1.
+find_package(Python3 COMPONENTS Interpreter)
+find_program(TCLF_TSHARK tshark)
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME ros2_wire_sedp
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/test_ros2_wire.py
+                   --node $<TARGET_FILE:tclf_ros2_test_node>)
+  set_tests_properties(ros2_wire_sedp PROPERTIES LABELS ros2 TIMEOUT 120
+                                                 ENVIRONMENT "${TCLF_DDS_TEST_ENV}")
+endif()

@@ -4,11 +4,19 @@
 tclf_ensure_packages() {
   local missing=() pkg
   for pkg in "$@"; do
-    dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+    # A Multi-Arch: same package installed for two architectures (cyclonedds-dev for amd64
+    # and arm64) is ambiguous without its architecture.
+    dpkg -s "$pkg" >/dev/null 2>&1 || dpkg -s "$pkg:$(dpkg --print-architecture)" >/dev/null 2>&1 ||
+      missing+=("$pkg")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
   if [ "$(id -u)" -eq 0 ]; then
     echo "tclf: installing missing Debian packages: ${missing[*]}"
+    # tshark asks whether non-root users may capture: no (the tests that capture run as root).
+    if printf '%s\n' "${missing[@]}" | grep -qx 'tshark'; then
+      echo "wireshark-common wireshark-common/install-setuid boolean false" |
+        debconf-set-selections
+    fi
     DEBIAN_FRONTEND=noninteractive apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
   else
@@ -22,11 +30,13 @@ tclf_ensure_packages() {
 # (TCLF_TEST_LINKER, cmake/TclfTargets.cmake). python3-canmatrix: the third-party DBC library
 # tests/tools/test_dbc_cross_decode.py checks tools/dbc's decoders against (Debian 12 has no
 # cantools package). help2man, dpkg-dev (dpkg-shlibdeps), xz-utils and lintian: the Debian
-# packages and their checks (cmake/TclfPackage.cmake, tests/package/).
+# packages and their checks (cmake/TclfPackage.cmake, tests/package/). cyclonedds-dev and
+# cyclonedds-tools (idlc) build firmware/ros2 (TCLF_WITH_DDS); tshark reads its RTPS traffic in
+# tests/ros2/test_ros2_wire.py.
 TCLF_BUILD_PACKAGES=(cmake g++ make lld libeigen3-dev libtomlplusplus-dev libboost-dev libgtest-dev
                      libgmock-dev googletest libbenchmark-dev coinor-libipopt-dev pkg-config
                      python3 python3-numpy python3-matplotlib python3-canmatrix
-                     help2man dpkg-dev xz-utils lintian)
+                     help2man dpkg-dev xz-utils lintian cyclonedds-dev cyclonedds-tools tshark)
 
 # Packages of tools/ci/cross.sh (aarch64 and armhf cross builds, the aarch64 unit tests under
 # qemu-user, the arm64 .deb and its lintian check).
