@@ -20,6 +20,10 @@ namespace tclf::ros2::test {
 
 using Bytes = std::vector<unsigned char>;
 
+// A string literal as the char* of a generated C struct (idlc's strings are char*; the
+// serializer only reads them).
+inline char* s(const char* text) { return const_cast<char*>(text); }
+
 // The configuration every DDS test must run with: loopback, no multicast.
 inline void require_loopback_config() {
   const char* uri = std::getenv("CYCLONEDDS_URI");

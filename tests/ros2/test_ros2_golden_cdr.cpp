@@ -158,7 +158,6 @@ Bytes ros_style(const Bytes& golden) {
 
 // ------------------------------------------------------------------- samples, as C structs
 
-char* s(const char* text) { return const_cast<char*>(text); }
 constexpr builtin_interfaces_msg_dds__Time_ kTime{1700000000, 250000000};
 constexpr builtin_interfaces_msg_dds__Time_ kTime1{1700000001, 250000000};
 constexpr geometry_msgs_msg_dds__Point_ kPoint{1.0, -2.0, 0.5};

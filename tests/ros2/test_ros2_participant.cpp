@@ -62,8 +62,6 @@ class RecordingSink : public ReferenceSink {
   std::thread::id thread_{};
 };
 
-char* s(const char* text) { return const_cast<char*>(text); }
-
 // A Path with n poses along x, 1 s apart, in frame (poses in "map").
 struct PathSample {
   explicit PathSample(std::size_t n, const char* frame = "map", std::int32_t sec = 1000) {
