@@ -110,7 +110,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--node", required=True)
     parser.add_argument("--domain", type=int, default=1 + os.getpid() % 200)
-    parser.add_argument("--seconds", type=float, default=4.0)
+    parser.add_argument("--seconds", type=float, default=1.5)  # SEDP on lo: milliseconds
     args = parser.parse_args()
     uri = os.environ.get("CYCLONEDDS_URI", "")
     with open(uri.removeprefix("file://")) as f:
