@@ -44,8 +44,13 @@ TEST(LatestValue, ConcurrentReadsAreWholeAndInOrder) {
   double last = 0.0;
   int torn = 0, backwards = 0, taken = 0;
   OdometrySample out;
-  while (!done.load() || box.take(out)) {
-    if (!box.take(out)) continue;
+  for (;;) {
+    // done read before the take: once it is set, a failed take means nothing more will come.
+    const bool finished = done.load();
+    if (!box.take(out)) {
+      if (finished) break;
+      continue;
+    }
     ++taken;
     torn += !(out.y_m == out.x_m && out.heading_rad == out.x_m && out.v_mps == out.x_m &&
               out.omega_radps == out.x_m);
