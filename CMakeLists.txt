@@ -23,23 +23,36 @@ include(TclfDocs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
-# ROS 2 on the wire without ROS (firmware/ros2, tools/nav): Eclipse Cyclone DDS 0.10, the line
-# rmw_cyclonedds_cpp uses in Humble and Jazzy (Debian: cyclonedds-dev, cyclonedds-tools for idlc).
-# On by default where it is found; every other feature builds without it.
+# ROS 2 on the wire without ROS (firmware/ros2, docs/ros2.md): Eclipse Cyclone DDS 0.10, the line
+# rmw_cyclonedds_cpp uses in Humble and Jazzy (Debian: cyclonedds-dev, cyclonedds-tools for idlc;
+# a cross build finds the target's cyclonedds-dev through multiarch, e.g. cyclonedds-dev:arm64).
+# On by default where it is found; every other feature builds without it. A preset that turns it
+# off says why in TCLF_DDS_OFF_REASON, which the configure prints.
 find_package(CycloneDDS 0.10 CONFIG QUIET)
-option(TCLF_WITH_DDS "Build the ROS 2 DDS transport (firmware/ros2) and tclf-nav" ${CycloneDDS_FOUND})
+option(TCLF_WITH_DDS "Build the ROS 2 DDS transport (firmware/ros2) into tclf-controller"
+       ${CycloneDDS_FOUND})
+set(TCLF_DDS_OFF_REASON "" CACHE STRING "Why TCLF_WITH_DDS is off (printed by the configure)")
 if(TCLF_WITH_DDS)
   if(NOT CycloneDDS_FOUND)
-    message(FATAL_ERROR "TCLF_WITH_DDS=ON but Cyclone DDS was not found: apt-get install "
-                        "cyclonedds-dev cyclonedds-tools (cross: cyclonedds-dev:arm64), or "
-                        "configure with -DTCLF_WITH_DDS=OFF")
+    message(FATAL_ERROR "TCLF_WITH_DDS=ON but Cyclone DDS 0.10 was not found for "
+                        "${CMAKE_SYSTEM_PROCESSOR}: apt-get install cyclonedds-dev "
+                        "cyclonedds-tools (cross: dpkg --add-architecture arm64, then "
+                        "cyclonedds-dev:arm64), or configure with -DTCLF_WITH_DDS=OFF")
   endif()
   enable_language(C)  # idlc generates C
   message(STATUS "tclf: ROS 2 over DDS (TCLF_WITH_DDS): on, Cyclone DDS ${CycloneDDS_VERSION} "
                  "from ${CycloneDDS_DIR}")
+  # The arm64 package's dependencies are spelled out in a cross build (cmake/TclfPackage.cmake).
+  string(APPEND TCLF_DEB_EXTRA_DEPENDS ", libddsc0debian (>= 0.10.2)")
+elseif(TCLF_DDS_OFF_REASON)
+  message(STATUS "tclf: ROS 2 over DDS (TCLF_WITH_DDS): off: ${TCLF_DDS_OFF_REASON}")
+elseif(CycloneDDS_FOUND)
+  message(STATUS "tclf: ROS 2 over DDS (TCLF_WITH_DDS): off (-DTCLF_WITH_DDS=OFF; Cyclone DDS "
+                 "${CycloneDDS_VERSION} is at ${CycloneDDS_DIR})")
 else()
-  message(STATUS "tclf: ROS 2 over DDS (TCLF_WITH_DDS): off (Cyclone DDS "
-                 "${CycloneDDS_FOUND}: install cyclonedds-dev cyclonedds-tools to build it)")
+  message(STATUS "tclf: ROS 2 over DDS (TCLF_WITH_DDS): off: no Cyclone DDS 0.10 for "
+                 "${CMAKE_SYSTEM_PROCESSOR} (install cyclonedds-dev cyclonedds-tools; cross: "
+                 "cyclonedds-dev:<arch> through multiarch)")
 endif()
 
 # Before any add_subdirectory: tools/ registers tests of its own (bench_readme_tables).
