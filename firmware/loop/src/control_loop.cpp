@@ -200,6 +200,7 @@ ControllerState ControlLoop::state() const { return impl_->updater.state_machine
 const LoopStats& ControlLoop::stats() const { return impl_->stats; }
 const CycleReport& ControlLoop::last_report() const { return impl_->report; }
 std::int64_t ControlLoop::period_ns() const { return impl_->period_ns; }
+const DiffDriveOdometry& ControlLoop::odometry() const { return impl_->updater.odometry(); }
 ReferenceChannel& ControlLoop::reference_channel() { return impl_->updater.reference_channel(); }
 CorrectionChannel* ControlLoop::correction_channel() { return impl_->updater.correction_channel(); }
 

@@ -15,6 +15,7 @@
 #include "tclf/core/error.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/localization/correction_channel.hpp"
+#include "tclf/firmware/odometry.hpp"
 #include "tclf/firmware/plant.hpp"
 #include "tclf/firmware/reference/reference_channel.hpp"
 #include "tclf/firmware/state_machine.hpp"
@@ -126,6 +127,10 @@ class ControlLoop {
   [[nodiscard]] const LoopStats& stats() const;
   [[nodiscard]] const CycleReport& last_report() const;
   [[nodiscard]] std::int64_t period_ns() const;
+  // The wheel odometry (odom frame, REP 105) as of the last cycle: pose and twist, without the
+  // map corrections that last_report().pose carries with [localization]. Read it in the loop's
+  // thread (an observer's on_cycle) or while the loop is not running.
+  [[nodiscard]] const DiffDriveOdometry& odometry() const;
   // Where a ReferenceService (reference_service.hpp, off this thread) hands run-time
   // references to the loop; valid as long as the loop.
   [[nodiscard]] ReferenceChannel& reference_channel();
