@@ -21,8 +21,13 @@
 namespace {
 
 std::atomic<std::uint64_t> g_allocations{0};
+// Initial-exec TLS of the executable: reading it allocates nothing, even in a new thread.
+constinit thread_local std::uint64_t t_allocations = 0;
 
-void note_allocation() { g_allocations.fetch_add(1, std::memory_order_relaxed); }
+void note_allocation() {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ++t_allocations;
+}
 
 }  // namespace
 
@@ -90,6 +95,7 @@ void raw_free(void* pointer) { std::free(pointer); }
 namespace tclf::test {
 
 std::uint64_t total_allocations() { return g_allocations.load(std::memory_order_relaxed); }
+std::uint64_t thread_allocations() { return t_allocations; }
 
 bool counts_malloc() { return TCLF_COUNT_MALLOC != 0; }
 
