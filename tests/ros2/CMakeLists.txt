@@ -12,6 +12,10 @@ tclf_add_dds_gtest(test_ros2_golden_cdr.cpp LINKLIBS tclf_ros2 LABELS ros2)
 tclf_add_dds_gtest(test_ros2_decode.cpp LINKLIBS tclf_ros2 tclf_test_alloc_counter LABELS ros2)
 tclf_add_dds_gtest(test_ros2_participant.cpp LINKLIBS tclf_ros2 LABELS ros2)
 tclf_add_gtest(test_ros2_outbox.cpp LINKLIBS tclf_ros2 tclf_test_alloc_counter LABELS ros2)
+# The front end and the loop feed on a lock-step loop under the allocation counter, and the loop's
+# thread with a ControllerNode talking to a DDS peer.
+tclf_add_dds_gtest(test_ros2_front_end.cpp
+                   LINKLIBS tclf_ros2_node tclf_hal_virtual tclf_test_alloc_counter LABELS ros2)
 
 # The transport alone in a process of its own (the RTPS capture, tclf-nav's round trip, figures).
 add_executable(tclf_ros2_test_node ros2_node_main.cpp)
@@ -30,3 +34,4 @@ if(NOT CMAKE_CROSSCOMPILING)
   set_tests_properties(ros2_wire_sedp PROPERTIES LABELS ros2 TIMEOUT 120
                                                  ENVIRONMENT "${TCLF_DDS_TEST_ENV}")
 endif()
+

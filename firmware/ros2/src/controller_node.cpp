@@ -1,0 +1,81 @@
+#include "tclf/ros2/controller_node.hpp"
+
+#include <cinttypes>
+#include <utility>
+
+#include "tclf/firmware/localization/localization_config.hpp"
+
+namespace tclf::ros2 {
+
+namespace {
+
+constexpr std::int64_t kNsPerMs = 1'000'000;
+
+std::optional<firmware::CorrectionService> make_corrections(const firmware::FirmwareConfig& config,
+                                                            firmware::ControlLoop& loop) {
+  firmware::CorrectionChannel* channel = loop.correction_channel();
+  if (channel == nullptr) return std::nullopt;  // [localization] mode = "off"
+  return firmware::CorrectionService(firmware::localization_params(config.localization), *channel);
+}
+
+}  // namespace
+
+ControllerNode::ControllerNode(const firmware::FirmwareConfig& config, firmware::ControlLoop& loop,
+                               firmware::ReferenceService service, std::int64_t offset_ns)
+    : config_(config),
+      loop_(&loop),
+      offset_ns_(offset_ns),
+      service_(std::move(service)),
+      corrections_(make_corrections(config, loop)),
+      front_end_(service_, corrections_ ? &*corrections_ : nullptr, outbox_, odometry_, offset_ns,
+                 config.localization.max_age_ms * kNsPerMs) {}
+
+ControllerNode::~ControllerNode() { stop(); }
+
+std::expected<std::unique_ptr<ControllerNode>, Error> ControllerNode::create(
+    const firmware::FirmwareConfig& config, firmware::ControlLoop& loop, hal::Clock& clock) {
+  auto service = firmware::ReferenceService::create(config, loop.reference_channel());
+  if (!service) {
+    return std::unexpected(
+        Error::make(service.error().code, "ros2: %s", service.error().text.data()));
+  }
+  std::unique_ptr<ControllerNode> node(
+      new ControllerNode(config, loop, std::move(*service), loop_clock_offset_ns(clock.now_ns())));
+  auto participant = Ros2Participant::create(config.ros2, node->front_end_, node->outbox_);
+  if (!participant) return std::unexpected(participant.error());
+  node->participant_ = std::move(*participant);
+  return node;
+}
+
+std::expected<void, Error> ControllerNode::start() { return participant_->start(); }
+
+void ControllerNode::stop() {
+  if (participant_) participant_->stop();
+}
+
+firmware::CycleObserver* ControllerNode::observer(firmware::CycleObserver* next) {
+  feed_.emplace(config_, *loop_, outbox_, odometry_, offset_ns_, next);
+  return &*feed_;
+}
+
+void ControllerNode::print_stats(std::FILE* out) const {
+  const Ros2Stats s = participant_->stats();
+  const FrontEndStats f = front_end_.stats();
+  std::fprintf(out,
+               "ros2: domain %d; paths received %" PRIu64 " timed, %" PRIu64
+               " untimed; accepted %" PRIu64 ", refused %" PRIu64 " by the firmware\n",
+               config_.ros2.domain_id, s.timed_path.received, s.untimed_path.received,
+               f.paths_accepted, f.paths_refused);
+  std::fprintf(out,
+               "ros2: corrections received %" PRIu64 ", handed to the loop %" PRIu64
+               ", refused %" PRIu64 " (too old %" PRIu64 ", localization off %" PRIu64 ")\n",
+               s.correction.received, f.corrections_submitted, f.corrections_refused,
+               f.corrections_too_old, f.corrections_localization_off);
+  std::fprintf(out,
+               "ros2: published odom %" PRIu64 ", tf %" PRIu64 ", diagnostics %" PRIu64
+               ", results %" PRIu64 " (results dropped %" PRIu64 ")\n",
+               s.odom.published, s.tf.published, s.diagnostics.published, s.results.published,
+               s.results_dropped);
+}
+
+}  // namespace tclf::ros2

@@ -1,0 +1,130 @@
+#include "tclf/ros2/reference_front_end.hpp"
+
+#include <time.h>
+
+#include "tclf/core/trajectories/reference_reason.hpp"
+#include "tclf/core/trajectories/runtime_trajectory.hpp"
+
+namespace tclf::ros2 {
+
+static_assert(kMaxPathPoses == kMaxReferencePoints,
+              "a path the transport takes must fit a run-time reference");
+
+namespace {
+
+[[nodiscard]] std::int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// The firmware's request from a decoded path. Timed: t from the pose stamps (PathPose::t_s,
+// from 0), headings where the pose has one; untimed: the points at the cruise speed.
+void fill_request(const PathRequest& path, firmware::ReferenceRequest& out) {
+  out.mode = firmware::StartMode::replace;
+  out.sequence = path.request_seq;
+  out.trajectory_id = path.request_seq;
+  out.count = path.count;
+  if (path.kind == RequestKind::timed) {
+    out.kind = firmware::RequestKind::timed;
+    for (std::size_t i = 0; i < path.count; ++i) {
+      const PathPose& p = path.poses[i];
+      out.points_timed[i] = {p.t_s, p.x_m, p.y_m, p.heading_rad, p.has_heading};
+    }
+    return;
+  }
+  out.kind = firmware::RequestKind::path;
+  out.cruise_mps = path.cruise_mps;
+  out.end_mps = 0.0;  // v_min of E at the last point
+  for (std::size_t i = 0; i < path.count; ++i) {
+    out.points_path[i] = {path.poses[i].x_m, path.poses[i].y_m};
+  }
+}
+
+}  // namespace
+
+std::int64_t loop_clock_offset_ns(std::int64_t loop_now_ns) { return loop_now_ns - realtime_ns(); }
+
+ReferenceFrontEnd::ReferenceFrontEnd(firmware::ReferenceService& service,
+                                     firmware::CorrectionService* corrections, Outbox& outbox,
+                                     LatestValue<LoopOdometry>& odometry,
+                                     std::int64_t clock_offset_ns,
+                                     std::int64_t max_correction_age_ns)
+    : service_(&service),
+      corrections_(corrections),
+      outbox_(&outbox),
+      odometry_(&odometry),
+      clock_offset_ns_(clock_offset_ns),
+      max_correction_age_ns_(max_correction_age_ns) {}
+
+void ReferenceFrontEnd::on_timed_path(const PathRequest& path) { submit(path); }
+void ReferenceFrontEnd::on_untimed_path(const PathRequest& path) { submit(path); }
+
+void ReferenceFrontEnd::submit(const PathRequest& path) {
+  fill_request(path, request_);
+  const firmware::ReferenceAnswer answer = service_->submit(request_);
+  RequestResult result;
+  result.request_stamp = path.stamp;
+  result.request_seq = path.request_seq;
+  result.kind = path.kind;
+  result.accepted = answer.has_value();
+  if (answer) {
+    result.trajectory_id = request_.trajectory_id;
+    copy_text(result.reason, "ok");
+    count(paths_accepted_);
+  } else {
+    result.reason_code = static_cast<std::uint8_t>(answer.error().reason);
+    copy_text(result.reason, tclf::to_string(answer.error().reason));
+    copy_text(result.message, answer.error().message());
+    count(paths_refused_);
+  }
+  (void)outbox_->post_result(result);  // a full queue is counted by the outbox
+}
+
+void ReferenceFrontEnd::on_correction(const PoseCorrection& correction) {
+  if (corrections_ == nullptr) {
+    count(corrections_localization_off_);
+    return;
+  }
+  const std::int64_t stamp_ns = to_ns(correction.stamp);
+  if (realtime_ns() - stamp_ns > max_correction_age_ns_) {
+    count(corrections_too_old_);
+    return;
+  }
+  firmware::PoseCorrection out;
+  out.sequence = ++correction_sequence_;
+  const firmware::Pose2d given{correction.x_m, correction.y_m, correction.heading_rad};
+  if (correction.kind == CorrectionKind::map_to_odom) {
+    (void)odometry_->take(last_odometry_);  // keeps the last one when nothing newer came
+    if (!last_odometry_.valid) {
+      count(corrections_no_odom_);
+      return;
+    }
+    out.stamp_ns = last_odometry_.stamp_ns;
+    out.map_pose = firmware::compose(given, last_odometry_.odom);
+  } else {
+    out.stamp_ns = stamp_ns + clock_offset_ns_;
+    out.map_pose = given;
+    // The (x, y, yaw) block, row-major 3 x 3, as the upper triangle xx, xy, xθ, yy, yθ, θθ.
+    const std::array<double, 9>& c = correction.covariance;
+    out.covariance = {c[0], c[1], c[2], c[4], c[5], c[8]};
+  }
+  const firmware::CorrectionRefusal refusal = corrections_->submit(out);
+  count(refusal == firmware::CorrectionRefusal::none ? corrections_submitted_
+                                                     : corrections_refused_);
+}
+
+FrontEndStats ReferenceFrontEnd::stats() const {
+  const auto get = [](const std::atomic<std::uint64_t>& c) {
+    return c.load(std::memory_order_relaxed);
+  };
+  return {get(paths_accepted_),
+          get(paths_refused_),
+          get(corrections_submitted_),
+          get(corrections_refused_),
+          get(corrections_no_odom_),
+          get(corrections_too_old_),
+          get(corrections_localization_off_)};
+}
+
+}  // namespace tclf::ros2
