@@ -11,3 +11,9 @@ set_target_properties(tclf_controller PROPERTIES OUTPUT_NAME tclf-controller
 target_link_libraries(tclf_controller PRIVATE tclf_loop tclf_service tclf_hal_socketcan
                                               tclf_hal_clock tclf_version)
 install(TARGETS tclf_controller RUNTIME DESTINATION bin)
+# [ros2] mode = "on" needs the DDS transport in the binary; without it the mode is refused at
+# start-up with the reason (main.cpp).
+if(TCLF_WITH_DDS)
+  target_link_libraries(tclf_controller PRIVATE tclf_ros2_node)
+  target_compile_definitions(tclf_controller PRIVATE TCLF_WITH_DDS=1)
+endif()

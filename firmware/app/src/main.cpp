@@ -25,8 +25,17 @@
 #include "tclf/firmware/telemetry.hpp"
 #include "tclf/hal/monotonic_clock.hpp"
 #include "tclf/hal/socketcan_bus.hpp"
+#ifdef TCLF_WITH_DDS
+#include "tclf/ros2/controller_node.hpp"
+#endif
 
 namespace {
+
+#ifdef TCLF_WITH_DDS
+using Ros2Node = tclf::ros2::ControllerNode;
+#else
+struct Ros2Node {};  // a build without TCLF_WITH_DDS refuses [ros2] mode = "on" (start_up)
+#endif
 
 std::atomic<bool> g_stop{false};
 static_assert(std::atomic<bool>::is_always_lock_free, "the signal handler needs a lock-free flag");
@@ -58,7 +67,9 @@ constexpr tclf::cli::ExitStatus kExitStatuses[] = {
     {1, "the loop ended in FAULT, or the telemetry file cannot be written"},
     {tclf::cli::kUsageStatus, "usage error, or the config is invalid or its certificate stale"},
     {3, "the CAN interface cannot be opened"},
+    {4, "[ros2] mode = \"on\" and the DDS participant cannot be created or started"},
 };
+constexpr int kExitRos2 = 4;
 static_assert(tclf::cli::valid_exit_table(kExitStatuses));
 constexpr tclf::cli::Program kProgram{"tclf-controller", kUsage, kExitStatuses};
 
@@ -192,6 +203,15 @@ std::optional<tclf::firmware::Startup> start_up(const Options& o) {
                  certificate ? "refusing to start: " : "error: ", error.c_str());
   }
   if (!startup.ok()) return std::nullopt;
+#ifndef TCLF_WITH_DDS
+  if (startup.config->config().ros2.mode == fw::Ros2Mode::on) {
+    fw::log_line(LogPriority::err,
+                 "tclf-controller: error: ros2.mode = \"on\", but this build has no ROS 2 "
+                 "transport (configured with TCLF_WITH_DDS=OFF): set [ros2] mode = \"off\", or "
+                 "install cyclonedds-dev and cyclonedds-tools and rebuild");
+    return std::nullopt;
+  }
+#endif
   return startup;
 }
 
@@ -209,10 +229,30 @@ tclf::hal::SocketCanConfig socketcan_config(const tclf::firmware::FirmwareConfig
   return can;
 }
 
+// [ros2] mode = "on": the participant and its front end on the loop's reference and correction
+// channels (start-up: allocates); out stays null when the mode is off. False: it could not be
+// built (the reason is logged).
+bool make_ros2(const tclf::firmware::FirmwareConfig& config, tclf::firmware::ControlLoop& loop,
+               tclf::hal::Clock& clock, std::unique_ptr<Ros2Node>& out) {
+#ifdef TCLF_WITH_DDS
+  if (config.ros2.mode != tclf::firmware::Ros2Mode::on) return true;
+  auto node = tclf::ros2::ControllerNode::create(config, loop, clock);
+  if (!node) {
+    tclf::firmware::log_line(tclf::firmware::LogPriority::err, "tclf-controller: ros2: %s",
+                             node.error().text.data());
+    return false;
+  }
+  out = std::move(*node);
+#else
+  (void)config, (void)loop, (void)clock, (void)out;
+#endif
+  return true;
+}
+
 // Until SIGINT/SIGTERM, then the controlled stop (ControlLoop::run), real-time and watched by
-// systemd.
-void run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock,
-                      const tclf::firmware::FirmwareConfig& config) {
+// systemd. False: the ROS 2 node did not start (nothing moved).
+bool run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock,
+                      const tclf::firmware::FirmwareConfig& config, Ros2Node* ros2) {
   struct sigaction action {};
   action.sa_handler = on_signal;
   sigemptyset(&action.sa_mask);
@@ -226,6 +266,22 @@ void run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock
   tclf::firmware::DeadlineHeartbeat heartbeat;
   tclf::firmware::ServiceWatchdog watchdog(notifier, heartbeat, clock);
   watchdog.start();
+  tclf::firmware::CycleObserver* observer = &heartbeat;
+#ifdef TCLF_WITH_DDS
+  // The ROS 2 participant's thread, started here too so that it keeps SCHED_OTHER and the CPU
+  // mask without [loop] cpu; the loop thread only posts to its outbox (LoopFeed).
+  if (ros2 != nullptr) {
+    if (auto started = ros2->start(); !started) {
+      tclf::firmware::log_line(tclf::firmware::LogPriority::err, "tclf-controller: ros2: %s",
+                               started.error().text.data());
+      watchdog.stop();
+      return false;
+    }
+    observer = ros2->observer(&heartbeat);
+  }
+#else
+  (void)ros2;
+#endif
 
   const tclf::firmware::RealTimeSetup realtime = go_realtime(config.loop);
   tclf::firmware::log_line(tclf::firmware::LogPriority::info,
@@ -235,9 +291,13 @@ void run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock
                            tclf::firmware::to_string(config.constraint.model),
                            tclf::firmware::to_string(config.controller.type));
 
-  loop.run(g_stop, &heartbeat);
+  loop.run(g_stop, observer);
   (void)notifier.send("STOPPING=1");
   watchdog.stop();
+#ifdef TCLF_WITH_DDS
+  if (ros2 != nullptr) ros2->stop();
+#endif
+  return true;
 }
 
 }  // namespace
@@ -289,8 +349,13 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  run_until_signal(*loop, clock, *config);
+  std::unique_ptr<Ros2Node> ros2;
+  if (!make_ros2(*config, *loop, clock, ros2)) return kExitRos2;
+  if (!run_until_signal(*loop, clock, *config, ros2.get())) return kExitRos2;
   logger.stop();
   loop->print_stats(stdout);
+#ifdef TCLF_WITH_DDS
+  if (ros2) ros2->print_stats(stdout);
+#endif
   return loop->state() == tclf::firmware::ControllerState::fault ? 1 : 0;
 }
