@@ -55,3 +55,7 @@ tclf_add_library(tclf_ros2_node STATIC src/reference_front_end.cpp src/loop_feed
 add_library(tclf::ros2_node ALIAS tclf_ros2_node)
 target_link_libraries(tclf_ros2_node PUBLIC tclf_ros2 tclf_loop tclf_reference tclf_localization)
 
+# tclf-ros2-doc --markdown: docs/ros2.md's topic table from kEndpoints (test ros2_topic_table).
+tclf_add_executable(tclf_ros2_doc_tool src/ros2_doc_main.cpp)
+set_target_properties(tclf_ros2_doc_tool PROPERTIES OUTPUT_NAME tclf-ros2-doc)
+target_link_libraries(tclf_ros2_doc_tool PRIVATE tclf_ros2)

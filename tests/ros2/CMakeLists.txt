@@ -35,3 +35,10 @@ if(NOT CMAKE_CROSSCOMPILING)
                                                  ENVIRONMENT "${TCLF_DDS_TEST_ENV}")
 endif()
 
+# docs/ros2.md's topic table is the endpoint table's (tclf-ros2-doc --markdown).
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME ros2_topic_table
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/support/check_readme_section.sh ${TCLF_DOC_ROS2}
+                   ros2-topic-table $<TARGET_FILE:tclf_ros2_doc_tool> --markdown)
+  set_tests_properties(ros2_topic_table PROPERTIES LABELS ros2)
+endif()
