@@ -158,6 +158,22 @@ TEST_F(ReferenceServiceTest, ReplaceWhileTrackingMustStartAtTheChair) {
   EXPECT_NEAR(switch_.active()->reference(0.0).x_d(0), 0.05, 1e-9);
 }
 
+// The status counts the changes of the active reference the loop made, not the publications it
+// took: one dropped at the hand-off (superseded) is not a swap.
+TEST_F(ReferenceServiceTest, SwapsCountTheReferencesThatTookOverNotTheDroppedOnes) {
+  EXPECT_EQ(switch_.status(0.0, 20.0).swaps, 0u);
+  ASSERT_TRUE(submit(straight(1, 5.0, 5.0, 1.0)));  // checked in IDLE, taken while TRACKING
+  EXPECT_FALSE(loop(ControllerState::tracking, 0.0, {0.0, 0.0, 0.0}).changed);
+  EXPECT_EQ(switch_.status(0.0, 20.0).swaps, 0u);
+  ASSERT_TRUE(submit(straight(2, 0.0, 0.0, 0.0)));
+  EXPECT_TRUE(loop(ControllerState::tracking, 0.01, {0.0, 0.0, 0.0}).changed);
+  EXPECT_EQ(switch_.status(0.0, 20.0).swaps, 1u);
+  loop(ControllerState::tracking, 0.02, {0.01, 0.0, 0.0});
+  ASSERT_TRUE(submit(straight(3, 0.01, 0.0, 0.0)));
+  EXPECT_TRUE(loop(ControllerState::tracking, 0.03, {0.01, 0.0, 0.0}).changed);
+  EXPECT_EQ(switch_.status(0.0, 20.0).swaps, 2u);
+}
+
 TEST_F(ReferenceServiceTest, ReplaceInIdleMayStartAnywhereButAppliesOnlyWhileIdle) {
   const auto far = submit(straight(1, 5.0, 5.0, 1.0));
   ASSERT_TRUE(far) << why(far);

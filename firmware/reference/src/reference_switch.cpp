@@ -88,6 +88,7 @@ ReferenceStatus ReferenceSwitch::status(double t_s, double duration_s) const {
   st.t_s = t_s;
   st.remaining_s = std::max(0.0, duration_s - t_s);
   st.staged = staged_ >= 0;
+  st.swaps = generation_;
   const std::uint64_t answer = channel_->last_answer.load(std::memory_order_acquire);
   st.last_sequence = static_cast<std::uint32_t>(answer & 0xFFFFFFFFU);
   const std::uint64_t stale = channel_->stale.load(std::memory_order_acquire);

@@ -70,6 +70,9 @@ struct ReferenceStatus {
   // not an answer: last_sequence and last_refusal keep describing the last real request.
   std::uint32_t stale_requests = 0;
   std::uint32_t last_stale_sequence = 0;
+  // Changes of the active reference since start-up (a replace taken, an append or cancel
+  // started; the loop's generation): a client that sees it move knows its reference took over.
+  std::uint64_t swaps = 0;
 };
 
 struct ReferenceChannel {
