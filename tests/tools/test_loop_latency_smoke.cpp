@@ -1,8 +1,11 @@
 // Smoke test of tclf-loop-latency: runs 1 s per rate in two alternating blocks and writes
 // loop_latency.json with the keys the report promises. No timing is asserted; cyclictest missing
 // or not permitted, and real time refused, must be reported in the JSON, not fail the program.
+// With --requests-per-s, the flooded runs' counters must show requests accepted by
+// ReferenceService and taken over by the loop, and requests refused.
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -48,8 +51,43 @@ void expect_keys(const std::string& json) {
   }
 }
 
+// The integer after `"key": ` at or after `from`; -1 when absent.
+std::int64_t integer_after(const std::string& json, const std::string& key, std::size_t from) {
+  const std::size_t at = json.find("\"" + key + "\": ", from);
+  if (at == std::string::npos) return -1;
+  return std::strtoll(json.c_str() + at + key.size() + 4, nullptr, 10);
+}
+
+// The flooded runs of each rate: requests went through the seam both ways.
+void expect_flood_counters(const std::string& json) {
+  EXPECT_NE(json.find("\"requests_per_s\": 1000"), std::string::npos) << json;
+  std::size_t from = 0;
+  for (const char* period : {"\"period_ms\": 1,", "\"period_ms\": 10,"}) {
+    from = json.find(period, from);
+    ASSERT_NE(from, std::string::npos) << period;
+    const std::size_t counters = json.find("\"requests\": {\"requests_per_s\"", from);
+    ASSERT_NE(counters, std::string::npos) << "no flood summary after " << period << "\n" << json;
+    const std::int64_t submitted = integer_after(json, "submitted", counters);
+    const std::int64_t accepted = integer_after(json, "accepted", counters);
+    const std::int64_t refused = integer_after(json, "refused", counters);
+    const std::int64_t dropped = integer_after(json, "dropped", counters);
+    const std::int64_t swaps = integer_after(json, "swaps", counters);
+    EXPECT_GT(submitted, 0) << period;
+    EXPECT_EQ(accepted + refused, submitted) << period;
+    EXPECT_GT(accepted, 0) << period;
+    EXPECT_GT(refused, 0) << period;
+    EXPECT_GT(swaps, 0) << period << ": the loop never took an accepted reference over";
+    EXPECT_EQ(accepted, swaps + dropped) << period;
+    EXPECT_GT(integer_after(json, "accepted_by_loop", counters), 0) << period << ": corrections";
+    EXPECT_NE(json.find("\"p99_ratio_to_none\": ", counters), std::string::npos) << period;
+  }
+  EXPECT_NE(json.find("\"flood\": {\"first\": \"none\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"flood\": {\"first\": \"flood\""), std::string::npos) << json;
+}
+
 TEST(LoopLatencySmoke, WritesJsonWithEveryKey) {
-  const std::string json = run_and_read(TCLF_SMOKE_OUT_DIR "/loop_latency_smoke", "");
+  const std::string json =
+      run_and_read(TCLF_SMOKE_OUT_DIR "/loop_latency_smoke", "--requests-per-s 1000");
   ASSERT_FALSE(json.empty());
   expect_keys(json);
   // Either cyclictest ran (an object with its percentiles) or the reason is given.
@@ -62,6 +100,7 @@ TEST(LoopLatencySmoke, WritesJsonWithEveryKey) {
                                                           "block of ours at 1 kHz\n"
                                                        << json;
   }
+  expect_flood_counters(json);
 }
 
 TEST(LoopLatencySmoke, MissingCyclictestIsReportedNotFatal) {
@@ -72,6 +111,8 @@ TEST(LoopLatencySmoke, MissingCyclictestIsReportedNotFatal) {
   EXPECT_NE(json.find("\"cyclictest\": \"unavailable: cyclictest not found"), std::string::npos)
       << json;
   EXPECT_NE(json.find("\"ratio_to_cyclictest\": null"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"requests_per_s\": 0,"), std::string::npos) << json;
+  EXPECT_EQ(json.find("\"requests\": {"), std::string::npos) << "no flood unless asked\n" << json;
 }
 
 }  // namespace

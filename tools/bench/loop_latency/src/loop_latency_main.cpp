@@ -11,6 +11,12 @@
 // In the middle of each block the same runner with no work ("bare runner") separates what the
 // runner costs from what the loop's work between wake-ups costs (its cache and TLB footprint).
 // At 1 kHz and 100 Hz. Prints a table, writes DIR/loop_latency.json.
+// --requests-per-s N: each block's loop part runs twice, without requests and with a thread at
+// normal priority submitting N run-time references per second (and pose corrections) through the
+// firmware's ReferenceService and CorrectionService (request_flood.hpp), the two in ABBA order
+// over the blocks; [localization] mode = "report" in both, so corrections have a channel. The
+// loop's own figures (and the comparison with cyclictest) are those without requests; the flood's
+// are reported beside them with the ratio p99(flood) / p99(none), pooled and per block.
 #include <getopt.h>
 #include <sched.h>
 #include <sys/stat.h>
@@ -27,11 +33,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "request_flood.hpp"
 #include "tclf/bench/json_text.hpp"
 #include "tclf/cli.hpp"
 #include "tclf/firmware/bootstrap.hpp"
@@ -97,6 +105,40 @@ struct Samples {
   std::vector<std::int64_t> work_ns;
 };
 
+// What a flood did in one block, and what the loop made of it.
+struct RequestOutcome {
+  tclf::bench::FloodCounters counters;
+  std::uint64_t swaps = 0;  // changes of the active reference the loop made (ReferenceStatus)
+  std::uint64_t corrections_accepted = 0;  // by the loop (LocalizationCounters)
+  std::uint64_t corrections_refused = 0;   // by the loop, the off-thread verdicts included
+  std::uint64_t corrections_superseded = 0;
+
+  void add(const RequestOutcome& o) {
+    tclf::bench::FloodCounters& c = counters;
+    c.submitted += o.counters.submitted;
+    c.accepted += o.counters.accepted;
+    c.accepted_path += o.counters.accepted_path;
+    c.accepted_timed += o.counters.accepted_timed;
+    c.refused += o.counters.refused;
+    for (std::size_t i = 0; i < c.refused_by_reason.size(); ++i) {
+      c.refused_by_reason[i] += o.counters.refused_by_reason[i];
+    }
+    c.late_turns += o.counters.late_turns;
+    c.corrections_submitted += o.counters.corrections_submitted;
+    c.corrections_refused_off_thread += o.counters.corrections_refused_off_thread;
+    c.elapsed_s += o.counters.elapsed_s;
+    swaps += o.swaps;
+    corrections_accepted += o.corrections_accepted;
+    corrections_refused += o.corrections_refused;
+    corrections_superseded += o.corrections_superseded;
+  }
+  // Accepted by the service but never active: superseded at the hand-off, or still pending when
+  // the block ended.
+  [[nodiscard]] std::uint64_t dropped() const {
+    return counters.accepted > swaps ? counters.accepted - swaps : 0;
+  }
+};
+
 struct OurBlock {
   std::uint64_t cycles = 0;
   std::uint64_t late_cycles = 0;      // ended after the next deadline
@@ -104,6 +146,7 @@ struct OurBlock {
   std::uint64_t tracking_cycles = 0;
   std::string final_state;
   Percentiles wake;
+  RequestOutcome requests;  // with --requests-per-s, the flooded run
 };
 
 // The bench's cycle observer: records the runner's timing, polls the simulated drive (after the
@@ -113,16 +156,25 @@ class BenchObserver final : public tclf::firmware::CycleObserver {
  public:
   BenchObserver(tclf::firmware::ControlLoop& loop, tclf::robot_sim::RobotSimNode& drive,
                 tclf::hal::CanBus& supervisor, std::int64_t cycles, Samples& samples,
-                std::atomic<bool>& stop)
+                std::atomic<bool>& stop, tclf::bench::LoopViewExchange* view)
       : loop_(loop),
         drive_(drive),
         supervisor_(supervisor),
         cycles_(cycles),
         samples_(samples),
-        stop_(stop) {}
+        stop_(stop),
+        view_(view) {}
 
   void on_cycle(const tclf::firmware::CycleTiming& timing) override {
     drive_.poll();
+    if (view_ != nullptr) {  // what a planner reads from telemetry, for the request flood
+      const tclf::firmware::CycleReport& report = loop_.last_report();
+      tclf::bench::LoopView& v = view_->back();
+      v.now_ns = report.now_ns;
+      v.pose = report.pose;
+      v.valid = true;
+      view_->publish();
+    }
     if (stop_.load(std::memory_order_relaxed)) return;  // the controlled stop: not recorded
     const auto k = static_cast<std::int64_t>(timing.index);
     if (first_ns_ == 0) first_ns_ = timing.woke_ns;
@@ -161,6 +213,7 @@ class BenchObserver final : public tclf::firmware::CycleObserver {
   std::int64_t cycles_;
   Samples& samples_;
   std::atomic<bool>& stop_;
+  tclf::bench::LoopViewExchange* view_;
   std::vector<std::int64_t> block_wake_ns_;
   tclf::protocol::AliveCounter counter_;
   tclf::hal::TimeNs first_ns_ = 0;
@@ -190,9 +243,14 @@ struct LoopInputs {
   tclf::robot_sim::SimConfig sim;
 };
 
+struct RequestMode {
+  double requests_per_s = 0.0;  // 0: off
+  bool flood = false;           // this run: with the flood (else the same set-up without it)
+};
+
 // One block: a fresh loop, drive and bus (built outside the measurement), then the real run().
 std::optional<OurBlock> measure_block(const LoopInputs& in, int period_ms, std::int64_t cycles,
-                                      Samples& samples) {
+                                      Samples& samples, const RequestMode& requests) {
   tclf::firmware::FirmwareConfig config = in.config;
   config.loop.period_ms = period_ms;
   // The config with this period, validated and built as start-up does (bootstrap.hpp stages).
@@ -224,9 +282,31 @@ std::optional<OurBlock> measure_block(const LoopInputs& in, int period_ms, std::
   tclf::robot_sim::RobotSimNode drive(in.sim, **drive_bus, clock);
   drive.start();
   std::atomic<bool> stop{false};
-  BenchObserver observer(*loop, drive, **supervisor_bus, cycles, samples, stop);
+  auto view = std::make_unique<tclf::bench::LoopViewExchange>();
+  const bool with_view = requests.requests_per_s > 0.0;  // both variants: the same loop work
+  BenchObserver observer(*loop, drive, **supervisor_bus, cycles, samples, stop,
+                         with_view ? view.get() : nullptr);
   observer.reserve(static_cast<std::size_t>(cycles));
+  std::optional<tclf::bench::RequestFlood> flood;
+  if (requests.flood) {
+    flood.emplace(config, loop->reference_channel(), loop->correction_channel(), *view,
+                  requests.requests_per_s);
+    if (!flood->ok() || !flood->start()) {
+      std::fprintf(stderr, "tclf-loop-latency: cannot start the request flood\n");
+      return std::nullopt;
+    }
+  }
   loop->run(stop, &observer);
+  if (flood) {
+    flood->stop();
+    RequestOutcome& r = observer.block.requests;
+    r.counters = flood->counters();
+    const tclf::firmware::CycleReport& last = loop->last_report();
+    r.swaps = last.reference.swaps;
+    r.corrections_accepted = last.localization.counters.accepted;
+    r.corrections_refused = last.localization.counters.refused_total();
+    r.corrections_superseded = last.localization.superseded;
+  }
   observer.block.final_state = tclf::firmware::to_string(loop->state());
   observer.block.wake = percentiles_of(observer.block_wake_ns());
   return observer.block;
@@ -460,6 +540,7 @@ std::string read_loadavg() {
 constexpr const char* kUsage =
     "usage: tclf-loop-latency [--seconds S] [--block-seconds B] [--out DIR] [--config FILE]\n"
     "                         [--cyclictest PATH] [--cpu N] [--pm-qos-us N]\n"
+    "                         [--requests-per-s N]\n"
     "The firmware's control loop in real time (its own runner and real-time set-up) against\n"
     "cyclictest at the same period, priority and CPU, in alternating blocks, at 1 kHz and\n"
     "100 Hz: wake-up latency and work per cycle. Prints a table, writes DIR/loop_latency.json.\n"
@@ -471,6 +552,10 @@ constexpr const char* kUsage =
     "      --cyclictest PATH  the cyclictest program (default: cyclictest on PATH)\n"
     "      --cpu N            pin to CPU N (default [loop] cpu)\n"
     "      --pm-qos-us N      PM QoS request on /dev/cpu_dma_latency in us (default 0)\n"
+    "      --requests-per-s N run each block's loop twice, without requests and with N\n"
+    "                         run-time references per second (and pose corrections) sent\n"
+    "                         through ReferenceService from a normal-priority thread, in\n"
+    "                         ABBA order: p99 with / without, side by side (default 0: off)\n"
     "  -h, --help             this text\n"
     "  -V, --version          print the version and exit\n";
 
@@ -492,6 +577,8 @@ bool parse_number(const char* text, double& out) {
 
 struct BlockResult {
   OurBlock ours;
+  std::optional<OurBlock> flooded;  // --requests-per-s: the same block with the flood
+  bool flood_first = false;
   Percentiles bare;  // the runner with no work
   CyclictestResult theirs;
   bool ours_first = true;
@@ -508,7 +595,71 @@ struct RateResult {
   CyclictestResult theirs;  // pooled histogram
   Spread p50_ratio;
   Spread p99_ratio;
+  // --requests-per-s: the flooded runs, pooled, and p99(flood) / p99(none) per block.
+  OurBlock flood_total;
+  Percentiles flood_wake;
+  Percentiles flood_compute;
+  Spread flood_p99_ratio;
 };
+
+// p99(flood) / p99(none): both ours, at ns resolution.
+double flood_ratio(double flood_us, double none_us) {
+  if (!std::isfinite(flood_us) || !std::isfinite(none_us) || none_us <= 0.0) return kNaN;
+  return flood_us / none_us;
+}
+
+std::string requests_json(const RequestOutcome& r) {
+  const tclf::bench::FloodCounters& c = r.counters;
+  std::string reasons;
+  for (std::size_t i = 0; i < c.refused_by_reason.size(); ++i) {
+    if (c.refused_by_reason[i] == 0) continue;
+    reasons += std::string(reasons.empty() ? "" : ", ") + "\"" +
+               tclf::to_string(static_cast<tclf::ReferenceReason>(i)) +
+               "\": " + std::to_string(c.refused_by_reason[i]);
+  }
+  return "{\"submitted\": " + std::to_string(c.submitted) +
+         ", \"accepted\": " + std::to_string(c.accepted) +
+         ", \"accepted_by_kind\": {\"path\": " + std::to_string(c.accepted_path) +
+         ", \"timed\": " + std::to_string(c.accepted_timed) +
+         "}, \"refused\": " + std::to_string(c.refused) +
+         ", \"dropped\": " + std::to_string(r.dropped()) +
+         ", \"swaps\": " + std::to_string(r.swaps) + ", \"refused_by_reason\": {" + reasons +
+         "}, \"late_turns\": " + std::to_string(c.late_turns) + ", \"achieved_per_s\": " +
+         number(c.elapsed_s > 0.0 ? static_cast<double>(c.submitted) / c.elapsed_s : kNaN) +
+         ", \"corrections\": {\"submitted\": " + std::to_string(c.corrections_submitted) +
+         ", \"refused_off_thread\": " + std::to_string(c.corrections_refused_off_thread) +
+         ", \"accepted_by_loop\": " + std::to_string(r.corrections_accepted) +
+         ", \"refused_by_loop\": " + std::to_string(r.corrections_refused) +
+         ", \"superseded\": " + std::to_string(r.corrections_superseded) + "}}";
+}
+
+void print_flood(const RateResult& r, const char* rate, double requests_per_s) {
+  const OurBlock& f = r.flood_total;
+  const RequestOutcome& q = f.requests;
+  std::printf(
+      "%-7s %-10s %9.1f %9.1f %9.1f %9.1f   wake latency, %.0f requests/s, %llu cycles, "
+      "%llu late\n",
+      rate, "flooded", r.flood_wake.p50_us, r.flood_wake.p99_us, r.flood_wake.p999_us,
+      r.flood_wake.max_us, requests_per_s, static_cast<unsigned long long>(f.cycles),
+      static_cast<unsigned long long>(f.late_cycles));
+  std::printf("%-7s %-10s %9.1f %9.1f %9s %9.1f   work of each cycle, final state %s\n", rate,
+              "flooded", r.flood_compute.p50_us, r.flood_compute.p99_us, "-",
+              r.flood_compute.max_us, f.final_state.c_str());
+  std::printf("%-7s %-10s p99 flooded / none %.2f pooled, per block %.2f–%.2f (median %.2f)\n",
+              rate, "ratio", flood_ratio(r.flood_wake.p99_us, r.wake.p99_us), r.flood_p99_ratio.min,
+              r.flood_p99_ratio.max, r.flood_p99_ratio.median);
+  std::printf(
+      "%-7s %-10s submitted %llu (%.0f/s), accepted %llu, refused %llu, dropped %llu, swaps "
+      "%llu; corrections %llu, accepted by the loop %llu\n",
+      rate, "requests", static_cast<unsigned long long>(q.counters.submitted),
+      q.counters.elapsed_s > 0.0 ? static_cast<double>(q.counters.submitted) / q.counters.elapsed_s
+                                 : 0.0,
+      static_cast<unsigned long long>(q.counters.accepted),
+      static_cast<unsigned long long>(q.counters.refused),
+      static_cast<unsigned long long>(q.dropped()), static_cast<unsigned long long>(q.swaps),
+      static_cast<unsigned long long>(q.counters.corrections_submitted),
+      static_cast<unsigned long long>(q.corrections_accepted));
+}
 
 }  // namespace
 
@@ -520,7 +671,8 @@ int main(int argc, char** argv) {
   std::string cyclictest_name = "cyclictest";
   std::optional<int> cpu_override;  // else [loop] cpu
   std::int32_t pm_qos_us = 0;
-  enum { kCyclictest = 256, kCpu, kPmQos };
+  double requests_per_s = 0.0;
+  enum { kCyclictest = 256, kCpu, kPmQos, kRequests };
   static const option kOptions[] = {{"seconds", required_argument, nullptr, 's'},
                                     {"block-seconds", required_argument, nullptr, 'b'},
                                     {"out", required_argument, nullptr, 'o'},
@@ -528,13 +680,15 @@ int main(int argc, char** argv) {
                                     {"cyclictest", required_argument, nullptr, kCyclictest},
                                     {"cpu", required_argument, nullptr, kCpu},
                                     {"pm-qos-us", required_argument, nullptr, kPmQos},
+                                    {"requests-per-s", required_argument, nullptr, kRequests},
                                     {"help", no_argument, nullptr, 'h'},
                                     {"version", no_argument, nullptr, 'V'},
                                     {nullptr, 0, nullptr, 0}};
   opterr = 0;
   double value = 0.0;
   for (int opt; (opt = getopt_long(argc, argv, ":s:b:o:c:hV", kOptions, nullptr)) != -1;) {
-    const bool numeric = opt == 's' || opt == 'b' || opt == kCpu || opt == kPmQos;
+    const bool numeric =
+        opt == 's' || opt == 'b' || opt == kCpu || opt == kPmQos || opt == kRequests;
     if (numeric && !parse_number(optarg, value)) {
       return usage(tclf::cli::given_option(argv) + " needs a number");
     }
@@ -565,6 +719,12 @@ int main(int argc, char** argv) {
           return usage("--pm-qos-us must be 0..1000000");
         }
         pm_qos_us = static_cast<std::int32_t>(value);
+        break;
+      case kRequests:
+        if (!(value >= 0.0 && value <= 100000.0)) {
+          return usage("--requests-per-s must be in [0, 100000]");
+        }
+        requests_per_s = value;
         break;
       default:
         return tclf::cli::common_option(opt, kProgram, argv, 0);
@@ -601,6 +761,11 @@ int main(int argc, char** argv) {
     inputs.config = startup.config->config();
     inputs.sim = *sim_config;
     if (cpu_override) inputs.config.loop.cpu = *cpu_override;
+    // Corrections need the loop's channel: both variants run with it, so both do the same work.
+    if (requests_per_s > 0.0 &&
+        inputs.config.localization.mode == tclf::firmware::LocalizationMode::off) {
+      inputs.config.localization.mode = tclf::firmware::LocalizationMode::report;
+    }
   }
   const std::string load_before = read_loadavg();
 
@@ -634,6 +799,12 @@ int main(int argc, char** argv) {
     Samples pooled;
     pooled.wake_ns.reserve(static_cast<std::size_t>(block_count * rate.cycles_per_block));
     pooled.work_ns.reserve(static_cast<std::size_t>(block_count * rate.cycles_per_block));
+    Samples pooled_flood;
+    if (requests_per_s > 0.0) {
+      pooled_flood.wake_ns.reserve(pooled.wake_ns.capacity());
+      pooled_flood.work_ns.reserve(pooled.work_ns.capacity());
+    }
+    std::vector<double> flood_p99_ratios;
     const int histogram_max_us = 10 * period_ms * 1000;
     std::vector<std::int64_t> bare_pooled;
     bare_pooled.reserve(pooled.wake_ns.capacity());
@@ -649,9 +820,19 @@ int main(int argc, char** argv) {
                                            rate.cycles_per_block, bare_pooled);
         }
         if ((half == 0) == block.ours_first) {
-          auto ours = measure_block(inputs, period_ms, rate.cycles_per_block, pooled);
-          if (!ours) return 1;
-          block.ours = *ours;
+          // With the flood: none / flood, then flood / none, flood / none, none / flood (ABBA).
+          block.flood_first = requests_per_s > 0.0 && (b % 4 == 1 || b % 4 == 2);
+          for (int run = 0; run < (requests_per_s > 0.0 ? 2 : 1); ++run) {
+            const bool flood = (run == 0) == block.flood_first && requests_per_s > 0.0;
+            auto ours = measure_block(inputs, period_ms, rate.cycles_per_block,
+                                      flood ? pooled_flood : pooled, {requests_per_s, flood});
+            if (!ours) return 1;
+            if (flood) {
+              block.flooded = *ours;
+            } else {
+              block.ours = *ours;
+            }
+          }
         } else {
           block.theirs = run_cyclictest(cyclictest_exe, period_ms, rate.cycles_per_block,
                                         inputs.config.loop, histogram_max_us);
@@ -663,6 +844,16 @@ int main(int argc, char** argv) {
       rate.ours_total.tracking_cycles += block.ours.tracking_cycles;
       rate.ours_total.final_state = block.ours.final_state;
       pool_into(rate.theirs, block.theirs);
+      if (block.flooded) {
+        const OurBlock& f = *block.flooded;
+        rate.flood_total.cycles += f.cycles;
+        rate.flood_total.late_cycles += f.late_cycles;
+        rate.flood_total.skipped_periods += f.skipped_periods;
+        rate.flood_total.tracking_cycles += f.tracking_cycles;
+        rate.flood_total.final_state = f.final_state;
+        rate.flood_total.requests.add(f.requests);
+        flood_p99_ratios.push_back(flood_ratio(f.wake.p99_us, block.ours.wake.p99_us));
+      }
       if (block.theirs.ok) {
         p50_ratios.push_back(ratio(block.ours.wake.p50_us, block.theirs.latency.p50_us));
         p99_ratios.push_back(ratio(block.ours.wake.p99_us, block.theirs.latency.p99_us));
@@ -675,6 +866,11 @@ int main(int argc, char** argv) {
     rate.compute = percentiles_of(pooled.work_ns);
     rate.p50_ratio = spread_of(p50_ratios);
     rate.p99_ratio = spread_of(p99_ratios);
+    if (requests_per_s > 0.0) {
+      rate.flood_wake = percentiles_of(pooled_flood.wake_ns);
+      rate.flood_compute = percentiles_of(pooled_flood.work_ns);
+      rate.flood_p99_ratio = spread_of(flood_p99_ratios);
+    }
     results.push_back(std::move(rate));
   }
   const std::string load_after = read_loadavg();
@@ -715,6 +911,7 @@ int main(int argc, char** argv) {
     } else {
       std::printf("%-7s %-10s %s\n", rate, "cyclictest", r.theirs.unavailable.c_str());
     }
+    if (requests_per_s > 0.0) print_flood(r, rate, requests_per_s);
     for (std::size_t b = 0; b < r.blocks.size(); ++b) {
       const BlockResult& block = r.blocks[b];
       std::printf("%-7s block %-4zu ours p50/p99 %6.1f/%6.1f   bare %6.1f/%6.1f", rate, b + 1,
@@ -725,6 +922,10 @@ int main(int argc, char** argv) {
                     block.theirs.latency.p99_us,
                     ratio(block.ours.wake.p50_us, block.theirs.latency.p50_us),
                     ratio(block.ours.wake.p99_us, block.theirs.latency.p99_us));
+      }
+      if (block.flooded) {
+        std::printf("   flooded %6.1f/%6.1f (%s first)", block.flooded->wake.p50_us,
+                    block.flooded->wake.p99_us, block.flood_first ? "flooded" : "none");
       }
       std::printf("   (%s first)\n", block.ours_first ? "ours" : "cyclictest");
     }
@@ -749,6 +950,7 @@ int main(int argc, char** argv) {
   json += "  \"config\": \"" + json_escape(config_path) + "\",\n";
   json += "  \"seconds_per_rate\": " + number(seconds) + ",\n";
   json += "  \"blocks_per_rate\": " + std::to_string(block_count) + ",\n";
+  json += "  \"requests_per_s\": " + number(requests_per_s) + ",\n";
   json += "  \"sched_fifo\": {\"priority\": " + std::to_string(inputs.config.loop.rt_priority) +
           ", \"granted\": " + std::string(fifo ? "true" : "false") + ", \"detail\": \"" +
           json_escape(rt.result(Step::fifo).detail) + "\"},\n";
@@ -780,6 +982,20 @@ int main(int argc, char** argv) {
     json += "     \"wake_latency_us\": " + percentiles_json(r.wake, true) + ",\n";
     json += "     \"compute_us\": " + percentiles_json(r.compute, false) + ",\n";
     json += "     \"bare_runner_wake_latency_us\": " + percentiles_json(r.bare, true) + ",\n";
+    if (requests_per_s > 0.0) {
+      // wake_latency_us and compute_us above are the runs without requests.
+      const OurBlock& f = r.flood_total;
+      json += "     \"requests\": {\"requests_per_s\": " + number(requests_per_s) +
+              ", \"cycles\": " + std::to_string(f.cycles) +
+              ", \"late_cycles\": " + std::to_string(f.late_cycles) +
+              ", \"tracking_cycles\": " + std::to_string(f.tracking_cycles) +
+              ",\n       \"wake_latency_us\": " + percentiles_json(r.flood_wake, true) +
+              ",\n       \"compute_us\": " + percentiles_json(r.flood_compute, false) +
+              ",\n       \"p99_ratio_to_none\": " +
+              number(flood_ratio(r.flood_wake.p99_us, r.wake.p99_us)) +
+              ", \"p99_ratio_per_block\": " + spread_json(r.flood_p99_ratio) +
+              ",\n       \"counters\": " + requests_json(f.requests) + "},\n";
+    }
     json += "     \"blocks\": [";
     for (std::size_t b = 0; b < r.blocks.size(); ++b) {
       const BlockResult& block = r.blocks[b];
@@ -787,6 +1003,13 @@ int main(int argc, char** argv) {
               (block.ours_first ? "ours" : "cyclictest") +
               "\", \"wake_latency_us\": " + percentiles_json(block.ours.wake, false) +
               ", \"bare_runner_us\": " + percentiles_json(block.bare, false);
+      if (block.flooded) {
+        const OurBlock& f = *block.flooded;
+        json += ", \"flood\": {\"first\": \"" + std::string(block.flood_first ? "flood" : "none") +
+                "\", \"wake_latency_us\": " + percentiles_json(f.wake, false) +
+                ", \"p99_ratio\": " + number(flood_ratio(f.wake.p99_us, block.ours.wake.p99_us)) +
+                ", \"requests\": " + requests_json(f.requests) + "}";
+      }
       if (block.theirs.ok) {
         json += ", \"cyclictest_us\": " + percentiles_json(block.theirs.latency, false) +
                 ", \"ratio\": {\"p50\": " +
