@@ -191,11 +191,14 @@ class BenchObserver final : public tclf::firmware::CycleObserver {
       ever_tracking_ = true;
       ++block.tracking_cycles;
     }
-    // The supervisor's enable, 300 ms in and every 200 ms until it tracks (as in the SIL).
+    // The supervisor's enable, 300 ms in and every 200 ms until it tracks (as in the SIL), with
+    // the challenge of the last ControllerStatus (the loop refuses an enable without it).
+    if (!ever_tracking_) read_challenge();
     if (!ever_tracking_ && enable_attempts_ < 10 &&
         timing.end_ns >= first_ns_ + 300'000'000 + 200'000'000 * enable_attempts_ &&
         state == tclf::firmware::ControllerState::idle) {
-      const tclf::protocol::SupervisorCommand enable{tclf::protocol::SupervisorAction::enable, 0};
+      const tclf::protocol::SupervisorCommand enable{tclf::protocol::SupervisorAction::enable, 0,
+                                                     challenge_};
       (void)supervisor_.send(tclf::protocol::encode(enable, counter_.next()));
       ++enable_attempts_;
     }
@@ -215,7 +218,20 @@ class BenchObserver final : public tclf::firmware::CycleObserver {
   std::atomic<bool>& stop_;
   tclf::bench::LoopViewExchange* view_;
   std::vector<std::int64_t> block_wake_ns_;
+  void read_challenge() {
+    tclf::hal::CanFrame frame;
+    while (supervisor_.receive(frame, 0).ok()) {
+      if (frame.id != status_id_) continue;
+      if (auto status = tclf::protocol::decode_controller_status(frame)) {
+        challenge_ = status->msg.challenge;
+      }
+    }
+  }
+
   tclf::protocol::AliveCounter counter_;
+  std::uint32_t status_id_ =
+      tclf::protocol::message_info(tclf::protocol::MessageKind::controller_status).can_id;
+  std::uint16_t challenge_ = 0;
   tclf::hal::TimeNs first_ns_ = 0;
   std::int64_t enable_attempts_ = 0;
   bool ever_tracking_ = false;
