@@ -63,7 +63,8 @@ class RequestFlood {
   RequestFlood& operator=(const RequestFlood&) = delete;
 
   [[nodiscard]] bool ok() const { return service_ != nullptr; }
-  // A thread of its own at SCHED_OTHER (the real-time thread's policy is not inherited).
+  // A thread of its own at SCHED_OTHER (the real-time thread's policy is not inherited); it
+  // keeps the creating thread's CPU affinity, so with [loop] cpu or --cpu it shares the loop's.
   bool start();
   void stop();
   [[nodiscard]] const FloodCounters& counters() const { return counters_; }
