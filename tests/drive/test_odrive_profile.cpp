@@ -173,7 +173,12 @@ class OdriveProfileTest : public ::testing::TestWithParam<OdriveFirmware> {
  protected:
   OdriveProfileTest() : config(odrive_config(GetParam())) {}
 
-  OdriveProfile& make() { return profile.emplace(config); }
+  // Constructed and configured (the loop's read stage configures it in its first cycle).
+  OdriveProfile& make() {
+    OdriveProfile& p = profile.emplace(config);
+    p.on_configure(now);
+    return p;
+  }
   void feed(const CanFrame& f) { EXPECT_TRUE(profile->on_frame(f, now)); }
   void beat(std::uint8_t state, std::uint32_t error = 0) {
     feed(heartbeat(1, error, state));

@@ -75,6 +75,10 @@ LoopInputs ReadStage::read(hal::TimeNs now_ns, std::uint16_t challenge,
                            drive::DriveProfileVariant& drive) {
   LoopInputs in;
   in.now_ns = now_ns;
+  // The first cycle starts the profile's configuration (its boot timeouts run from here); the
+  // write stage drives the rest of its lifecycle.
+  std::visit([now_ns](drive::DriveProfile auto& p) { drive::configure_if_unconfigured(p, now_ns); },
+             drive);
   bus_->service(now_ns);
   bool receive_error = false;
   const auto supervisor_id =

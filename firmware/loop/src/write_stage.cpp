@@ -43,7 +43,14 @@ WriteOutput WriteStage::write(const UpdateOutput& cmd, const ConstraintVariant& 
     w.wheels = {};
     w.constraint_g = constraint_value(constraint, cmd.x, w.u_sent);
   }
-  std::visit([&](auto& p) { p.write(setpoint, now_ns, out); }, drive);
+  // The profile's lifecycle follows the setpoint (enable: activate, none: deactivate, quick
+  // stop: error, fault reset), then this cycle's frames for the state it is in.
+  std::visit(
+      [&](drive::DriveProfile auto& p) {
+        drive::drive_lifecycle(p, setpoint, now_ns);
+        p.write_cycle(setpoint.wheel_radps, now_ns, out);
+      },
+      drive);
   return w;
 }
 

@@ -114,15 +114,48 @@ Cia402Profile::Monitoring Cia402Profile::monitoring(std::size_t wheel) const {
 
 // ---- life cycle -------------------------------------------------------------------------------
 
-void Cia402Profile::activate(hal::TimeNs now_ns) {
-  if (started_) return;
-  started_ = true;
+LifecycleState Cia402Profile::state() const {
+  using S = LifecycleState;
+  if (requested_ == S::unconfigured) return S::unconfigured;
+  if (fault_.fault != DriveFault::none || requested_ == S::error) return S::error;
+  const bool started = std::all_of(nodes_.begin(), nodes_.end(), [](const Node& n) {
+    return n.phase == NodePhase::operational && !n.nmt_start_due;
+  });
+  if (!started) return S::configuring;
+  if (requested_ == S::active) return all_operation_enabled() ? S::active : S::activating;
+  const bool any_enabled = std::any_of(nodes_.begin(), nodes_.end(),
+                                       [](const Node& n) { return n.power.operation_enabled(); });
+  return any_enabled ? S::deactivating : S::inactive;
+}
+
+void Cia402Profile::on_configure(hal::TimeNs now_ns) {
+  if (requested_ != LifecycleState::unconfigured) return;
+  requested_ = LifecycleState::inactive;
   start_ns_ = now_ns;
   producer_.restart();
   for (std::size_t w = 0; w < kWheelCount; ++w) set_phase(w, NodePhase::reset_due, now_ns);
 }
 
-void Cia402Profile::recover(hal::TimeNs now_ns) {
+void Cia402Profile::on_activate(hal::TimeNs /*now_ns*/) {
+  if (requested_ == LifecycleState::unconfigured) return;
+  requested_ = LifecycleState::active;
+  walk_start_due_ = true;
+}
+
+void Cia402Profile::on_deactivate(hal::TimeNs /*now_ns*/) {
+  if (requested_ == LifecycleState::unconfigured) return;
+  requested_ = LifecycleState::inactive;
+}
+
+void Cia402Profile::on_error(hal::TimeNs /*now_ns*/, bool /*estop*/) {
+  // CiA 402 has one stop of its own, quick stop (0x605A): an e-stop uses it too (the drives'
+  // safe torque off is wired outside the bus).
+  if (requested_ == LifecycleState::unconfigured) return;
+  requested_ = LifecycleState::error;
+}
+
+void Cia402Profile::on_fault_reset(hal::TimeNs now_ns) {
+  if (requested_ == LifecycleState::unconfigured) return;
   fault_ = {};
   for (std::size_t w = 0; w < kWheelCount; ++w) {
     Node& node = nodes_[w];
@@ -311,9 +344,7 @@ void Cia402Profile::on_tpdo(std::size_t wheel, const hal::CanFrame& frame, hal::
 
 // ---- supervision ------------------------------------------------------------------------------
 
-bool Cia402Profile::walking() const {
-  return enable_prev_ && !quick_stop_prev_ && fault_.fault == DriveFault::none;
-}
+bool Cia402Profile::walking() const { return walk_commanded_ && fault_.fault == DriveFault::none; }
 
 void Cia402Profile::supervise(hal::TimeNs now_ns) {
   for (std::size_t w = 0; w < kWheelCount; ++w) {
@@ -400,14 +431,16 @@ void Cia402Profile::service_node(std::size_t wheel, hal::TimeNs now_ns, FrameSin
   }
 }
 
-bool Cia402Profile::send_rpdos(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
-  const bool faulted = fault_.fault != DriveFault::none;
-  const bool ready = !faulted && all_operation_enabled() && setpoint.enable && !setpoint.quick_stop;
+bool Cia402Profile::send_rpdos(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns,
+                               FrameSink& out) {
+  const LifecycleState state = this->state();
+  const bool active = state == LifecycleState::active;
   const PowerStateMachine::Request request =
-      faulted || setpoint.quick_stop ? PowerStateMachine::Request::quick_stop
-      : setpoint.enable              ? PowerStateMachine::Request::enable
-                                     : PowerStateMachine::Request::disable;
-  const bool walk_starts = setpoint.enable && !enable_prev_;
+      state == LifecycleState::error         ? PowerStateMachine::Request::quick_stop
+      : requested_ == LifecycleState::active ? PowerStateMachine::Request::enable
+                                             : PowerStateMachine::Request::disable;
+  const bool walk_starts = walk_start_due_;
+  walk_start_due_ = false;
   bool any = false;
   for (std::size_t w = 0; w < kWheelCount; ++w) {
     Node& node = nodes_[w];
@@ -418,7 +451,7 @@ bool Cia402Profile::send_rpdos(const DriveSetpoint& setpoint, hal::TimeNs now_ns
     any = true;
     cia402::Rpdo1 rpdo;
     rpdo.controlword = node.power.controlword(request, walk_starts, now_ns);
-    rpdo.target_velocity = ready ? units_.velocity_to_drive(setpoint.wheel_radps[w], node.sign) : 0;
+    rpdo.target_velocity = active ? units_.velocity_to_drive(radps[w], node.sign) : 0;
     out.send(cia402::encode_rpdo1(values_.rpdo_cob_id_base + node.id, rpdo));
   }
   return any;
@@ -434,17 +467,16 @@ void Cia402Profile::send_sync(hal::TimeNs now_ns, FrameSink& out) {
                       : next_sync_ns_ + sync_period_ns_;
 }
 
-void Cia402Profile::write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
-  activate(now_ns);
-  if (setpoint.fault_reset) recover(now_ns);
+void Cia402Profile::write_cycle(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns,
+                                FrameSink& out) {
+  if (requested_ == LifecycleState::unconfigured) return;
   supervise(now_ns);
   // The firmware's heartbeat first: the boot-up before it commands anything, then 05.
   producer_.process(now_ns, out);
   for (std::size_t w = 0; w < kWheelCount; ++w) service_node(w, now_ns, out);
   // SYNC after the RPDOs: the drives apply them and sample their TPDOs at this SYNC.
-  if (send_rpdos(setpoint, now_ns, out)) send_sync(now_ns, out);
-  enable_prev_ = setpoint.enable;
-  quick_stop_prev_ = setpoint.quick_stop;
+  if (send_rpdos(radps, now_ns, out)) send_sync(now_ns, out);
+  walk_commanded_ = requested_ == LifecycleState::active;
 }
 
 // ---- poll -------------------------------------------------------------------------------------
@@ -479,12 +511,11 @@ void Cia402Profile::fill_streams(DriveInputs& in, hal::TimeNs now_ns) {
 }
 
 DriveInputs Cia402Profile::poll(hal::TimeNs now_ns) {
-  activate(now_ns);
-  supervise(now_ns);
+  if (requested_ != LifecycleState::unconfigured) supervise(now_ns);
   DriveInputs in;
   in.sample_count = pairing_.take(in.samples);
   fill_streams(in, now_ns);
-  in.ready = fault_.fault == DriveFault::none && all_operation_enabled();
+  in.ready = state() == LifecycleState::active;
   in.fault = fault_.fault;
   in.fault_code = fault_.code;
   in.fault_node = fault_.node;

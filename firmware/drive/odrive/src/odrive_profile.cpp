@@ -89,12 +89,54 @@ OdriveProfile::OdriveProfile(const FirmwareConfig& config)
   if (!valid_) gear_ratio_ = 1.0;
 }
 
-void OdriveProfile::start(hal::TimeNs now_ns) {
-  // The boot timeout runs from the profile's first use (construction has no clock).
-  if (!started_) {
-    started_ = true;
-    start_ns_ = now_ns;
-  }
+// --- Lifecycle (drive_profile.hpp) ------------------------------------------------------------
+
+LifecycleState OdriveProfile::state() const {
+  using S = LifecycleState;
+  if (requested_ == S::unconfigured) return S::unconfigured;
+  if (fault_ != DriveFault::none || requested_ == S::error) return S::error;
+  const bool booted =
+      phase_ != Phase::boot || (axes_[kLeft].heartbeat_seen && axes_[kRight].heartbeat_seen);
+  if (!booted) return S::configuring;
+  const bool running = phase_ == Phase::enabling || phase_ == Phase::enabled;
+  if (requested_ == S::active) return phase_ == Phase::enabled ? S::active : S::activating;
+  return running ? S::deactivating : S::inactive;  // IDLE goes out with the next write_cycle
+}
+
+void OdriveProfile::on_configure(hal::TimeNs now_ns) {
+  // The boot timeout runs from here (construction has no clock).
+  if (!valid_ || requested_ != LifecycleState::unconfigured) return;
+  requested_ = LifecycleState::inactive;
+  start_ns_ = now_ns;
+}
+
+void OdriveProfile::on_activate(hal::TimeNs /*now_ns*/) {
+  if (requested_ == LifecycleState::unconfigured) return;
+  requested_ = LifecycleState::active;  // begin_enable with the next write_cycle
+  estop_latched_ = false;
+}
+
+void OdriveProfile::on_deactivate(hal::TimeNs /*now_ns*/) {
+  if (requested_ == LifecycleState::unconfigured) return;
+  requested_ = LifecycleState::inactive;  // IDLE with the next write_cycle
+  estop_latched_ = false;
+}
+
+void OdriveProfile::on_error(hal::TimeNs /*now_ns*/, bool estop) {
+  if (requested_ == LifecycleState::unconfigured) return;
+  requested_ = LifecycleState::error;
+  if (estop && !estop_latched_) estop_due_ = true;
+  estop_latched_ = estop;
+}
+
+void OdriveProfile::on_fault_reset(hal::TimeNs /*now_ns*/) {
+  if (requested_ == LifecycleState::unconfigured) return;
+  fault_ = DriveFault::none;
+  fault_code_ = 0;
+  fault_node_ = 0;
+  position_bad_ = {};
+  status_bad_ = {};
+  reset_due_ = true;  // Clear_Errors (and IDLE if running) with the next write_cycle
 }
 
 void OdriveProfile::update_phase() {
@@ -176,7 +218,6 @@ OdriveProfile::Axis* OdriveProfile::axis_of(std::uint32_t node) {
 }
 
 bool OdriveProfile::on_frame(const hal::CanFrame& frame, hal::TimeNs now_ns) {
-  start(now_ns);
   if (!valid_ || frame.extended || frame.id > 0x7FFU) return false;
   const std::uint32_t cmd = frame.id & odrive::kCmdIdMask;
   const bool endpoint_frame = cmd == odrive::kGetVersion || cmd == odrive::kTxSdo;
@@ -383,7 +424,7 @@ void OdriveProfile::supervise_enabling(hal::TimeNs now_ns) {
 }
 
 void OdriveProfile::supervise(hal::TimeNs now_ns) {
-  if (!valid_) return;
+  if (!valid_ || requested_ == LifecycleState::unconfigured) return;
   update_phase();
   for (Axis& axis : axes_) supervise_axis(axis, now_ns);
   if (phase_ == Phase::enabling) {
@@ -398,7 +439,6 @@ void OdriveProfile::supervise(hal::TimeNs now_ns) {
 }
 
 DriveInputs OdriveProfile::poll(hal::TimeNs now_ns) {
-  start(now_ns);
   supervise(now_ns);
   DriveInputs in;
   in.sample_count = sample_count_;
@@ -422,7 +462,7 @@ DriveInputs OdriveProfile::poll(hal::TimeNs now_ns) {
   in.status.tripped = status_bad_.tripped;
   in.status.healthy = status_bad_.in_row == 0 && !status_bad_.tripped;
 
-  in.ready = valid_ && fault_ == DriveFault::none && phase_ == Phase::enabled && in.status.fresh;
+  in.ready = valid_ && state() == LifecycleState::active && in.status.fresh;
   for (std::size_t i = 0; i < kWheelCount; ++i) {
     const double wheel_radps =
         static_cast<double>(axes_[i].estimate.vel_turns_per_s) * kTwoPi / gear_ratio_;
@@ -461,11 +501,6 @@ void OdriveProfile::stop_enabling() {
 }
 
 bool OdriveProfile::reset_faults(hal::TimeNs now_ns, FrameSink& out) {
-  fault_ = DriveFault::none;
-  fault_code_ = 0;
-  fault_node_ = 0;
-  position_bad_ = {};
-  status_bad_ = {};
   for (Axis& axis : axes_) send_clear_errors(axis, now_ns, out);
   // After a reset the axes run again only through a complete enable sequence.
   if (phase_ == Phase::enabling || phase_ == Phase::enabled) {
@@ -477,12 +512,9 @@ bool OdriveProfile::reset_faults(hal::TimeNs now_ns, FrameSink& out) {
   return false;
 }
 
-bool OdriveProfile::apply_estop(bool estop, FrameSink& out) {
-  if (!estop) {
-    quick_stop_sent_ = false;
-    return false;
-  }
-  if (quick_stop_sent_) return false;
+bool OdriveProfile::apply_estop(FrameSink& out) {
+  if (!estop_due_) return false;
+  estop_due_ = false;
   // Estop disarms the axis at once (and sets ESTOP_REQUESTED); IDLE keeps it off after the error
   // is cleared.
   for (Axis& axis : axes_) {
@@ -490,7 +522,6 @@ bool OdriveProfile::apply_estop(bool estop, FrameSink& out) {
     axis.estop_sent = true;
   }
   send_all_idle(out);
-  quick_stop_sent_ = true;
   return true;
 }
 
@@ -548,12 +579,13 @@ void OdriveProfile::advance_enable(hal::TimeNs now_ns, FrameSink& out) {
   }
 }
 
-void OdriveProfile::send_setpoints(bool run, const DriveSetpoint& setpoint, FrameSink& out) {
+void OdriveProfile::send_setpoints(bool run, const std::array<double, kWheelCount>& radps,
+                                   FrameSink& out) {
   // Every cycle, both axes: the setpoint when running, else 0 (it feeds the axis watchdog).
   for (std::size_t i = 0; i < kWheelCount; ++i) {
     Axis& axis = axes_[i];
     axis.commanded_turns_per_s =
-        run && phase_ == Phase::enabled ? motor_turns_per_s(i, setpoint.wheel_radps[i]) : 0.0F;
+        run && phase_ == Phase::enabled ? motor_turns_per_s(i, radps[i]) : 0.0F;
     (void)out.send(odrive::encode_set_input_vel(axis.node_id, axis.commanded_turns_per_s));
   }
 }
@@ -573,14 +605,15 @@ void OdriveProfile::send_housekeeping(hal::TimeNs now_ns, FrameSink& out) {
   }
 }
 
-void OdriveProfile::write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
-  start(now_ns);
-  if (!valid_) return;
+void OdriveProfile::write_cycle(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns,
+                                FrameSink& out) {
+  if (!valid_ || requested_ == LifecycleState::unconfigured) return;
   update_phase();
-  bool idle_sent = setpoint.fault_reset && reset_faults(now_ns, out);
-  idle_sent = apply_estop(setpoint.estop, out) || idle_sent;
+  bool idle_sent = reset_due_ && reset_faults(now_ns, out);
+  reset_due_ = false;
+  idle_sent = apply_estop(out) || idle_sent;
   const bool running_phase = phase_ == Phase::enabling || phase_ == Phase::enabled;
-  const bool run = setpoint.enable && !setpoint.quick_stop && fault_ == DriveFault::none;
+  const bool run = requested_ == LifecycleState::active && fault_ == DriveFault::none;
   if (!run && running_phase) {
     if (!idle_sent) send_all_idle(out);
     stop_enabling();
@@ -591,7 +624,7 @@ void OdriveProfile::write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, Fra
   } else if (run && phase_ == Phase::enabling) {
     advance_enable(now_ns, out);
   }
-  send_setpoints(run, setpoint, out);
+  send_setpoints(run, radps, out);
   send_housekeeping(now_ns, out);
 }
 

@@ -98,9 +98,10 @@ DriveInputs TclfProfile::poll(hal::TimeNs now_ns) {
   };
   in.position = to_state(odometry_health_.poll(now_ns));
   in.status = to_state(status_health_.poll(now_ns));
-  // The native drive follows a DriveCommand with enable set at once: always ready (the state
-  // machine checks the status stream's freshness and the drive's faults itself).
-  in.ready = true;
+  // The native drive follows a DriveCommand with enable set at once: ready once configured
+  // and not stopped (the state machine checks the status stream's freshness and the drive's
+  // faults itself).
+  in.ready = state_ == LifecycleState::active || state_ == LifecycleState::inactive;
   in.moving = status_.moving;
   const bool fault = status_.state == protocol::DriveState::fault || status_.fault_bits != 0;
   in.fault = fault ? DriveFault::drive_reported : DriveFault::none;
@@ -114,12 +115,14 @@ std::array<double, kWheelCount> TclfProfile::as_applied(
           protocol::quantized_wheel_speed_radps(wheel_radps[kRight])};
 }
 
-void TclfProfile::write(const DriveSetpoint& setpoint, hal::TimeNs /*now_ns*/, FrameSink& out) {
+void TclfProfile::write_cycle(const std::array<double, kWheelCount>& wheel_radps,
+                              hal::TimeNs /*now_ns*/, FrameSink& out) {
+  if (state_ == LifecycleState::unconfigured) return;
   // The native drive has no quick stop of its own: STOPPING ramps by the setpoints, and without
   // enable it brings both wheels to rest (DriveCommand.enable = false is neutral).
-  const bool enable = setpoint.enable;
-  const protocol::DriveCommand command{enable ? setpoint.wheel_radps[kLeft] : 0.0,
-                                       enable ? setpoint.wheel_radps[kRight] : 0.0, enable};
+  const bool enable = state_ == LifecycleState::active;
+  const protocol::DriveCommand command{enable ? wheel_radps[kLeft] : 0.0,
+                                       enable ? wheel_radps[kRight] : 0.0, enable};
   (void)send_with_alive_counter(out, command_counter_, [&command](std::uint8_t counter) {
     return protocol::encode(command, counter);
   });

@@ -93,6 +93,35 @@ struct DriveSetpoint {
   bool fault_reset = false;  // a fault reset was accepted this cycle: reset the drives' faults
 };
 
+// Where a profile is in its lifecycle (ros2_control's hardware-interface lifecycle, whose
+// primary states are unconfigured, inactive, active and finalized, and whose transition states
+// are configuring, activating, deactivating and error processing). A transition state here lasts
+// as many cycles as the drives take, each cycle a bounded, non-blocking step of write():
+//   unconfigured  constructed; nothing sent
+//   configuring   bringing the drives up: boot-up, SDO / parameter configuration, NMT start
+//   inactive      configured, not following setpoints (drives powered down or idle)
+//   activating    enable sequence: CiA 402 controlword walk, ODrive closed loop
+//   active        every drive follows the setpoints (DriveInputs::ready)
+//   deactivating  disabling: the drives were asked to power down and some still report enabled
+//   error         a fault the profile latched, or the loop's quick stop / e-stop
+// The loop drives it through drive_lifecycle() below, from the cycle's DriveSetpoint.
+enum class LifecycleState : std::uint8_t {
+  unconfigured,
+  configuring,
+  inactive,
+  activating,
+  active,
+  deactivating,
+  error,
+};
+inline constexpr std::size_t kLifecycleStateCount = 7;
+const char* to_string(LifecycleState state);
+
+// The transitions a profile's state() may take from one observation to the next (the edges of
+// the lifecycle above; a transition the drives finish within one write() may skip its transition
+// state, e.g. ODrive's deactivating: Set_Axis_State IDLE is obeyed at once).
+[[nodiscard]] bool lifecycle_edge_allowed(LifecycleState from, LifecycleState to);
+
 // Received-frame counts of a profile, cumulative and saturating only by width (for LoopStats and
 // ControllerStatus.e2e_error_count). Profiles without E2E leave those counts at 0.
 struct RxCounters {
@@ -159,7 +188,28 @@ template <class P>
 concept DriveProfile = std::constructible_from<P, const FirmwareConfig&> &&
     requires(P& p, const P& cp, const hal::CanFrame& frame, hal::TimeNs now_ns,
              const std::array<double, kWheelCount>& radps, const DriveSetpoint& setpoint,
-             FrameSink& out, std::span<std::uint32_t> ids, std::FILE* file) {
+             FrameSink& out, std::span<std::uint32_t> ids, std::FILE* file, bool estop) {
+  // Lifecycle: the state, and the transitions drive_lifecycle() requests. A transition only
+  // records the request and its time; its frames go out with the following write_cycle() calls
+  // (bounded work each, no allocation), so the order of frames on the bus is write_cycle()'s.
+  { cp.state() } -> std::same_as<LifecycleState>;
+  // unconfigured -> configuring: start bringing the drives up (CiA 402 boot-up, NMT reset
+  // communication, the SDO configuration; ODrive: wait for the heartbeats, Get_Version).
+  { p.on_configure(now_ns) } -> std::same_as<void>;
+  // inactive -> activating: the enable sequence (CiA 402 controlword 0x06/0x07/0x0F walk; ODrive
+  // Clear_Errors, Set_Controller_Mode, Set_Limits, read-back, CLOSED_LOOP_CONTROL).
+  { p.on_activate(now_ns) } -> std::same_as<void>;
+  // activating / active / error -> deactivating: power down (CiA 402 shutdown 0x06, ODrive
+  // IDLE), target velocity 0. From error: the loop's quick stop is released.
+  { p.on_deactivate(now_ns) } -> std::same_as<void>;
+  // any configured state -> error: the loop's quick stop (CiA 402 controlword 0x02, ODrive IDLE),
+  // with estop also the drive's own e-stop (ODrive Estop, once per e-stop). Asked every cycle
+  // the loop is in FAULT (idempotent).
+  { p.on_error(now_ns, estop) } -> std::same_as<void>;
+  // A fault reset the loop accepted: clear the latched fault; drives that were lost are
+  // configured again (error -> configuring), the others reset their fault (CiA 402 0x80,
+  // ODrive Clear_Errors).
+  { p.on_fault_reset(now_ns) } -> std::same_as<void>;
   // Read: a frame from the bus. False if it is not one of the profile's frames.
   { p.on_frame(frame, now_ns) } -> std::same_as<bool>;
   // Read: the snapshot for this cycle; clears the samples taken.
@@ -167,7 +217,10 @@ concept DriveProfile = std::constructible_from<P, const FirmwareConfig&> &&
   // Write: the wheel speeds a drive applies for radps, after encoding them in the drive's
   // units and decoding that again (the write stage checks G on these).
   { cp.as_applied(radps) } -> std::same_as<std::array<double, kWheelCount>>;
-  // Write: this cycle's frames (setpoints, and any NMT/SDO/SYNC/controlword traffic due).
+  // Write: this cycle's frames for the lifecycle state (setpoints, and any NMT/SDO/SYNC/
+  // controlword traffic due); radps is followed only while active.
+  { p.write_cycle(radps, now_ns, out) } -> std::same_as<void>;
+  // drive_lifecycle(setpoint), then write_cycle (for a profile used without the loop's stages).
   { p.write(setpoint, now_ns, out) } -> std::same_as<void>;
   // The IDs the profile receives, for the bus filter; how many it wrote into ids.
   { cp.receive_ids(ids) } -> std::same_as<std::size_t>;
@@ -183,5 +236,44 @@ concept DriveProfile = std::constructible_from<P, const FirmwareConfig&> &&
   // The rules behind DriveInputs::position and ::status.
   { cp.stream_health() } -> std::same_as<const DriveStreamHealth&>;
 };
+
+// The read stage, before poll(): a profile not configured yet starts its configuration (its
+// boot and configuration timeouts run from here).
+template <class P>
+void configure_if_unconfigured(P& profile, hal::TimeNs now_ns) {
+  if (profile.state() == LifecycleState::unconfigured) profile.on_configure(now_ns);
+}
+
+// The write stage, before write_cycle(): the lifecycle transitions this cycle's setpoint asks
+// for. The setpoint is a level, not an edge: quick_stop / estop hold the profile in error, enable
+// asks for active and activates once the profile is inactive (configured), no enable asks for
+// inactive. Each transition is asked only from the state it leaves, so no state is skipped.
+template <class P>
+void drive_lifecycle(P& profile, const DriveSetpoint& setpoint, hal::TimeNs now_ns) {
+  configure_if_unconfigured(profile, now_ns);
+  if (setpoint.fault_reset) profile.on_fault_reset(now_ns);
+  if (setpoint.quick_stop || setpoint.estop) {
+    profile.on_error(now_ns, setpoint.estop);
+    return;
+  }
+  LifecycleState state = profile.state();
+  if (setpoint.enable) {
+    if (state == LifecycleState::error) {
+      profile.on_deactivate(now_ns);  // the quick stop released: through inactive again
+      state = profile.state();
+    }
+    if (state == LifecycleState::inactive) profile.on_activate(now_ns);
+  } else if (state == LifecycleState::activating || state == LifecycleState::active ||
+             state == LifecycleState::error) {
+    profile.on_deactivate(now_ns);
+  }
+}
+
+// drive_lifecycle, then the cycle's frames: what a profile's write(setpoint) does.
+template <class P>
+void write_setpoint(P& profile, const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
+  drive_lifecycle(profile, setpoint, now_ns);
+  profile.write_cycle(setpoint.wheel_radps, now_ns, out);
+}
 
 }  // namespace tclf::firmware::drive

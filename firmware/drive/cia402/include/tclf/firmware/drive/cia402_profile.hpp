@@ -10,23 +10,30 @@
 //   cia402::ConfigSequencer     per node: the SDO configuration (cia402_config_table.hpp)
 //   cia402::PowerStateMachine   per node: statusword -> state, controlword, transition timeouts
 //   cia402 PDO codec            RPDO1 / TPDO1, position unwrapping, SYNC pairing
-// and the life cycle of each node:
-//   1. Boot: the first write() sends the firmware's boot-up (0x700 + master_node_id, 00), then
-//      NMT reset communication (000#82 id), which makes the node send its boot-up (0x700+id, 00)
-//      and restores its communication defaults; a boot-up or any heartbeat counts. None within
-//      drive.boot_timeout_ms: DriveFault::boot_timeout.
-//   2. Configuration (pre-operational): the table's rows by expedited SDO (drive.sdo_timeout_ms,
-//      drive.sdo_retries), including the drive-side monitoring of the firmware (0x6007 quick
-//      stop, 0x1016 consumer of its heartbeat, 0x1400:05 RPDO1 deadline; times in
-//      cia402_monitoring.hpp) and the chair's limits (0x6080, 0x607F, 0x6085). A refusal is a
-//      drive fault and the node is not enabled (see cia402_config_table.hpp for the exceptions).
-//   3. Run: NMT start (000#01 id), then RPDO1 every write() and a SYNC (080#) every
-//      drive.sync_period_ms (0: every write(), i.e. the loop period). Controlword walk driven by
-//      setpoint.enable (kEnableWalk); enable false: shutdown 0x06 with target velocity 0;
-//      quick_stop or a profile fault: quick stop 0x02 with target velocity 0; fault_reset: 0x80
-//      (rising edge of bit 7) held until the drive leaves FAULT (at most shutdown_timeout_ms),
-//      then the walk. Target velocity is non-zero only while ready (both nodes operation
-//      enabled, no fault).
+// and the lifecycle (drive_profile.hpp), each step bounded work in write_cycle():
+//   configure: for each node
+//     1. Boot: the firmware's boot-up (0x700 + master_node_id, 00), then NMT reset communication
+//        (000#82 id), which makes the node send its boot-up (0x700+id, 00) and restores its
+//        communication defaults; a boot-up or any heartbeat counts. None within
+//        drive.boot_timeout_ms: DriveFault::boot_timeout.
+//     2. Configuration (pre-operational): the table's rows by expedited SDO (drive.sdo_timeout_ms,
+//        drive.sdo_retries), including the drive-side monitoring of the firmware (0x6007 quick
+//        stop, 0x1016 consumer of its heartbeat, 0x1400:05 RPDO1 deadline; times in
+//        cia402_monitoring.hpp) and the chair's limits (0x6080, 0x607F, 0x6085). A refusal is a
+//        drive fault and the node is not enabled (see cia402_config_table.hpp for the
+//        exceptions).
+//     3. NMT start (000#01 id): inactive once both nodes are started. From then on RPDO1 every
+//        write_cycle() and a SYNC (080#) every drive.sync_period_ms (0: every write_cycle(),
+//        i.e. the loop period).
+//   activate: the controlword walk (kEnableWalk: 0x06, 0x07, 0x0F per the statusword) within
+//     the transition timeouts; active once both nodes report operation enabled. Target velocity
+//     is non-zero only while active.
+//   deactivate: shutdown 0x06 (transition 8 from operation enabled, reaction per 0x605B),
+//     target velocity 0; deactivating until no node reports operation enabled.
+//   error: the loop's quick stop or a latched profile fault: quick stop 0x02 (reaction per
+//     0x605A), target velocity 0. Fault reset: 0x80 (rising edge of bit 7) held until the drive
+//     leaves FAULT (at most shutdown_timeout_ms), then the walk if asked; a node that rebooted,
+//     lost its heartbeat, never booted or failed its configuration is configured again from 1.
 // Supervision: heartbeat consumer (drive.heartbeat_timeout_ms, armed once 0x1017 is written),
 // EMCY with a non-zero code, the statusword fault bit, leaving operation enabled while enabled,
 // a heartbeat reporting a state other than operational after it was operational, and a boot-up
@@ -39,10 +46,6 @@
 // younger than max(timeouts.drive_status_ms, 2 SYNC periods); both false until the nodes run.
 // moving = a wheel moved more than 1 increment over the last SYNC period.
 //
-// Life cycle (ros2_control's hardware-interface states): configure = the constructor (values,
-// plans, derived times; start-up only); activate = the first write()/poll() (boot-up, reset,
-// configuration, start); error = a latched fault (quick stop, no motion), recovered by
-// setpoint.fault_reset; deactivate = setpoint.enable false (shutdown 0x06, velocity 0).
 // The config must have passed validate_config (node IDs, COB-ID ranges and collisions).
 #include <array>
 #include <cstddef>
@@ -104,11 +107,21 @@ class Cia402Profile {
   explicit Cia402Profile(const FirmwareConfig& config);
 
   // The seam (drive_profile.hpp).
+  [[nodiscard]] LifecycleState state() const;
+  void on_configure(hal::TimeNs now_ns);
+  void on_activate(hal::TimeNs now_ns);
+  void on_deactivate(hal::TimeNs now_ns);
+  void on_error(hal::TimeNs now_ns, bool estop);
+  void on_fault_reset(hal::TimeNs now_ns);  // clear the fault, configure lost nodes again
   bool on_frame(const hal::CanFrame& frame, hal::TimeNs now_ns);
   DriveInputs poll(hal::TimeNs now_ns);
   [[nodiscard]] std::array<double, kWheelCount> as_applied(
       const std::array<double, kWheelCount>& radps) const;
-  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out);
+  void write_cycle(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns,
+                   FrameSink& out);
+  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
+    write_setpoint(*this, setpoint, now_ns, out);
+  }
   std::size_t receive_ids(std::span<std::uint32_t> out) const;
   [[nodiscard]] const RxCounters& rx_counters() const { return kNoRxCounters; }  // no E2E
   void print_notes(std::FILE* /*out*/) const {}  // a fault says it all (fault_message)
@@ -166,9 +179,6 @@ class Cia402Profile {
     bool tpdo_seen = false;
   };
 
-  // Life cycle.
-  void activate(hal::TimeNs now_ns);
-  void recover(hal::TimeNs now_ns);  // setpoint.fault_reset: clear the fault, re-init lost nodes
   void raise(const cia402::FaultRecord& record, std::size_t wheel);
   void raise(DriveFault fault, cia402::FaultCause cause, std::size_t wheel, std::uint32_t code);
   void set_phase(std::size_t wheel, NodePhase phase, hal::TimeNs now_ns);
@@ -183,7 +193,7 @@ class Cia402Profile {
   void supervise_power(std::size_t wheel, hal::TimeNs now_ns);
   // Write stage.
   void service_node(std::size_t wheel, hal::TimeNs now_ns, FrameSink& out);
-  bool send_rpdos(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out);
+  bool send_rpdos(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns, FrameSink& out);
   void send_sync(hal::TimeNs now_ns, FrameSink& out);
   [[nodiscard]] bool walking() const;
   [[nodiscard]] bool all_operation_enabled() const;
@@ -198,10 +208,12 @@ class Cia402Profile {
   hal::TimeNs sync_period_ns_;  // 0: every write()
   hal::TimeNs sync_sample_ns_;  // the shortest SYNC interval: S, or the multiple of T below it
   DriveStreamHealth streams_;
-  bool started_ = false;
-  hal::TimeNs start_ns_ = 0;
-  bool enable_prev_ = false;
-  bool quick_stop_prev_ = false;
+  // The lifecycle state the loop last asked for: unconfigured (not yet configured), inactive,
+  // active or error; state() adds the nodes' facts.
+  LifecycleState requested_ = LifecycleState::unconfigured;
+  hal::TimeNs start_ns_ = 0;     // on_configure
+  bool walk_start_due_ = false;  // on_activate: the walk's timeouts run from the next RPDO
+  bool walk_commanded_ = false;  // the last write_cycle's RPDOs asked for the walk
   hal::TimeNs next_sync_ns_ = 0;
   cia402::FaultRecord fault_{};
   mutable std::array<char, 512> fault_text_{};

@@ -1,23 +1,25 @@
 #pragma once
 // The ODrive CANSimple drive profile (ODrive v3.x on firmware 0.5, ODrive Pro/S1 on 0.6): one
-// ODrive axis per wheel, each its own CANSimple node. The firmware is the CAN host. In the terms
-// of a lifecycle (configure / activate / deactivate / error):
-// - configure (start-up, 0.6): Get_Version of each axis, logged; an axis whose firmware or
-//   hardware is not the one [drive] odrive_endpoints_*_version names is a fault (the endpoint IDs
-//   would name other values);
-// - activate (enable): Clear_Errors, Set_Controller_Mode (VELOCITY_CONTROL, passthrough or
-//   vel-ramp), Set_Limits (vel_limit from [limits] wheel_speed_radps, the configured current);
-//   on 0.6 the next cycle reads back enable_watchdog, watchdog_timeout, enable_vel_limit and
-//   vel_limit (RxSdo / TxSdo) and refuses an axis whose watchdog is off or outside the timeout
-//   derived from the loop period, or that did not take the limit; then Set_Axis_State
-//   CLOSED_LOOP_CONTROL and wait for both heartbeats to report it;
+// ODrive axis per wheel, each its own CANSimple node. The firmware is the CAN host. Its lifecycle
+// (drive_profile.hpp):
+// - configure: wait for both axes' heartbeats (drive.boot_timeout_ms); on 0.6 Get_Version of
+//   each axis, logged; an axis whose firmware or hardware is not the one [drive]
+//   odrive_endpoints_*_version names is a fault (the endpoint IDs would name other values);
+// - activate: Clear_Errors, Set_Controller_Mode (VELOCITY_CONTROL, passthrough or vel-ramp),
+//   Set_Limits (vel_limit from [limits] wheel_speed_radps, the configured current); on 0.6 the
+//   next cycle reads back enable_watchdog, watchdog_timeout, enable_vel_limit and vel_limit
+//   (RxSdo / TxSdo) and refuses an axis whose watchdog is off or outside the timeout derived from
+//   the loop period, or that did not take the limit; then Set_Axis_State CLOSED_LOOP_CONTROL and
+//   wait for both heartbeats to report it (drive.enable_operation_timeout_ms): active;
 // - run: Set_Input_Vel [motor turn/s] to both axes every cycle (0 when not running), which also
 //   feeds each axis's watchdog; wheel angles from the axes' cyclic Get_Encoder_Estimates;
-// - deactivate: Set_Axis_State IDLE (and Estop on an e-stop);
-// - error: heartbeat consumer per axis, axis error, the axis state leaving CLOSED_LOOP_CONTROL, no
-//   heartbeat at all after start-up. One exception: a watchdog expiry an axis reports in IDLE
-//   before this profile first put it in closed loop (it was powered before the controller, or the
-//   controller restarted) is cleared once with Clear_Errors and logged (notes()), not latched.
+// - deactivate: Set_Axis_State IDLE, obeyed at once (no deactivating state);
+// - error: the loop's quick stop is IDLE, its e-stop also Estop (once per e-stop); fault reset:
+//   Clear_Errors to both axes. Faults latched: heartbeat consumer per axis, axis error, the axis
+//   state leaving CLOSED_LOOP_CONTROL, no heartbeat at all after start-up. One exception: a
+//   watchdog expiry an axis reports in IDLE before this profile first put it in closed loop (it was
+//   powered before the controller, or the controller restarted) is cleared once with Clear_Errors
+//   and logged (notes()), not latched.
 // The codec and the numbers derived from the config are in odrive_cansimple.hpp. No heap;
 // on_frame/poll/write do constant work and no formatting (print_notes is for start-up and exit).
 #include <array>
@@ -65,11 +67,21 @@ class OdriveProfile {
   explicit OdriveProfile(const FirmwareConfig& config);
 
   // The seam (drive_profile.hpp).
+  [[nodiscard]] LifecycleState state() const;
+  void on_configure(hal::TimeNs now_ns);
+  void on_activate(hal::TimeNs now_ns);
+  void on_deactivate(hal::TimeNs now_ns);
+  void on_error(hal::TimeNs now_ns, bool estop);
+  void on_fault_reset(hal::TimeNs now_ns);
   bool on_frame(const hal::CanFrame& frame, hal::TimeNs now_ns);
   DriveInputs poll(hal::TimeNs now_ns);
   [[nodiscard]] std::array<double, kWheelCount> as_applied(
       const std::array<double, kWheelCount>& radps) const;
-  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out);
+  void write_cycle(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns,
+                   FrameSink& out);
+  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
+    write_setpoint(*this, setpoint, now_ns, out);
+  }
   std::size_t receive_ids(std::span<std::uint32_t> out) const;
   [[nodiscard]] const RxCounters& rx_counters() const { return kNoRxCounters; }  // no E2E
   // The cyclic Get_Encoder_Estimates period the axes are set up with (odrive::encoder_rate_ms,
@@ -137,7 +149,6 @@ class OdriveProfile {
     bool tripped = false;
   };
 
-  void start(hal::TimeNs now_ns);
   void update_phase();
   // Read.
   Axis* axis_of(std::uint32_t node);
@@ -160,11 +171,11 @@ class OdriveProfile {
   [[nodiscard]] std::uint32_t counted_errors(const Axis& axis) const;
   // Write.
   bool reset_faults(hal::TimeNs now_ns, FrameSink& out);
-  bool apply_estop(bool estop, FrameSink& out);
+  bool apply_estop(FrameSink& out);
   void begin_enable(hal::TimeNs now_ns, FrameSink& out);
   void advance_enable(hal::TimeNs now_ns, FrameSink& out);
   void send_reads(Axis& axis, hal::TimeNs now_ns, FrameSink& out);
-  void send_setpoints(bool run, const DriveSetpoint& setpoint, FrameSink& out);
+  void send_setpoints(bool run, const std::array<double, kWheelCount>& radps, FrameSink& out);
   void send_housekeeping(hal::TimeNs now_ns, FrameSink& out);
   void send_clear_errors(Axis& axis, hal::TimeNs now_ns, FrameSink& out);
   void send_all_idle(FrameSink& out);
@@ -188,11 +199,15 @@ class OdriveProfile {
   DriveStreamHealth streams_;
   std::array<Axis, kWheelCount> axes_{};
 
-  bool started_ = false;
-  hal::TimeNs start_ns_ = 0;
+  // The lifecycle state the loop last asked for: unconfigured (not yet configured), inactive,
+  // active or error; state() adds the axes' facts.
+  LifecycleState requested_ = LifecycleState::unconfigured;
+  hal::TimeNs start_ns_ = 0;  // on_configure: the boot timeout runs from here
   Phase phase_ = Phase::boot;
   hal::TimeNs enable_start_ns_ = 0;
-  bool quick_stop_sent_ = false;
+  bool reset_due_ = false;      // on_fault_reset: Clear_Errors with the next write_cycle
+  bool estop_due_ = false;      // on_error(estop): Estop and IDLE with the next write_cycle
+  bool estop_latched_ = false;  // that e-stop's Estop was asked for (once per e-stop)
   DriveFault fault_ = DriveFault::none;
   std::uint32_t fault_code_ = 0;
   std::uint8_t fault_node_ = 0;

@@ -3,6 +3,10 @@
 // Read: WheelOdometry (24-bit wrapped tick counters, 100 Hz) and DriveStatus (50 Hz), each one
 // stream with its own E2E health (protocol::StreamHealth). Write: one DriveCommand per cycle
 // (per-wheel rad/s at 0.001 rad/s, enable = follow the setpoints).
+// Lifecycle: nothing to configure (configure: inactive at once); the drive follows a DriveCommand
+// with enable in the frame that asks for it, so activate and deactivate finish within one write
+// (active: DriveCommand.enable, inactive and error: DriveCommand neutral). It latches no fault of
+// its own: the drive's fault comes through DriveStatus (DriveInputs::fault).
 #include <array>
 #include <cstdint>
 #include <cstdio>
@@ -21,11 +25,24 @@ class TclfProfile {
  public:
   explicit TclfProfile(const FirmwareConfig& config);
 
+  // Lifecycle (drive_profile.hpp).
+  [[nodiscard]] LifecycleState state() const { return state_; }
+  void on_configure(hal::TimeNs /*now_ns*/) { state_ = LifecycleState::inactive; }
+  void on_activate(hal::TimeNs /*now_ns*/) { state_ = LifecycleState::active; }
+  void on_deactivate(hal::TimeNs /*now_ns*/) { state_ = LifecycleState::inactive; }
+  void on_error(hal::TimeNs /*now_ns*/, bool /*estop*/) { state_ = LifecycleState::error; }
+  void on_fault_reset(hal::TimeNs /*now_ns*/) {}  // the native drive clears its own faults
+
   bool on_frame(const hal::CanFrame& frame, hal::TimeNs now_ns);
+  // ready: active, or inactive (the activation finishes within the write that asks for it).
   DriveInputs poll(hal::TimeNs now_ns);
   [[nodiscard]] std::array<double, kWheelCount> as_applied(
       const std::array<double, kWheelCount>& wheel_radps) const;
-  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out);
+  void write_cycle(const std::array<double, kWheelCount>& wheel_radps, hal::TimeNs now_ns,
+                   FrameSink& out);
+  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
+    write_setpoint(*this, setpoint, now_ns, out);
+  }
   std::size_t receive_ids(std::span<std::uint32_t> out) const;
   [[nodiscard]] const RxCounters& rx_counters() const { return counters_; }
   void print_notes(std::FILE* /*out*/) const {}  // nothing to tell
@@ -40,6 +57,7 @@ class TclfProfile {
                    hal::TimeNs now_ns);
   void count(protocol::E2EStatus status);
 
+  LifecycleState state_ = LifecycleState::unconfigured;
   double rad_per_tick_;
   DriveStreamHealth streams_;
   protocol::StreamHealth odometry_health_;
