@@ -8,6 +8,7 @@
 #include <string>
 #include <utility>
 #include <variant>
+#include <vector>
 
 #include "tclf/firmware/drive/profiles.hpp"
 #include "tclf/protocol/messages.hpp"
@@ -180,6 +181,126 @@ TEST(DriveProfileFacts, TclfStreamsUseTheSafetyE2ERules) {
   EXPECT_EQ(position.window_bad, 6);
   EXPECT_EQ(position.window_frames, 30);
   EXPECT_EQ(tclf.stream_health().status.timeout_ns, config.timeouts.drive_status_ms * kMs);
+}
+
+// ---- the lifecycle (drive_profile.hpp) --------------------------------------------------------
+
+// A profile whose state the test sets, recording which transitions drive_lifecycle asks for.
+struct ScriptedProfile {
+  LifecycleState now = LifecycleState::unconfigured;
+  std::string calls;
+  bool estop = false;
+  [[nodiscard]] LifecycleState state() const { return now; }
+  void on_configure(hal::TimeNs /*t*/) {
+    calls += "C";
+    now = LifecycleState::configuring;
+  }
+  void on_activate(hal::TimeNs /*t*/) {
+    calls += "A";
+    now = LifecycleState::activating;
+  }
+  void on_deactivate(hal::TimeNs /*t*/) {
+    calls += "D";
+    now = LifecycleState::inactive;
+  }
+  void on_error(hal::TimeNs /*t*/, bool e) {
+    calls += "E";
+    estop = e;
+    now = LifecycleState::error;
+  }
+  void on_fault_reset(hal::TimeNs /*t*/) { calls += "R"; }
+};
+
+// Enable held from the first cycle: configure at once, activate only once inactive (never from
+// configuring), quick stop every cycle it is asked, and a released stop goes through inactive.
+TEST(DriveLifecycle, TheSetpointAsksOnlyTransitionsFromTheStateTheyLeave) {
+  ScriptedProfile p;
+  DriveSetpoint enable;
+  enable.enable = true;
+  drive_lifecycle(p, enable, 0);
+  drive_lifecycle(p, enable, 1);
+  EXPECT_EQ(p.calls, "C") << "no activate while configuring";
+  p.now = LifecycleState::inactive;  // the configuration finished
+  drive_lifecycle(p, enable, 2);
+  EXPECT_EQ(p.calls, "CA");
+  p.now = LifecycleState::active;
+  drive_lifecycle(p, enable, 3);
+  EXPECT_EQ(p.calls, "CA") << "active and asked for active: nothing";
+  DriveSetpoint stop;
+  stop.quick_stop = true;
+  stop.estop = true;
+  drive_lifecycle(p, stop, 4);
+  drive_lifecycle(p, stop, 5);
+  EXPECT_EQ(p.calls, "CAEE");
+  EXPECT_TRUE(p.estop);
+  DriveSetpoint reset;
+  reset.fault_reset = true;
+  drive_lifecycle(p, reset, 6);
+  EXPECT_EQ(p.calls, "CAEERD") << "fault reset, then the stop released: inactive";
+  drive_lifecycle(p, {}, 7);
+  EXPECT_EQ(p.calls, "CAEERD") << "inactive and asked for inactive: nothing";
+  p.now = LifecycleState::error;  // a fault of the profile's own while enable is held
+  drive_lifecycle(p, enable, 8);
+  EXPECT_EQ(p.calls, "CAEERDDA") << "out of error through inactive, then activate";
+}
+
+TEST(DriveLifecycle, EdgesAreThoseOfTheRos2ControlLifecycle) {
+  using S = LifecycleState;
+  EXPECT_TRUE(lifecycle_edge_allowed(S::unconfigured, S::configuring));
+  EXPECT_TRUE(lifecycle_edge_allowed(S::configuring, S::inactive));
+  EXPECT_TRUE(lifecycle_edge_allowed(S::inactive, S::activating));
+  EXPECT_TRUE(lifecycle_edge_allowed(S::activating, S::active));
+  EXPECT_TRUE(lifecycle_edge_allowed(S::active, S::deactivating));
+  EXPECT_TRUE(lifecycle_edge_allowed(S::deactivating, S::inactive));
+  EXPECT_TRUE(lifecycle_edge_allowed(S::active, S::error));
+  EXPECT_TRUE(lifecycle_edge_allowed(S::error, S::configuring));
+  EXPECT_FALSE(lifecycle_edge_allowed(S::unconfigured, S::active));
+  EXPECT_FALSE(lifecycle_edge_allowed(S::configuring, S::activating)) << "inactive skipped";
+  EXPECT_FALSE(lifecycle_edge_allowed(S::inactive, S::deactivating));
+  EXPECT_FALSE(lifecycle_edge_allowed(S::error, S::active)) << "a stop released to motion";
+  EXPECT_FALSE(lifecycle_edge_allowed(S::unconfigured, S::error));
+}
+
+struct FrameLog final : FrameSink {
+  std::vector<hal::CanFrame> frames;
+  bool send(const hal::CanFrame& frame) override {
+    frames.push_back(frame);
+    return true;
+  }
+};
+
+// The native drive: activate and deactivate finish within the write that asks for them; the
+// DriveCommand carries enable and the setpoint only while active.
+TEST(DriveLifecycle, TclfFollowsOnlyWhileActive) {
+  auto p = built<TclfProfile>(with_profile(DriveProfileType::tclf, 1, 2));
+  FrameLog log;
+  const std::array<double, kWheelCount> radps{1.0, -1.0};
+  EXPECT_EQ(p.state(), LifecycleState::unconfigured);
+  p.write_cycle(radps, 0, log);
+  EXPECT_TRUE(log.frames.empty());
+  const auto command = [&log](std::size_t i) {
+    const auto decoded = protocol::decode_drive_command(log.frames.at(i));
+    EXPECT_TRUE(decoded.has_value());
+    return decoded->msg;
+  };
+  p.on_configure(0);
+  EXPECT_EQ(p.state(), LifecycleState::inactive);
+  EXPECT_TRUE(p.poll(0).ready) << "activation is immediate";
+  p.write_cycle(radps, 0, log);
+  EXPECT_FALSE(command(0).enable);
+  EXPECT_EQ(command(0).left_wheel_radps, 0.0);
+  p.on_activate(0);
+  EXPECT_EQ(p.state(), LifecycleState::active);
+  p.write_cycle(radps, 0, log);
+  EXPECT_TRUE(command(1).enable);
+  EXPECT_NEAR(command(1).left_wheel_radps, 1.0, 1e-3);
+  p.on_error(0, true);
+  EXPECT_FALSE(p.poll(0).ready);
+  p.write_cycle(radps, 0, log);
+  EXPECT_FALSE(command(2).enable) << "error: neutral";
+  EXPECT_EQ(command(2).right_wheel_radps, 0.0);
+  p.on_deactivate(0);
+  EXPECT_EQ(p.state(), LifecycleState::inactive);
 }
 
 }  // namespace

@@ -484,6 +484,67 @@ TEST_P(OdriveProfileTest, EnableSequenceInOrderThenReadyOnClosedLoop) {
   EXPECT_FALSE(advance(10).ready);
 }
 
+// The lifecycle called directly, one transition at a time, and the CANSimple frames each one
+// produces with the following write_cycle (ODrive: Set_Axis_State 1 = IDLE, 8 =
+// CLOSED_LOOP_CONTROL; Estop 0x02; Clear_Errors 0x18).
+TEST_P(OdriveProfileTest, LifecycleTransitionsAndTheirFrames) {
+  using S = LifecycleState;
+  OdriveProfile& p = profile.emplace(config);
+  const std::array<double, kWheelCount> zero{};
+  EXPECT_EQ(p.state(), S::unconfigured);
+  p.write_cycle(zero, now, out);
+  EXPECT_TRUE(out.take().empty()) << "unconfigured: nothing on the bus";
+  p.on_configure(now);
+  EXPECT_EQ(p.state(), S::configuring);  // no heartbeat yet
+  beat(1);
+  EXPECT_EQ(p.state(), S::inactive);
+  EXPECT_FALSE(advance(10).ready);
+  p.write_cycle(zero, now, out);
+  const std::vector<std::string> zeros{"02D#0000000000000000", "04D#0000000000000000"};
+  std::vector<std::string> idle = zeros;
+  if (is_v06(GetParam())) idle.insert(idle.end(), {"020#R", "040#R"});  // Get_Version
+  EXPECT_EQ(out.take(), idle) << "inactive: zero setpoints only, no enable sequence";
+
+  p.on_activate(now);
+  EXPECT_EQ(p.state(), S::activating);
+  p.write_cycle(zero, now, out);
+  EXPECT_EQ(out.take().front(), clear(1)) << "activate starts with Clear_Errors";
+  if (is_v06(GetParam())) {
+    advance(10);
+    p.write_cycle(zero, now, out);  // the RxSdo reads
+    answer(1);
+    answer(2);
+    advance(10);
+    p.write_cycle(zero, now, out);  // Set_Axis_State 8
+  }
+  out.frames.clear();
+  beat(8);
+  EXPECT_TRUE(advance(10).ready);
+  EXPECT_EQ(p.state(), S::active);
+
+  p.on_deactivate(now);
+  EXPECT_EQ(p.state(), S::deactivating) << "until IDLE is sent";
+  p.write_cycle(zero, now, out);
+  EXPECT_EQ(out.take(),
+            (std::vector<std::string>{"027#01000000", "047#01000000", zeros[0], zeros[1]}));
+  EXPECT_EQ(p.state(), S::inactive);
+
+  p.on_error(now, /*estop=*/true);
+  EXPECT_EQ(p.state(), S::error);
+  p.write_cycle(zero, now, out);
+  EXPECT_EQ(out.take(), (std::vector<std::string>{"022#", "042#", "027#01000000", "047#01000000",
+                                                  zeros[0], zeros[1]}));
+  p.on_error(now, true);  // held: the Estop went out once
+  p.write_cycle(zero, now, out);
+  EXPECT_EQ(out.take(), zeros);
+
+  p.on_fault_reset(now);
+  p.on_deactivate(now);
+  EXPECT_EQ(p.state(), S::inactive);
+  p.write_cycle(zero, now, out);
+  EXPECT_EQ(out.take(), (std::vector<std::string>{clear(1), clear(2), zeros[0], zeros[1]}));
+}
+
 TEST_P(OdriveProfileTest, VelRampInputMode) {
   config.drive.odrive_input_mode = OdriveInputMode::vel_ramp;
   make();
