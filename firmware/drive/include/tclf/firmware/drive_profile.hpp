@@ -83,14 +83,14 @@ struct DriveInputs {
 // What the write stage gives the drives once per cycle.
 struct DriveSetpoint {
   std::array<double, kWheelCount> wheel_radps{};  // at the wheel; 0 unless enable
-  // TRACKING and STOPPING: power the drives and follow wheel_radps. A profile whose drives need
-  // a sequence first (CiA 402 controlword walk, ODrive closed loop) runs it on the rising edge
-  // and reports ready once they follow; until then the loop holds the trajectory clock at 0 and
-  // commands 0.
+  // TRACKING and STOPPING: power the drives and follow wheel_radps (drive_lifecycle: activate
+  // once inactive; without enable: deactivate). A profile whose drives need a sequence first
+  // (CiA 402 controlword walk, ODrive closed loop) reports ready once active; until then the
+  // loop holds the trajectory clock at 0 and commands 0.
   bool enable = false;
-  bool quick_stop = false;   // FAULT: stop with the drive's own quick stop (ODrive: IDLE)
+  bool quick_stop = false;   // FAULT: error, the drive's own quick stop (ODrive: IDLE)
   bool estop = false;        // the FAULT is an e-stop: also the drive's e-stop (ODrive Estop)
-  bool fault_reset = false;  // a fault reset was accepted this cycle: reset the drives' faults
+  bool fault_reset = false;  // a fault reset was accepted this cycle: on_fault_reset
 };
 
 // Where a profile is in its lifecycle (ros2_control's hardware-interface lifecycle, whose
