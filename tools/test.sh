@@ -37,14 +37,15 @@ ctest --preset ci -j2 -LE vcan
 # other.
 # Each entry is a stage, or stages joined by " + " that run at the same time (the emulated
 # aarch64 machine uses one CPU, the armhf build the rest).
-side_stages=(tools/ci/fuzz.sh "tools/ci/cross.sh aarch64"
-             "tools/ci/aarch64-system.sh + tools/ci/cross.sh armhf")
+# The fuzzers follow the guests on CPU 0: the two lanes then end at about the same time.
+cpu0_stages=(tools/ci/vcan.sh tools/ci/fuzz.sh)
+side_stages=("tools/ci/cross.sh aarch64" "tools/ci/aarch64-system.sh + tools/ci/cross.sh armhf")
 # The fuzzers start from their generated seeds in a clean clone: CI runs them 30 s (most of what
 # libFuzzer finds from those seeds comes early); tools/ci/fuzz.sh alone runs 60 s.
 export TCLF_FUZZ_SECONDS=${TCLF_FUZZ_SECONDS:-30}
 cpus=$(nproc)
 if [ "$cpus" -lt 2 ]; then
-  for group in tools/ci/vcan.sh "${side_stages[@]}"; do
+  for group in "${cpu0_stages[@]}" "${side_stages[@]}"; do
     IFS='+' read -r -a stages <<<"$group"
     for stage in "${stages[@]}"; do
       step "$stage"
@@ -58,7 +59,7 @@ fi
 
 side_log=build/ci/side-stages.log
 export TCLF_SIDE_LOG=$side_log
-step "tools/ci/vcan.sh on CPU 0; beside it on CPUs 1-$((cpus - 1)): ${side_stages[*]} (log: $side_log)"
+step "${cpu0_stages[*]} on CPU 0; beside them on CPUs 1-$((cpus - 1)): ${side_stages[*]} (log: $side_log)"
 # Its own process group (job control on for this job), so that its processes can be moved to
 # every CPU below, and stopped if this script ends first.
 set -m
@@ -90,10 +91,13 @@ taskset -c "1-$((cpus - 1))" bash -c '
 side=$!
 set +m
 trap 'kill -- -"$side" 2>/dev/null' EXIT
-vcan_status=0
-taskset -c 0 tools/ci/vcan.sh || vcan_status=$?
+cpu0_status=0
+for stage in "${cpu0_stages[@]}"; do
+  step "$stage (on CPU 0)"
+  taskset -c 0 "$stage" || { echo "tclf test: FAIL: $stage"; cpu0_status=1; }
+done
 
-step "vcan stage done (status $vcan_status); ${side_stages[*]} go on on every CPU"
+step "${cpu0_stages[*]} done (status $cpu0_status); ${side_stages[*]} go on on every CPU"
 for stat in /proc/[0-9]*/stat; do
   # Field 5 of /proc/PID/stat is the process group (the command name, field 2, is in parentheses).
   read -r pid rest <"$stat" 2>/dev/null || continue
@@ -107,8 +111,8 @@ wait "$side" || side_status=$?
 trap - EXIT
 step "${side_stages[*]} done (status $side_status); their output:"
 cat "$side_log"
-if [ "$vcan_status" != 0 ] || [ "$side_status" != 0 ]; then
-  echo "tclf test: FAIL: tools/ci/vcan.sh status $vcan_status, ${side_stages[*]} status $side_status"
+if [ "$cpu0_status" != 0 ] || [ "$side_status" != 0 ]; then
+  echo "tclf test: FAIL: ${cpu0_stages[*]} status $cpu0_status, ${side_stages[*]} status $side_status"
   exit 1
 fi
 step "all stages passed"
