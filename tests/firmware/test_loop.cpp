@@ -464,6 +464,32 @@ TEST(Loop, StatusHeartbeatAndTelemetryAreSentAndTheSinkGetsRecords) {
   EXPECT_GE(h.loop().stats().frames_sent, 3u * h.loop().stats().cycles);
 }
 
+// A command the write stage shrank (the drive's quantisation put it outside U) is reported in
+// the status word of the cycle that sent it, to the telemetry record and the cycle's report,
+// and in no other cycle.
+TEST(Loop, AShrunkCommandIsReportedInTheCycleThatSentIt) {
+  auto sink = std::make_unique<TelemetrySink>();
+  FirmwareConfig config = test_config();
+  config.trajectory.initial_pose = {-2.0, -4.0, -1.0};  // far off: u on U's edge at times
+  LoopHarness h(config, sink.get());
+  ASSERT_TRUE(h.start_tracking());
+  TelemetryRecord rec;
+  while (sink->try_pop(rec)) {
+  }
+  std::uint64_t shrunk_before = h.loop().stats().commands_shrunk;
+  int shrunk_cycles = 0;
+  for (int i = 0; i < 800; ++i) {
+    const CycleReport r = h.tick();
+    const bool shrunk = h.loop().stats().commands_shrunk != shrunk_before;
+    shrunk_before = h.loop().stats().commands_shrunk;
+    shrunk_cycles += shrunk ? 1 : 0;
+    ASSERT_TRUE(sink->try_pop(rec));
+    EXPECT_EQ((r.status & status_bit::command_shrunk) != 0, shrunk) << i;
+    EXPECT_EQ((rec.status & status_bit::command_shrunk) != 0, shrunk) << i;
+  }
+  EXPECT_GT(shrunk_cycles, 0) << "no command was shrunk: the test proves nothing";
+}
+
 TEST(Loop, OneMillisecondPeriodWorks) {
   FirmwareConfig config = test_config();
   config.loop.period_ms = 1;

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <optional>
 #include <ostream>
 
 #include "loop_harness.hpp"
@@ -41,7 +42,8 @@ class UpdateStageTest : public ::testing::Test {
  protected:
   UpdateStageTest() : stage_(create_stage(test_config())) {}
 
-  UpdateOutput step(bool ready, bool enable = false) {
+  // Healthy inputs of the next cycle; an enable carries the current challenge.
+  LoopInputs inputs(bool ready, bool enable = false) const {
     LoopInputs in;
     in.now_ns = now_ns_;
     in.drive = standing_drive(now_ns_, ready);
@@ -49,11 +51,20 @@ class UpdateStageTest : public ::testing::Test {
     in.supervisor.enable_challenge = stage_.state_machine().challenge();
     in.supervisor.challenge_used = enable;
     in.supervisor_stream = {true, true, false, 0};
-    const UpdateOutput out = stage_.update(in, 0);
-    stage_.commit(out.u_cmd);
+    return in;
+  }
+  // update(), then after_write() with what the write stage found (by default: the command sent
+  // as computed).
+  UpdateOutput cycle(const LoopInputs& in, const std::optional<WriteOutput>& write = {},
+                     FaultSet loop_faults = {}) {
+    UpdateOutput out = stage_.update(in, loop_faults);
+    WriteOutput sent;
+    sent.u_sent = out.u_cmd;
+    stage_.after_write(write.value_or(sent), out);
     now_ns_ += 10 * kMs;
     return out;
   }
+  UpdateOutput step(bool ready, bool enable = false) { return cycle(inputs(ready, enable)); }
 
   UpdateStage stage_;
   hal::TimeNs now_ns_ = 1000 * kMs;
@@ -115,7 +126,7 @@ TEST(UpdateStageFacts, OdometryFollowsTheCia402SyncPeriod) {
     in.drive = standing_drive(in.now_ns, /*ready=*/false,
                               wheel_radps * static_cast<double>(sampled_ms) * 1e-3);
     in.supervisor_stream = {true, true, false, 0};
-    (void)stage.update(in, 0);
+    (void)stage.update(in, FaultSet{});
   }
   EXPECT_EQ(stage.odometry().rejected_count(), 0U)
       << "a 50 ms step received 10 ms after the previous one was taken for a glitch";
@@ -126,15 +137,88 @@ TEST(UpdateStageFacts, OdometryFollowsTheCia402SyncPeriod) {
 TEST_F(UpdateStageTest, FaultAsksForTheDrivesQuickStop) {
   (void)step(true);
   (void)step(true, /*enable=*/true);
-  stage_.latch_fault(fault_bit::command_check);
+  WriteOutput failed;
+  failed.check_failed = true;
+  (void)cycle(inputs(true), failed);
   const UpdateOutput out = step(true);
   EXPECT_EQ(out.state, ControllerState::fault);
   EXPECT_TRUE(out.drive.quick_stop);
   EXPECT_FALSE(out.drive.estop) << "not an e-stop: no drive e-stop (ODrive Estop)";
   EXPECT_FALSE(out.drive.enable);
   EXPECT_EQ(out.u_cmd.norm(), 0.0);
-  stage_.latch_fault(fault_bit::estop);
-  EXPECT_TRUE(step(true).drive.estop);
+  LoopInputs estop = inputs(true);
+  estop.supervisor.estop = true;
+  EXPECT_TRUE(cycle(estop).drive.estop);
+}
+
+// What the write stage found belongs to the cycle it happened in: a shrunk command shows in that
+// cycle's status word (and only in it), a failed command check is FAULT in that cycle's output
+// (state, reasons, the new challenge), and what the drives apply is the limiter's next start.
+TEST_F(UpdateStageTest, AfterWriteMakesTheWritesEffectsPartOfThatCycle) {
+  (void)step(true);
+  (void)step(true, /*enable=*/true);
+  for (int k = 0; k < 5; ++k) (void)step(true);
+  WriteOutput shrunk;
+  shrunk.u_sent = Vec<2>(0.05, 0.0);
+  shrunk.shrunk = true;
+  const UpdateOutput first = cycle(inputs(true), shrunk);
+  EXPECT_EQ(first.state, ControllerState::tracking);
+  EXPECT_NE(first.status & status_bit::command_shrunk, 0U);
+  EXPECT_EQ(stage_.u_prev(), shrunk.u_sent);
+  EXPECT_EQ(step(true).status & status_bit::command_shrunk, 0U) << "a status of one cycle";
+
+  const std::uint16_t challenge = stage_.state_machine().challenge();
+  WriteOutput failed;
+  failed.check_failed = true;
+  const UpdateOutput out = cycle(inputs(true), failed);
+  EXPECT_EQ(out.state, ControllerState::fault);
+  EXPECT_EQ(out.reasons, fault_bit::command_check);
+  EXPECT_NE(out.challenge, challenge);
+  EXPECT_EQ(out.challenge, stage_.state_machine().challenge());
+  EXPECT_EQ(stage_.u_prev(), Vec<2>::Zero());
+}
+
+// The faults raised outside the update stage (the loop's overruns, a send error) react this
+// cycle; an enable that does not carry the current challenge is refused as stale.
+TEST_F(UpdateStageTest, LoopFaultsAndAStaleEnableReachTheStateMachine) {
+  (void)step(true);
+  LoopInputs stale = inputs(true, /*enable=*/true);
+  stale.supervisor.enable_challenge ^= 1U;
+  const UpdateOutput refused = cycle(stale);
+  EXPECT_EQ(refused.state, ControllerState::idle);
+  EXPECT_NE(refused.status & status_bit::enable_rejected, 0U);
+  (void)step(true);
+  ASSERT_EQ(step(true, /*enable=*/true).state, ControllerState::tracking);
+  const UpdateOutput out = cycle(inputs(true), {}, FaultSet{FaultId::overruns});
+  EXPECT_EQ(out.state, ControllerState::fault);
+  EXPECT_EQ(out.reasons, fault_bit::overruns);
+}
+
+TEST(LoopFaults, OverrunsFaultAfterOverrunsToFaultInARow) {
+  EXPECT_FALSE(overruns_fault(19, 20));
+  EXPECT_TRUE(overruns_fault(20, 20));
+  EXPECT_TRUE(overruns_fault(21, 20));
+  EXPECT_FALSE(overruns_fault(0, 1));
+  EXPECT_TRUE(overruns_fault(1, 1));
+}
+
+// While TRACKING, |e3| beyond the threshold for the hold time (1 s at 10 ms cycles) raises
+// reverse_tracking; a brief excursion, or another state, starts the hold over.
+TEST(ReverseTracking, HeadingHeldNearPiForTheHoldTime) {
+  constexpr double kNearPi = 3.0;
+  ReverseTrackingMonitor m(2.6, 1000 * kMs);
+  hal::TimeNs t = 0;
+  for (int k = 0; k < 100; ++k, t += 10 * kMs) {
+    ASSERT_FALSE(m.held(true, t, k % 2 == 0 ? kNearPi : -kNearPi)) << k;
+  }
+  EXPECT_TRUE(m.held(true, t, kNearPi));
+  t += 10 * kMs;
+  EXPECT_FALSE(m.held(true, t, 0.5)) << "back below the threshold";
+  for (int k = 0; k < 100; ++k, t += 10 * kMs) ASSERT_FALSE(m.held(true, t, kNearPi)) << k;
+  EXPECT_FALSE(m.held(false, t, kNearPi)) << "not TRACKING";
+  t += 10 * kMs;
+  EXPECT_FALSE(m.held(true, t, kNearPi));
+  EXPECT_FALSE(m.held(true, t + 10 * kMs, std::nan(""))) << "a NaN e3 is not reverse";
 }
 
 class BusStageTest : public ::testing::Test {

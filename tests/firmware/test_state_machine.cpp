@@ -22,28 +22,21 @@ StateMachineInputs raised(TimeNs now_ns, FaultId id) {
   return in;
 }
 
-StateMachineInputs reversed(TimeNs now_ns) {
-  StateMachineInputs in = healthy(now_ns);
-  in.reverse_heading = true;
-  return in;
-}
-
 class StateMachineTest : public ::testing::Test {
  protected:
   StateMachine sm{StateMachineConfig{}};
   TimeNs now = 1000 * kMsNs;
 
-  // Requests carry the current challenge, as after the supervisor's handshake.
+  // Requests carry the current challenge, as after the supervisor's handshake (an enable
+  // without it raises stale_challenge).
   StateMachineOutput enable() {
     StateMachineInputs in = healthy(now);
     in.enable_request = true;
-    in.enable_challenge = sm.challenge();
     return sm.step(in);
   }
   StateMachineOutput tick(StateMachineInputs in) {
     now += 10 * kMsNs;
     in.now_ns = now;
-    if (in.enable_request) in.enable_challenge = sm.challenge();
     if (in.fault_reset_request) in.fault_reset_challenge = sm.challenge();
     return sm.step(in);
   }
@@ -57,12 +50,13 @@ TEST_F(StateMachineTest, EnableAndResetNeedTheCurrentChallengeWhichEveryAttemptC
   StateMachineInputs in = healthy(now);
   in.enable_request = true;
   const std::uint16_t first = m.challenge();
-  in.enable_challenge = static_cast<std::uint16_t>(first + 1U);
+  EXPECT_TRUE(m.accepts(first));
+  EXPECT_FALSE(m.accepts(static_cast<std::uint16_t>(first + 1U)));
+  in.raised.set(FaultId::stale_challenge);  // the loop found the enable's challenge stale
   EXPECT_EQ(m.step(in).enable_reject & fault_bit::stale_challenge, fault_bit::stale_challenge);
-  EXPECT_NE(m.challenge(), first);  // a refused attempt moves it on
-  in.enable_challenge = first;      // ... so the old value is no good either
-  EXPECT_EQ(m.step(in).state, ControllerState::idle);
-  in.enable_challenge = m.challenge();
+  EXPECT_NE(m.challenge(), first);  // a refused attempt moves it on ...
+  EXPECT_FALSE(m.accepts(first));   // ... so the old value is no good either
+  in.raised = FaultSet{};
   EXPECT_EQ(m.step(in).state, ControllerState::tracking);
   in = healthy(now);
   in.raised.set(FaultId::estop);
@@ -303,38 +297,17 @@ TEST_F(StateMachineTest, DisableStopsThenIdle) {
   EXPECT_NE(out.reasons & fault_bit::disabled, 0u);
 }
 
-TEST_F(StateMachineTest, OverrunsInARowFault) {
+// Found after step() (the write stage's command check, a NaN output): FAULT at once, the
+// challenge moves on with the state, and the reasons of a FAULT already held are kept.
+TEST_F(StateMachineTest, AFaultFoundAfterTheStepIsFaultAtOnce) {
   enable();
-  StateMachineInputs in = healthy(now);
-  in.overruns_in_row = 19;
-  EXPECT_EQ(tick(in).state, ControllerState::tracking);
-  in.overruns_in_row = 20;
-  const auto out = tick(in);
-  EXPECT_EQ(out.state, ControllerState::fault);
-  EXPECT_NE(out.reasons & fault_bit::overruns, 0u);
-}
-
-TEST_F(StateMachineTest, HeadingHeldNearPiStopsThenFaults) {
-  enable();
-  // Held for less than reverse_hold (1 s): still tracking.
-  for (int k = 0; k < 100; ++k) {
-    ASSERT_EQ(tick(reversed(now + 10 * kMsNs)).state, ControllerState::tracking) << k;
-  }
-  EXPECT_EQ(tick(reversed(now + 10 * kMsNs)).state, ControllerState::stopping);
-  StateMachineInputs in = reversed(now + 10 * kMsNs);
-  in.stopped = true;
-  const auto out = tick(in);
-  EXPECT_EQ(out.state, ControllerState::fault);
-  EXPECT_NE(out.reasons & fault_bit::reverse_tracking, 0u);
-}
-
-TEST_F(StateMachineTest, BriefHeadingExcursionDoesNotStop) {
-  enable();
-  for (int k = 0; k < 50; ++k) tick(reversed(now + 10 * kMsNs));
-  tick();  // back below the threshold: the hold timer restarts
-  for (int k = 0; k < 50; ++k) {
-    ASSERT_EQ(tick(reversed(now + 10 * kMsNs)).state, ControllerState::tracking);
-  }
+  const std::uint16_t before = sm.challenge();
+  sm.fault_now(FaultSet{FaultId::command_check});
+  EXPECT_EQ(sm.state(), ControllerState::fault);
+  EXPECT_EQ(sm.reasons(), fault_bit::command_check);
+  EXPECT_NE(sm.challenge(), before);
+  sm.fault_now(FaultSet{FaultId::non_finite});
+  EXPECT_EQ(sm.reasons(), fault_bit::command_check | fault_bit::non_finite);
 }
 
 TEST_F(StateMachineTest, ImplausibleOdometryStopsThenFaults) {
@@ -355,7 +328,6 @@ TEST_F(StateMachineTest, EveryFaultReactsAsItsRowSays) {
     StateMachine m{StateMachineConfig{}};
     StateMachineInputs in = healthy(now);
     in.enable_request = true;
-    in.enable_challenge = m.challenge();
     ASSERT_EQ(m.step(in).state, ControllerState::tracking) << name;
     const StateMachineOutput hit = m.step(raised(now, r.id));
     in = healthy(now);
@@ -377,7 +349,6 @@ TEST_F(StateMachineTest, EveryFaultReactsAsItsRowSays) {
     StateMachine idle{StateMachineConfig{}};
     in = raised(now, r.id);
     in.enable_request = true;
-    in.enable_challenge = idle.challenge();
     const StateMachineOutput out = idle.step(in);
     const bool faults_at_once = r.reaction == latch || r.reaction == fault_now;
     EXPECT_EQ(out.state, faults_at_once     ? ControllerState::fault
@@ -396,7 +367,6 @@ TEST_F(StateMachineTest, FaultWhenStoppingFaultsBeforeRest) {
     StateMachine m{StateMachineConfig{}};
     StateMachineInputs in = healthy(now);
     in.enable_request = true;
-    in.enable_challenge = m.challenge();
     m.step(in);
     m.step(raised(now, FaultId::disabled));
     ASSERT_EQ(m.state(), ControllerState::stopping);

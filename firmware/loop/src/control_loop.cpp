@@ -54,64 +54,68 @@ struct ControlLoop::Impl {
   WriteStage writer;
   PublishStage publisher;
   std::int64_t period_ns;
-  std::uint32_t overruns_in_row = 0;      // set by run() from the runner
+  bool overruns_fault = false;            // set by run() from the runner
   std::int64_t last_wake_latency_ns = 0;  // set by run() before each cycle
   CycleReport report{};
 
   CycleReport cycle();
+  void count(const Cycle& c);
+  CycleReport report_of(const Cycle& c) const;
 };
 
-// read → update → write → publish.
+// read → update → write → publish, one Cycle through them.
 CycleReport ControlLoop::Impl::cycle() {
-  const hal::TimeNs now_ns = clock->now_ns();
-  const LoopInputs in = reader.read(now_ns, updater.state_machine().challenge(), drive);
-
-  UpdateOutput cmd = updater.update(in, overruns_in_row);
-  if (cmd.enable_requested && !cmd.entered_tracking) ++stats.enables_rejected;
-  if (cmd.drive_fault != drive::DriveFault::none) {
-    stats.drive_fault = static_cast<std::uint8_t>(cmd.drive_fault);
-    stats.drive_fault_code = cmd.drive_fault_code;
-    stats.drive_fault_node = cmd.drive_fault_node;
-  }
-  stats.odometry_rejected = updater.odometry().rejected_count();
+  Cycle c;
+  c.now_ns = clock->now_ns();
+  c.wake_latency_ns = last_wake_latency_ns;
+  c.loop_faults.set(FaultId::overruns, overruns_fault);
+  c.loop_faults.set(FaultId::bus_off, out.take_error());  // a send error since the last cycle
+  c.in = reader.read(c.now_ns, updater.state_machine().challenge(), drive);
+  c.cmd = updater.update(c.in, c.loop_faults);
 
   const std::uint64_t failures_before = stats.send_failures;
-  const WriteOutput sent = writer.write(cmd, updater.constraint(), now_ns, drive, out);
-  const bool command_sent = stats.send_failures == failures_before;
-  if (sent.check_failed) updater.latch_fault(fault_bit::command_check);
-  if (sent.shrunk) {
-    ++stats.commands_shrunk;
-    updater.set_status(status_bit::command_shrunk, true);
-  }
-  updater.commit(sent.u_sent);
-  cmd.status = updater.status();
+  c.sent = writer.write(c.cmd, updater.constraint(), c.now_ns, drive, out);
+  c.command_sent = stats.send_failures == failures_before;
+  updater.after_write(c.sent, c.cmd);
+  c.compute_ns = clock->now_ns() - c.now_ns;
 
-  const std::int64_t compute_ns = clock->now_ns() - now_ns;
-  publisher.publish(now_ns, cmd, sent, updater.state_machine(), last_wake_latency_ns, compute_ns,
-                    stats, out);
-  // A send failed with an error (interface down): FAULT, as a receive error would.
-  if (out.take_error()) updater.latch_fault(fault_bit::bus_off);
-
-  const StateMachine& sm = updater.state_machine();
-  CycleReport r;
-  r.now_ns = now_ns;
-  r.state = sm.state();
-  r.reasons = sm.reasons();
-  r.status = cmd.status;
-  r.t_s = cmd.t_s;
-  r.pose = {cmd.x(0), cmd.x(1), updater.pose().theta_rad};
-  r.error = {cmd.e(0), cmd.e(1), cmd.e(2)};
-  r.lyapunov_v = cmd.lyapunov_v;
-  r.command = {sent.u_sent(0), sent.u_sent(1)};
-  r.wheel_radps = {sent.wheels.left_radps, sent.wheels.right_radps};
-  r.constraint_g = sent.constraint_g;
-  r.command_sent = command_sent;
-  r.compute_ns = compute_ns;
-  r.reference = cmd.reference;
-  r.localization = cmd.localization;
-  stats.compute.add(r.compute_ns);
+  count(c);
+  publisher.publish(c, stats, out);
+  report = report_of(c);
   ++stats.cycles;
-  report = r;
+  return report;
+}
+
+// The loop's counters of what the cycle did (those publish reads included).
+void ControlLoop::Impl::count(const Cycle& c) {
+  if (c.cmd.enable_requested && !c.cmd.entered_tracking) ++stats.enables_rejected;
+  if (c.cmd.drive_fault != drive::DriveFault::none) {
+    stats.drive_fault = static_cast<std::uint8_t>(c.cmd.drive_fault);
+    stats.drive_fault_code = c.cmd.drive_fault_code;
+    stats.drive_fault_node = c.cmd.drive_fault_node;
+  }
+  stats.odometry_rejected = updater.odometry().rejected_count();
+  if (c.sent.shrunk) ++stats.commands_shrunk;
+  stats.compute.add(c.compute_ns);
+}
+
+CycleReport ControlLoop::Impl::report_of(const Cycle& c) const {
+  CycleReport r;
+  r.now_ns = c.now_ns;
+  r.state = c.cmd.state;
+  r.reasons = c.cmd.reasons;
+  r.status = c.cmd.status;
+  r.t_s = c.cmd.t_s;
+  r.pose = {c.cmd.x(0), c.cmd.x(1), updater.pose().theta_rad};
+  r.error = {c.cmd.e(0), c.cmd.e(1), c.cmd.e(2)};
+  r.lyapunov_v = c.cmd.lyapunov_v;
+  r.command = {c.sent.u_sent(0), c.sent.u_sent(1)};
+  r.wheel_radps = {c.sent.wheels.left_radps, c.sent.wheels.right_radps};
+  r.constraint_g = c.sent.constraint_g;
+  r.command_sent = c.command_sent;
+  r.compute_ns = c.compute_ns;
+  r.reference = c.cmd.reference;
+  r.localization = c.cmd.localization;
   return r;
 }
 
@@ -144,8 +148,10 @@ void ControlLoop::run(const std::atomic<bool>& stop_requested, CycleObserver* ob
     void on_cycle(const CycleTiming& timing) override {
       if (timing.overran) ++loop.stats.overruns;
       loop.stats.skipped_periods += timing.skipped_periods;
-      loop.overruns_in_row = timing.overruns_in_row;  // read by the state machine next cycle
-      loop.stats.overruns_in_row = loop.overruns_in_row;
+      // Raised in the next cycle.
+      loop.overruns_fault =
+          overruns_fault(timing.overruns_in_row, loop.config.safety.overruns_to_fault);
+      loop.stats.overruns_in_row = timing.overruns_in_row;
       if (next != nullptr) next->on_cycle(timing);
     }
     Impl& loop;

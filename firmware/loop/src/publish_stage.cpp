@@ -140,22 +140,22 @@ void PublishStage::send_reference_status(hal::TimeNs now_ns, const ReferenceStat
   }
 }
 
-void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const WriteOutput& sent,
-                           const StateMachine& sm, std::int64_t wake_latency_ns,
-                           std::int64_t compute_ns, LoopStats& stats, BusWriter& out) {
-  if (stats.cycles % telemetry_divider_ == 0) send_telemetry(cmd, sent, out);
+void PublishStage::publish(const Cycle& cycle, LoopStats& stats, BusWriter& out) {
+  const hal::TimeNs now_ns = cycle.now_ns;
+  const UpdateOutput& cmd = cycle.cmd;
+  if (stats.cycles % telemetry_divider_ == 0) send_telemetry(cmd, cycle.sent, out);
   // Also at once when the challenge changed, so a supervisor never waits a period for it.
-  if (now_ns >= next_status_ns_ || sm.challenge() != published_challenge_) {
+  if (now_ns >= next_status_ns_ || cmd.challenge != published_challenge_) {
     protocol::ControllerStatus status_msg;
-    status_msg.state = sm.state();
-    status_msg.fault_bits = to_bus_faults(sm.reasons());
+    status_msg.state = cmd.state;
+    status_msg.fault_bits = to_bus_faults(cmd.reasons);
     status_msg.status_bits = to_bus_status(cmd.status);
     // decode_errors already holds the wrong-CRC frames: each rejected frame counts once.
     status_msg.e2e_error_count =
         saturate_u32(stats.decode_errors + stats.e2e_repeated + stats.e2e_wrong_sequence);
     status_msg.overrun_count = saturate_u32(stats.overruns);
     status_msg.dropped_log_count = saturate_u32(stats.telemetry_dropped);
-    status_msg.challenge = sm.challenge();
+    status_msg.challenge = cmd.challenge;
     if (drive::send_with_alive_counter(out, status_counter_, [&status_msg](std::uint8_t c) {
           return protocol::encode(status_msg, c);
         })) {
@@ -165,13 +165,17 @@ void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const Wr
   }
   send_reference_status(now_ns, cmd.reference, cmd.localization, out);
   version_.publish(now_ns, out);
+  if (sink_ != nullptr && !sink_->try_push(record_of(cycle))) ++stats.telemetry_dropped;
+}
 
-  if (sink_ == nullptr) return;
+TelemetryRecord PublishStage::record_of(const Cycle& cycle) {
+  const UpdateOutput& cmd = cycle.cmd;
+  const WriteOutput& sent = cycle.sent;
   TelemetryRecord rec;
-  rec.time_ns = now_ns;
+  rec.time_ns = cycle.now_ns;
   rec.t_s = cmd.t_s;
-  rec.state = static_cast<std::uint8_t>(sm.state());
-  rec.reasons = sm.reasons();
+  rec.state = static_cast<std::uint8_t>(cmd.state);
+  rec.reasons = cmd.reasons;
   rec.status = cmd.status;
   for (int k = 0; k < 3; ++k) {
     rec.x[k] = cmd.x(k);
@@ -187,14 +191,14 @@ void PublishStage::publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const Wr
   rec.wheel_radps[1] = sent.wheels.right_radps;
   rec.lyapunov_v = cmd.lyapunov_v;
   rec.constraint_g = sent.constraint_g;
-  rec.compute_ns = compute_ns;
-  rec.latency_ns = wake_latency_ns;
+  rec.compute_ns = cycle.compute_ns;
+  rec.latency_ns = cycle.wake_latency_ns;
   rec.drive_fault = static_cast<std::uint8_t>(cmd.drive_fault);
   rec.drive_fault_code = cmd.drive_fault_code;
   rec.drive_fault_node = cmd.drive_fault_node;
   add_reference(rec, cmd.reference);
   add_localization(rec, cmd.localization);
-  if (!sink_->try_push(rec)) ++stats.telemetry_dropped;
+  return rec;
 }
 
 }  // namespace tclf::firmware

@@ -5,6 +5,7 @@
 
 #include "tclf/core/angle.hpp"
 #include "tclf/core/constraints/constraint.hpp"
+#include "tclf/firmware/fault_reactions.hpp"
 #include "tclf/firmware/localization/localization_config.hpp"
 #include "tclf/firmware/loop_stages.hpp"
 
@@ -18,7 +19,25 @@ constexpr double kRestYawRateRadps = 0.05;
 
 bool is_zero(const Vec<2>& u) { return u(0) == 0.0 && u(1) == 0.0; }
 
+// Found after the state machine's step, so they can only be FAULT at once (StateMachine::
+// fault_now).
+static_assert(reaction_of(FaultId::non_finite).reaction == FaultReaction::fault_now);
+static_assert(reaction_of(FaultId::command_check).reaction == FaultReaction::fault_now);
+
 }  // namespace
+
+bool ReverseTrackingMonitor::held(bool tracking, hal::TimeNs now_ns, double e3) {
+  if (!tracking || !(std::abs(e3) > heading_rad_)) {
+    active_ = false;
+    return false;
+  }
+  if (!active_) {
+    active_ = true;
+    since_ns_ = now_ns;
+    return false;
+  }
+  return now_ns - since_ns_ >= hold_ns_;
+}
 
 UpdateStage UpdateStage::create(const ValidatedConfig& validated, const Plant& plant,
                                 std::uint16_t challenge_seed) {
@@ -36,8 +55,6 @@ UpdateStage UpdateStage::create(const ValidatedConfig& validated, const Plant& p
       plant.drive());
 
   StateMachineConfig sm;
-  sm.reverse_hold_ns = hal::ms_to_ns(config.safety.reverse_hold_ms);
-  sm.overruns_to_fault = static_cast<std::uint32_t>(config.safety.overruns_to_fault);
   sm.challenge_seed = challenge_seed;
   return UpdateStage(config, plant, odometry, sm);
 }
@@ -56,6 +73,7 @@ UpdateStage::UpdateStage(const FirmwareConfig& config, const Plant& plant,
               ? nullptr
               : std::make_unique<LoopLocalization>(localization_params(config.localization))),
       sm_(sm),
+      reverse_(config.safety.reverse_heading_rad, hal::ms_to_ns(config.safety.reverse_hold_ms)),
       lag_predictor_(config.controller.motor_lag_s),  // [controller] motor_lag_s
       duration_s_(duration_of(trajectory_)),
       dt_s_(static_cast<double>(config.loop.period_ms) * 1e-3),
@@ -136,9 +154,10 @@ void UpdateStage::localization_inputs(StateMachineInputs& m, const UpdateOutput&
   inside_w_ = tracking && alpha_max > 0.0 && v <= alpha_max;
 }
 
-// Where the loop raises each fault of kFaultTable (tclf/protocol/faults.hpp); the state machine
+// Where the loop raises the faults of kFaultTable (tclf/protocol/faults.hpp) from this cycle's
+// inputs (the rest: step_machine, localization_inputs, Cycle::loop_faults); the state machine
 // applies the reactions (fault_reactions.hpp).
-StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in, double e3) const {
+StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in) const {
   const drive::DriveInputs& d = in.drive;
   const SupervisorRequests& rq = in.supervisor;
   const ControllerState before = sm_.state();
@@ -146,7 +165,6 @@ StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in, double e3) 
   m.now_ns = in.now_ns;
   m.enable_request = rq.enable;
   m.fault_reset_request = rq.fault_reset;
-  m.enable_challenge = rq.enable_challenge;
   m.fault_reset_challenge = rq.fault_reset_challenge;
   m.challenge_used = rq.challenge_used;
   FaultSet& f = m.raised;
@@ -154,6 +172,7 @@ StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in, double e3) 
   f.set(FaultId::estop, rq.estop);
   f.set(FaultId::supervisor_e2e, in.supervisor_stream.tripped);
   f.set(FaultId::trajectory, rq.trajectory_invalid);
+  f.set(FaultId::stale_challenge, rq.enable && !sm_.accepts(rq.enable_challenge));
   f.set(FaultId::odometry_timeout, !d.position.fresh);
   f.set(FaultId::odometry_lost, d.position.age_ns > odometry_fault_ns_);
   f.set(FaultId::odometry_e2e, d.position.tripped);  // a bad-frame rule fired this cycle
@@ -167,7 +186,6 @@ StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in, double e3) 
                                      static_cast<double>(in.now_ns - t0_ns_) * 1e-9 >= duration_s_);
   m.blocks_enable.set(FaultId::odometry_e2e, d.position.fresh && !d.position.healthy);
   m.blocks_enable.set(FaultId::drive_status_e2e, d.status.fresh && !d.status.healthy);
-  m.reverse_heading = std::abs(e3) > config_.safety.reverse_heading_rad;
   m.stopped = is_zero(u_prev_) && std::abs(odometry_.linear_mps()) < kRestSpeedMps &&
               std::abs(odometry_.angular_radps()) < kRestYawRateRadps &&
               !(d.status.fresh && d.moving);
@@ -226,13 +244,13 @@ Vec<2> UpdateStage::rate_limited(const Vec<3>& x, const Vec<2>& target) const {
   return from + s * delta;
 }
 
-UpdateOutput UpdateStage::update(const LoopInputs& in, std::uint32_t overruns_in_row) {
+UpdateOutput UpdateStage::update(const LoopInputs& in, FaultSet loop_faults) {
   UpdateOutput out;
   cycle_dt_s_ = cycle_interval_s(in.now_ns);
   integrate_odometry(in.drive);
   localize(in.now_ns);
   const double e3 = locate(in.now_ns, out);
-  const StateMachineOutput step = step_machine(in, overruns_in_row, e3, out);
+  const StateMachineOutput step = step_machine(in, loop_faults, e3, out);
 
   // Arming: a drive that needs an enable sequence (CiA 402, ODrive) follows only once it reports
   // ready. Until then the command is 0 and the trajectory clock stays at 0 (t0 follows now, see
@@ -270,13 +288,15 @@ double UpdateStage::locate(hal::TimeNs now_ns, UpdateOutput& out) {
   return e3;
 }
 
-StateMachineOutput UpdateStage::step_machine(const LoopInputs& in, std::uint32_t overruns_in_row,
-                                             double e3, UpdateOutput& out) {
+StateMachineOutput UpdateStage::step_machine(const LoopInputs& in, FaultSet loop_faults, double e3,
+                                             UpdateOutput& out) {
   const ControllerState before = sm_.state();
-  StateMachineInputs m = machine_inputs(in, e3);
+  StateMachineInputs m = machine_inputs(in);
+  m.raised |= loop_faults;
   m.raised.set(FaultId::non_finite,
                !(out.x.allFinite() && out.ref.x_d.allFinite() && out.ref.u_r.allFinite()));
-  m.overruns_in_row = overruns_in_row;
+  m.raised.set(FaultId::reverse_tracking,
+               reverse_.held(before == ControllerState::tracking, in.now_ns, e3));
   localization_inputs(m, out);
   const StateMachineOutput step = sm_.step(m);
   out.enable_requested = in.supervisor.enable && before == ControllerState::idle;
@@ -306,7 +326,7 @@ void UpdateStage::run_law(bool entered_tracking, UpdateOutput& out) {
     out.u_raw = law.u;
     last_mu_ = law.diag.mu;
     if (!out.u_raw.allFinite() || !std::isfinite(law.diag.V)) {
-      sm_.latch_fault(fault_bit::non_finite);
+      sm_.fault_now(FaultSet{FaultId::non_finite});
       out.u_raw = Vec<2>::Zero();
     } else {
       out.lyapunov_v = law.diag.V;
@@ -321,19 +341,19 @@ double UpdateStage::alpha_max_of_active_reference() const {
   return switch_.active() != nullptr ? config_.envelope.alpha_max : config_.safety.alpha_max;
 }
 
-// The status bits of this cycle. The certified region is reported, never a reason to stop by
-// itself.
+// The status bits of this cycle but the write's (after_write). The certified region is
+// reported, never a reason to stop by itself.
 void UpdateStage::set_cycle_status(const LoopInputs& in, const StateMachineOutput& step,
                                    const UpdateOutput& out) {
   const double alpha_max = alpha_max_of_active_reference();
   const bool outside_w =
       sm_.state() == ControllerState::tracking && (out.e.norm() > config_.safety.max_error_norm ||
                                                    (alpha_max > 0.0 && out.lyapunov_v > alpha_max));
-  set_status(status_bit::outside_certified_region, outside_w);
-  set_status(status_bit::command_shrunk, false);  // the write stage sets it again
-  set_status(status_bit::localization_degraded, localization_ && localization_->degraded());
-  set_status(status_bit::enable_rejected, step.enable_reject != fault_bit::none &&
-                                              in.supervisor.enable && !step.entered_tracking);
+  const bool enable_rejected =
+      step.enable_reject != fault_bit::none && in.supervisor.enable && !step.entered_tracking;
+  status_ = (outside_w ? status_bit::outside_certified_region : 0U) |
+            (localization_ && localization_->degraded() ? status_bit::localization_degraded : 0U) |
+            (enable_rejected ? status_bit::enable_rejected : 0U);
 }
 
 // The command by state: the law's, pulled into U, rate limited while tracking; a rate-limited
@@ -353,7 +373,7 @@ void UpdateStage::select_command(UpdateOutput& out) {
     out.u_cmd = rate_limited(out.x, Vec<2>::Zero());  // (the segment to 0 is a radial scaling)
   }
   if (!out.u_cmd.allFinite()) {
-    sm_.latch_fault(fault_bit::non_finite);
+    sm_.fault_now(FaultSet{FaultId::non_finite});
     out.u_cmd = Vec<2>::Zero();
   }
 }
@@ -361,18 +381,24 @@ void UpdateStage::select_command(UpdateOutput& out) {
 // What the drives should do in the state after this cycle's step.
 void UpdateStage::request_drives(const LoopInputs& in, const StateMachineOutput& step,
                                  UpdateOutput& out) const {
-  out.state = sm_.state();
   out.drive.enable =
-      out.state == ControllerState::tracking || out.state == ControllerState::stopping;
+      sm_.state() == ControllerState::tracking || sm_.state() == ControllerState::stopping;
   // STOPPING ramps with the loop's own limiter (inside U, within the accelerations); FAULT uses
   // the drive's quick stop (CiA 402 controlword bit 2 = 0, reaction per 0x605A; ODrive IDLE),
   // and an e-stop also the drive's own (ODrive Estop).
-  out.drive.quick_stop = out.state == ControllerState::fault;
+  out.drive.quick_stop = sm_.state() == ControllerState::fault;
   out.drive.estop = out.drive.quick_stop && (sm_.reasons() & fault_bit::estop) != 0;
   out.drive.fault_reset = step.fault_cleared;
   out.drive_fault = in.drive.fault;
   out.drive_fault_code = in.drive.fault_code;
   out.drive_fault_node = in.drive.fault_node;
+  report_machine(out);
+}
+
+void UpdateStage::report_machine(UpdateOutput& out) const {
+  out.state = sm_.state();
+  out.reasons = sm_.reasons();
+  out.challenge = sm_.challenge();
   out.status = status_;
 }
 
@@ -386,6 +412,14 @@ double UpdateStage::cycle_interval_s(hal::TimeNs now_ns) {
   return std::clamp(static_cast<double>(since_ns) * 1e-9, 0.5 * dt_s_, kMaxCycleSteps * dt_s_);
 }
 
+void UpdateStage::after_write(const WriteOutput& sent, UpdateOutput& out) {
+  if (sent.check_failed) sm_.fault_now(FaultSet{FaultId::command_check});
+  commit(sent.u_sent);
+  report_machine(out);
+  if (sent.shrunk) out.status |= status_bit::command_shrunk;
+}
+
+// The command as the drives apply it (inside U): the limiter's and the lag predictor's start.
 void UpdateStage::commit(const Vec<2>& u_sent) {
   accel_prev_mps2_ = (u_sent(0) - u_prev_(0)) / cycle_dt_s_;
   u_prev_ = u_sent;

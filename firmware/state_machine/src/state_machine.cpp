@@ -54,10 +54,7 @@ StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
   StateMachineOutput out;
   const ControllerState entry_state = state_;
 
-  FaultSet present = in.raised;
-  if (config_.overruns_to_fault > 0 && in.overruns_in_row >= config_.overruns_to_fault) {
-    present.set(FaultId::overruns);
-  }
+  const FaultSet present = in.raised;
   const FaultSet immediate = present & kFaultNow;
   if (immediate.any()) {
     if (state_ != ControllerState::fault) {
@@ -72,7 +69,7 @@ StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
       step_idle(in, present, out);
       break;
     case ControllerState::tracking:
-      step_tracking(in, present);
+      step_tracking(present);
       break;
     case ControllerState::stopping:
       step_stopping(in, present);
@@ -106,29 +103,15 @@ void StateMachine::step_idle(const StateMachineInputs& in, FaultSet present,
   if (!in.enable_request) {
     return;
   }
-  FaultSet blockers = present | in.blocks_enable;
-  if (!challenge_.accepts(in.enable_challenge)) {
-    blockers.set(FaultId::stale_challenge);
-  }
-  enable_reject_ = blockers & kRefusesEnable;
+  enable_reject_ = (present | in.blocks_enable) & kRefusesEnable;
   if (enable_reject_.none()) {
     state_ = ControllerState::tracking;
     reasons_ = FaultSet{};
-    reverse_active_ = false;
     out.entered_tracking = true;
   }
 }
 
-// reverse_tracking: the heading error held near pi for reverse_hold_ns (V (87) = 0 there).
-void StateMachine::step_tracking(const StateMachineInputs& in, FaultSet present) {
-  if (!in.reverse_heading) {
-    reverse_active_ = false;
-  } else if (!reverse_active_) {
-    reverse_active_ = true;
-    reverse_since_ns_ = in.now_ns;
-  } else if (in.now_ns - reverse_since_ns_ >= config_.reverse_hold_ns) {
-    present.set(FaultId::reverse_tracking);
-  }
+void StateMachine::step_tracking(FaultSet present) {
   const FaultSet stop = present & kStop;
   if (stop.any()) {
     state_ = ControllerState::stopping;

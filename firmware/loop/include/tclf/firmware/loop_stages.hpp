@@ -9,7 +9,10 @@
 //           toward 0 if not), the profile's frames.
 //   publish ControllerStatus, ReferenceStatus, telemetry frames and the telemetry record.
 // read and write are where a drive profile plugs in (drive_profile.hpp); update never sees a
-// frame. Each stage is built at start-up and never allocates afterwards.
+// frame. One Cycle passes through the four; what the write stage found (the command as the
+// drives apply it, a shrink, a failed check) goes back to the update stage in after_write(), the
+// one writer of the cycle's state and status word. Each stage is built at start-up and never
+// allocates afterwards.
 #include <array>
 #include <cstdint>
 #include <expected>
@@ -129,9 +132,35 @@ struct UpdateOutput {
   drive::DriveFault drive_fault = drive::DriveFault::none;  // as the profile reported it
   std::uint32_t drive_fault_code = 0;
   std::uint8_t drive_fault_node = 0;
-  std::uint32_t status = 0;         // status_bit
+  // The state machine after the whole cycle (a failed command check is FAULT): reasons
+  // (fault_bit) and the challenge the next enable / fault_reset must carry; the status word
+  // (status_bit), this cycle's write included. Final once after_write() ran.
+  std::uint32_t reasons = fault_bit::none;
+  std::uint16_t challenge = 0;
+  std::uint32_t status = 0;
   ReferenceStatus reference;        // the active reference and the last request's answer
   LocalizationStatus localization;  // corrections accepted and refused ([localization])
+};
+
+struct WriteOutput;
+
+// reverse_tracking (kFaultTable): the heading error held beyond [safety] reverse_heading_rad for
+// reverse_hold_ms while TRACKING. V (87) is 0 at e3 = π as at e = 0: the law would go on
+// tracking the path in reverse.
+class ReverseTrackingMonitor {
+ public:
+  ReverseTrackingMonitor(double heading_rad, hal::TimeNs hold_ns)
+      : heading_rad_(heading_rad), hold_ns_(hold_ns) {}
+
+  // One cycle; `tracking`: TRACKING when the cycle began (any other state starts over). True
+  // once |e3| has stayed beyond the threshold for hold_ns.
+  [[nodiscard]] bool held(bool tracking, hal::TimeNs now_ns, double e3);
+
+ private:
+  double heading_rad_;
+  hal::TimeNs hold_ns_;
+  bool active_ = false;
+  hal::TimeNs since_ns_ = 0;
 };
 
 class UpdateStage {
@@ -141,13 +170,13 @@ class UpdateStage {
   static UpdateStage create(const ValidatedConfig& validated, const Plant& plant,
                             std::uint16_t challenge_seed);
 
-  UpdateOutput update(const LoopInputs& in, std::uint32_t overruns_in_row);
-  // After the write stage: the command as the drives will apply it (inside U).
-  void commit(const Vec<2>& u_sent);
-  // A fault found after update() in the same cycle (command check, send error): FAULT at once.
-  void latch_fault(std::uint32_t reason) { sm_.latch_fault(reason); }
+  // loop_faults: the faults the loop itself raises this cycle (Cycle::loop_faults).
+  UpdateOutput update(const LoopInputs& in, FaultSet loop_faults);
+  // Everything the write stage changes, in the same cycle: the command as the drives apply it
+  // becomes u_prev, a failed check is FAULT at once, a shrink shows in the status word. Makes
+  // `out` (this cycle's update()) final.
+  void after_write(const WriteOutput& sent, UpdateOutput& out);
   void request_stop() { internal_stop_ = true; }
-  void set_status(std::uint32_t bit, bool on) { status_ = on ? (status_ | bit) : (status_ & ~bit); }
 
   [[nodiscard]] const StateMachine& state_machine() const { return sm_; }
   [[nodiscard]] const ConstraintVariant& constraint() const { return constraint_; }
@@ -155,7 +184,6 @@ class UpdateStage {
   [[nodiscard]] const DiffDriveOdometry& odometry() const { return odometry_; }
   // The chair's pose in the trajectory frame: the map pose with [localization], else odometry.
   [[nodiscard]] const Pose2d& pose() const { return pose_; }
-  [[nodiscard]] std::uint32_t status() const { return status_; }
   // Where ReferenceService hands run-time references in (reference_service.hpp).
   [[nodiscard]] ReferenceChannel& reference_channel() { return *channel_; }
   // Where a localizer hands pose corrections in (correction_channel.hpp); null when
@@ -174,7 +202,7 @@ class UpdateStage {
   void localize(hal::TimeNs now_ns);
   void localization_inputs(StateMachineInputs& m, const UpdateOutput& out);
   [[nodiscard]] double alpha_max_of_active_reference() const;
-  [[nodiscard]] StateMachineInputs machine_inputs(const LoopInputs& in, double e3) const;
+  [[nodiscard]] StateMachineInputs machine_inputs(const LoopInputs& in) const;
   [[nodiscard]] ControlOutput<2> control(double t_s, const Vec<3>& x,
                                          const Reference<3, 2>& ref) const;
   [[nodiscard]] Vec<2> rate_limited(const Vec<3>& x, const Vec<2>& target) const;
@@ -184,7 +212,7 @@ class UpdateStage {
   void publish_snapshot(const UpdateOutput& out, hal::TimeNs now_ns);
   // The steps of update(), in order (update_stage.cpp).
   [[nodiscard]] double locate(hal::TimeNs now_ns, UpdateOutput& out);
-  [[nodiscard]] StateMachineOutput step_machine(const LoopInputs& in, std::uint32_t overruns_in_row,
+  [[nodiscard]] StateMachineOutput step_machine(const LoopInputs& in, FaultSet loop_faults,
                                                 double e3, UpdateOutput& out);
   void start_run(hal::TimeNs now_ns);
   void run_law(bool entered_tracking, UpdateOutput& out);
@@ -193,6 +221,8 @@ class UpdateStage {
   void select_command(UpdateOutput& out);
   void request_drives(const LoopInputs& in, const StateMachineOutput& step,
                       UpdateOutput& out) const;
+  void report_machine(UpdateOutput& out) const;
+  void commit(const Vec<2>& u_sent);
 
   FirmwareConfig config_;
   TrajectoryVariant trajectory_;
@@ -208,6 +238,7 @@ class UpdateStage {
   bool inside_w_ = false;                // TRACKING with V ≤ alpha_max, as of the last cycle
   bool correction_from_inside_ = false;  // the correction under way was accepted inside W
   StateMachine sm_;
+  ReverseTrackingMonitor reverse_;
   MotorLagPredictor lag_predictor_;
   double duration_s_;
   double dt_s_;  // the control period
@@ -230,7 +261,7 @@ class UpdateStage {
   Vec<2> u_prev_ = Vec<2>::Zero();  // last command sent, as the drive applies it (inside U)
   double accel_prev_mps2_ = 0.0;    // for the optional jerk limit
   double last_mu_ = 0.0;
-  std::uint32_t status_ = 0;
+  std::uint32_t status_ = 0;  // this cycle's status word but the write's (command_shrunk)
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -256,15 +287,43 @@ class WriteStage {
 };
 
 // ---------------------------------------------------------------------------------------------
+// the cycle
+
+// One cycle as it passes read → update → write → publish. Each stage reads what it needs and
+// fills only its own part: the loop the first fields, read `in`, update `cmd` (update(), then
+// after_write() once the write stage ran), write `sent`. No part changes after the next stage
+// has read it.
+struct Cycle {
+  hal::TimeNs now_ns = 0;
+  std::int64_t wake_latency_ns = 0;  // actual − planned wake-up (run(); 0 from cycle())
+  // The faults the loop raises itself: overruns (the runner's count of late cycles in a row)
+  // and bus_off (a send failed with an error in the previous cycle: FAULT, as a receive error).
+  FaultSet loop_faults;
+  LoopInputs in;
+  UpdateOutput cmd;
+  WriteOutput sent;
+  bool command_sent = false;    // the write stage's frames went out
+  std::int64_t compute_ns = 0;  // from the cycle start to the end of after_write()
+};
+
+// overruns (kFaultTable): [safety] overruns_to_fault cycles in a row ended after the next
+// deadline.
+[[nodiscard]] constexpr bool overruns_fault(std::uint32_t overruns_in_row,
+                                            std::int32_t overruns_to_fault) {
+  return overruns_to_fault > 0 && overruns_in_row >= static_cast<std::uint32_t>(overruns_to_fault);
+}
+
+// ---------------------------------------------------------------------------------------------
 // publish
 
 class PublishStage {
  public:
   PublishStage(const FirmwareConfig& config, TelemetrySink* sink, hal::TimeNs first_status_ns);
 
-  void publish(hal::TimeNs now_ns, const UpdateOutput& cmd, const WriteOutput& sent,
-               const StateMachine& sm, std::int64_t wake_latency_ns, std::int64_t compute_ns,
-               LoopStats& stats, BusWriter& out);
+  // What `cycle` did; counts dropped telemetry records in stats.
+  void publish(const Cycle& cycle, LoopStats& stats, BusWriter& out);
+  // The telemetry record of `cycle` (what the TelemetrySink gets).
+  [[nodiscard]] static TelemetryRecord record_of(const Cycle& cycle);
 
  private:
   void send_telemetry(const UpdateOutput& cmd, const WriteOutput& sent, BusWriter& out);

@@ -52,8 +52,6 @@ class FreshnessChallenge {
 };
 
 struct StateMachineConfig {
-  TimeNs reverse_hold_ns = 1'000'000'000;
-  std::uint32_t overruns_to_fault = 20;
   std::uint16_t challenge_seed = 0;  // random at start-up (see FreshnessChallenge)
 };
 
@@ -62,25 +60,23 @@ struct StateMachineConfig {
 struct StateMachineInputs {
   TimeNs now_ns = 0;
   // The faults whose condition holds this cycle, each reacting as kFaultReactions says
-  // (fault_reactions.hpp). The loop raises them (UpdateStage::machine_inputs); the state machine
-  // derives overruns, reverse_tracking and stale_challenge from the facts below; command_check,
-  // and a bus error or a non-finite output found after step(), come through latch_fault().
+  // (fault_reactions.hpp). The loop raises every one where its data is (UpdateStage::
+  // machine_inputs, the loop's own overruns and send errors); those found after step() in the
+  // same cycle (a non-finite output, the write stage's command check) come through fault_now().
   FaultSet raised;
   // Faults held against an enable only: a stream fresh again whose E2E check has not cleared
   // its hysteresis (e2e.hpp) refuses an enable without latching anew.
   FaultSet blocks_enable;
-  // Supervisor requests received valid this cycle (estop and disable are faults in `raised`).
+  // Supervisor requests received valid this cycle (estop and disable are faults in `raised`; an
+  // enable without the current challenge raises stale_challenge).
   bool enable_request = false;
   bool fault_reset_request = false;
-  // The challenge each request carried (SupervisorCommand.challenge).
-  std::uint16_t enable_challenge = 0;
+  // The challenge the reset carried (SupervisorCommand.challenge).
   std::uint16_t fault_reset_challenge = 0;
   // An enable or fault_reset frame arrived this cycle, even one the loop dropped (bad counter,
   // no trajectory): the challenge moves on, so that frame cannot be sent again later.
   bool challenge_used = false;
-  std::uint32_t overruns_in_row = 0;  // overruns when >= StateMachineConfig::overruns_to_fault
-  bool reverse_heading = false;       // |e3| (wrapped) > reverse_heading_rad this cycle
-  bool stopped = false;               // command is zero and the chair is at rest
+  bool stopped = false;  // command is zero and the chair is at rest
 };
 
 struct StateMachineOutput {
@@ -95,40 +91,42 @@ struct StateMachineOutput {
 
 class StateMachine {
  public:
-  explicit StateMachine(const StateMachineConfig& config)
-      : config_(config), challenge_(config.challenge_seed) {}
+  explicit StateMachine(const StateMachineConfig& config) : challenge_(config.challenge_seed) {}
 
   StateMachineOutput step(const StateMachineInputs& in);
 
-  // A fault found after step() in the same cycle (e.g. a NaN controller output): FAULT at once.
-  void latch_fault(std::uint32_t bits) {
+  // Faults found after step() in the same cycle (a NaN controller output, the write stage's
+  // command check), each a fault_now row of kFaultReactions: FAULT at once, as in step().
+  void fault_now(FaultSet faults) {
     if (state_ != ControllerState::fault) {
       reasons_ = FaultSet{};
       challenge_.advance();  // a state change
     }
     state_ = ControllerState::fault;
-    reasons_ |= FaultSet::from_bits(bits);
+    reasons_ |= faults;
   }
 
   [[nodiscard]] ControllerState state() const { return state_; }
   [[nodiscard]] std::uint32_t reasons() const { return reasons_.bits(); }
   // What the next enable / fault_reset must carry; publish it in ControllerStatus.
   [[nodiscard]] std::uint16_t challenge() const { return challenge_.value(); }
+  // Whether a request carrying `challenge` is fresh (an enable that is not raises
+  // stale_challenge).
+  [[nodiscard]] bool accepts(std::uint16_t challenge) const {
+    return challenge_.accepts(challenge);
+  }
 
  private:
-  // One state each; `present` is the cycle's raised faults with those step() derives.
+  // One state each; `present` is the cycle's raised faults.
   void step_idle(const StateMachineInputs& in, FaultSet present, StateMachineOutput& out);
-  void step_tracking(const StateMachineInputs& in, FaultSet present);
+  void step_tracking(FaultSet present);
   void step_stopping(const StateMachineInputs& in, FaultSet present);
   void step_fault(const StateMachineInputs& in, FaultSet present, StateMachineOutput& out);
 
-  StateMachineConfig config_;
   ControllerState state_ = ControllerState::idle;
   FaultSet reasons_;
   FaultSet enable_reject_;
   FreshnessChallenge challenge_;
-  bool reverse_active_ = false;
-  TimeNs reverse_since_ns_ = 0;
 };
 
 }  // namespace tclf::firmware
