@@ -76,9 +76,8 @@ UpdateStage::UpdateStage(const FirmwareConfig& config, const Plant& plant,
       reverse_(config.safety.reverse_heading_rad, hal::ms_to_ns(config.safety.reverse_hold_ms)),
       lag_predictor_(config.controller.motor_lag_s),  // [controller] motor_lag_s
       duration_s_(duration_of(trajectory_)),
-      dt_s_(static_cast<double>(config.loop.period_ms) * 1e-3),
-      cycle_dt_s_(dt_s_),
-      period_ns_(hal::ms_to_ns(config.loop.period_ms)),
+      period_s_(static_cast<double>(config.loop.period_ms) * 1e-3),
+      cycle_dt_s_(period_s_),
       odometry_fault_ns_(hal::ms_to_ns(config.timeouts.odometry_fault_ms)) {
   const auto& p = config.trajectory.initial_pose;
   odometry_.reset({p[0], p[1], p[2]});
@@ -408,8 +407,9 @@ double UpdateStage::cycle_interval_s(hal::TimeNs now_ns) {
   const hal::TimeNs since_ns = now_ns - last_cycle_ns_;
   const bool first = last_cycle_ns_ < 0;
   last_cycle_ns_ = now_ns;
-  if (first || since_ns == period_ns_) return dt_s_;
-  return std::clamp(static_cast<double>(since_ns) * 1e-9, 0.5 * dt_s_, kMaxCycleSteps * dt_s_);
+  if (first || since_ns == hal::ms_to_ns(config_.loop.period_ms)) return period_s_;
+  return std::clamp(static_cast<double>(since_ns) * 1e-9, 0.5 * period_s_,
+                    kMaxCycleSteps * period_s_);
 }
 
 void UpdateStage::after_write(const WriteOutput& sent, UpdateOutput& out) {

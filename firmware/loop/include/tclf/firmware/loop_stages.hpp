@@ -241,7 +241,7 @@ class UpdateStage {
   ReverseTrackingMonitor reverse_;
   MotorLagPredictor lag_predictor_;
   double duration_s_;
-  double dt_s_;  // the control period
+  double period_s_;  // [loop] period_ms
   // Time since the previous cycle, what the rate limits and the lag predictor step over: after
   // an overrun the runner drops the missed deadlines (runner.cpp), so a cycle can come k
   // periods after the one before; stepping one period then stretched a controlled stop k-fold.
@@ -249,7 +249,6 @@ class UpdateStage {
   // gap (a stall) gets no bigger step than that.
   static constexpr double kMaxCycleSteps = 3.0;
   double cycle_dt_s_;
-  hal::TimeNs period_ns_;
   hal::TimeNs last_cycle_ns_ = -1;
   hal::TimeNs odometry_fault_ns_;  // no valid odometry this long: FAULT
   hal::TimeNs last_sample_ns_ = 0;
