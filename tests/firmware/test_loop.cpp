@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -533,6 +534,39 @@ class SlowBus final : public hal::CanBus {
   SlowClock& clock_;
   hal::CanStats stats_{};
 };
+
+// A CanBus on which every send fails with an error (the interface went away under the socket)
+// while receiving still looks fine.
+class SendErrorBus final : public hal::CanBus {
+ public:
+  hal::IoResult send(const hal::CanFrame&) override {
+    return hal::IoResult::failure(ENETDOWN, "send");
+  }
+  hal::IoResult receive(hal::CanFrame&, hal::TimeNs) override {
+    return hal::IoResult::would_block();
+  }
+  void service(hal::TimeNs) override {}
+  [[nodiscard]] const hal::CanStats& stats() const override { return stats_; }
+
+ private:
+  hal::CanStats stats_{};
+};
+
+// A send error is a bus fault like a receive error: the next cycle is FAULT (bus_off), its
+// command zero.
+TEST(Loop, ASendErrorFaultsWithBusOff) {
+  hal::SimulatedClock clock(1'000 * kMs);
+  SendErrorBus bus;
+  auto loop = test::start_loop(test_config(), bus, clock);
+  ASSERT_TRUE(loop.has_value());
+  (void)loop->cycle();
+  clock.advance_ns(loop->period_ns());
+  const CycleReport r = loop->cycle();
+  EXPECT_EQ(r.state, ControllerState::fault);
+  EXPECT_NE(r.reasons & fault_bit::bus_off, 0U);
+  EXPECT_EQ(r.command[0], 0.0);
+  EXPECT_FALSE(r.command_sent);
+}
 
 TEST(Loop, OverrunsAreCountedAndFaultAfterTheConfiguredNumberInARow) {
   std::atomic<bool> stop{false};
