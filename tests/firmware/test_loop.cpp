@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -464,6 +465,32 @@ TEST(Loop, StatusHeartbeatAndTelemetryAreSentAndTheSinkGetsRecords) {
   EXPECT_GE(h.loop().stats().frames_sent, 3u * h.loop().stats().cycles);
 }
 
+// A command the write stage shrank (the drive's quantisation put it outside U) is reported in
+// the status word of the cycle that sent it, to the telemetry record and the cycle's report,
+// and in no other cycle.
+TEST(Loop, AShrunkCommandIsReportedInTheCycleThatSentIt) {
+  auto sink = std::make_unique<TelemetrySink>();
+  FirmwareConfig config = test_config();
+  config.trajectory.initial_pose = {-2.0, -4.0, -1.0};  // far off: u on U's edge at times
+  LoopHarness h(config, sink.get());
+  ASSERT_TRUE(h.start_tracking());
+  TelemetryRecord rec;
+  while (sink->try_pop(rec)) {
+  }
+  std::uint64_t shrunk_before = h.loop().stats().commands_shrunk;
+  int shrunk_cycles = 0;
+  for (int i = 0; i < 800; ++i) {
+    const CycleReport r = h.tick();
+    const bool shrunk = h.loop().stats().commands_shrunk != shrunk_before;
+    shrunk_before = h.loop().stats().commands_shrunk;
+    shrunk_cycles += shrunk ? 1 : 0;
+    ASSERT_TRUE(sink->try_pop(rec));
+    EXPECT_EQ((r.status & status_bit::command_shrunk) != 0, shrunk) << i;
+    EXPECT_EQ((rec.status & status_bit::command_shrunk) != 0, shrunk) << i;
+  }
+  EXPECT_GT(shrunk_cycles, 0) << "no command was shrunk: the test proves nothing";
+}
+
 TEST(Loop, OneMillisecondPeriodWorks) {
   FirmwareConfig config = test_config();
   config.loop.period_ms = 1;
@@ -507,6 +534,39 @@ class SlowBus final : public hal::CanBus {
   SlowClock& clock_;
   hal::CanStats stats_{};
 };
+
+// A CanBus on which every send fails with an error (the interface went away under the socket)
+// while receiving still looks fine.
+class SendErrorBus final : public hal::CanBus {
+ public:
+  hal::IoResult send(const hal::CanFrame&) override {
+    return hal::IoResult::failure(ENETDOWN, "send");
+  }
+  hal::IoResult receive(hal::CanFrame&, hal::TimeNs) override {
+    return hal::IoResult::would_block();
+  }
+  void service(hal::TimeNs) override {}
+  [[nodiscard]] const hal::CanStats& stats() const override { return stats_; }
+
+ private:
+  hal::CanStats stats_{};
+};
+
+// A send error is a bus fault like a receive error: the next cycle is FAULT (bus_off), its
+// command zero.
+TEST(Loop, ASendErrorFaultsWithBusOff) {
+  hal::SimulatedClock clock(1'000 * kMs);
+  SendErrorBus bus;
+  auto loop = test::start_loop(test_config(), bus, clock);
+  ASSERT_TRUE(loop.has_value());
+  (void)loop->cycle();
+  clock.advance_ns(loop->period_ns());
+  const CycleReport r = loop->cycle();
+  EXPECT_EQ(r.state, ControllerState::fault);
+  EXPECT_NE(r.reasons & fault_bit::bus_off, 0U);
+  EXPECT_EQ(r.command[0], 0.0);
+  EXPECT_FALSE(r.command_sent);
+}
 
 TEST(Loop, OverrunsAreCountedAndFaultAfterTheConfiguredNumberInARow) {
   std::atomic<bool> stop{false};
