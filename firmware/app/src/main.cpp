@@ -220,11 +220,11 @@ void run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock
   sigaction(SIGTERM, &action, nullptr);
 
   // systemd (Type=notify, WatchdogSec=): READY=1 after the first cycle on time, then WATCHDOG=1
-  // while the cycles meet their deadlines (tclf/firmware/service_notify.hpp). Started before
-  // go_realtime(), so the thread keeps SCHED_OTHER; the loop thread only stores a time.
+  // while the cycles meet their deadlines, STOPPING=1 on SIGTERM (service_notify.hpp). Started
+  // before go_realtime(), so the thread keeps SCHED_OTHER; the loop thread only stores a time.
   const tclf::firmware::ServiceNotifier notifier;
   tclf::firmware::DeadlineHeartbeat heartbeat;
-  tclf::firmware::ServiceWatchdog watchdog(notifier, heartbeat, clock);
+  tclf::firmware::ServiceWatchdog watchdog(notifier, heartbeat, clock, &g_stop);
   watchdog.start();
 
   const tclf::firmware::RealTimeSetup realtime = go_realtime(config.loop);
@@ -236,7 +236,6 @@ void run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock
                            tclf::firmware::to_string(config.controller.type));
 
   loop.run(g_stop, &heartbeat);
-  (void)notifier.send("STOPPING=1");
   watchdog.stop();
 }
 
