@@ -196,7 +196,9 @@ set(CPACK_DEBIAN_CONTROLLER_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 set(CPACK_DEBIAN_CONTROLLER_PACKAGE_RECOMMENDS "systemd, tclf-tools")
 # dpkg-shlibdeps reads the libraries' dpkg records, which a cross build does not have (Debian's
 # cross toolchain puts the target's libraries in /usr/aarch64-linux-gnu without them): there the
-# dependencies are the ones dpkg-shlibdeps gives natively, spelled out.
+# dependencies are the ones dpkg-shlibdeps gives natively, spelled out (libsystemd0: sd_notify(3)
+# and sd_watchdog_enabled(3) of firmware/service, symbols old enough that its symbols file asks
+# for no version). tests/package/check_package.sh checks both for libsystemd0.
 if(CMAKE_CROSSCOMPILING)
   if(CMAKE_SYSTEM_PROCESSOR STREQUAL aarch64)
     set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE arm64)
@@ -204,7 +206,7 @@ if(CMAKE_CROSSCOMPILING)
     set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE armhf)
   endif()
   set(CPACK_DEBIAN_CONTROLLER_PACKAGE_DEPENDS
-      "libc6 (>= 2.34), libgcc-s1 (>= 3.0), libstdc++6 (>= 12)${TCLF_DEB_EXTRA_DEPENDS}")
+      "libc6 (>= 2.34), libgcc-s1 (>= 3.0), libstdc++6 (>= 12), libsystemd0${TCLF_DEB_EXTRA_DEPENDS}")
 else()
   set(CPACK_DEBIAN_CONTROLLER_PACKAGE_SHLIBDEPS ON)
 endif()

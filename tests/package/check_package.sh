@@ -4,8 +4,9 @@
 # firmware/deploy/debian/*.lintian-overrides) and hold what a chair needs: the programs and their
 # man pages (BUILD_DIR/package-files/programs.txt, written by cmake/TclfPackage.cmake), the unit,
 # the sysusers.d file, the udev rule, the networkd file, /etc/tclf/wheelchair.toml as a
-# conffile, the DBCs and decoders, and no other program; the sysusers.d file makes the user the
-# unit runs as, and the installed decoder finds the installed DBC.
+# conffile, libsystemd0 among the Depends, the DBCs and decoders, and no other program; the
+# sysusers.d file makes the user the unit runs as, and the installed decoder finds the installed
+# DBC.
 set -eu
 build=$1
 pkg=$build/package
@@ -49,6 +50,14 @@ expected=$( (cat "$build/package-files/programs.txt"
              echo tclf-canopen-candump-decode) | sort | tr '\n' ' ')
 actual=$(ls "$root/usr/bin" | sort | tr '\n' ' ')
 [ "$actual" = "$expected" ] || bad "usr/bin holds '$actual', not '$expected'"
+
+# tclf-controller links libsystemd (sd_notify(3)): dpkg-shlibdeps natively, cmake/TclfPackage.cmake
+# in a cross build, must say so.
+depends=$(dpkg-deb -f "$controller" Depends)
+case ", $depends," in
+  *", libsystemd0"[,\ ]*) ;;
+  *) bad "Depends of $(basename "$controller") lacks libsystemd0: '$depends'" ;;
+esac
 
 conffiles=$(dpkg-deb --ctrl-tarfile "$controller" | tar -xOf - ./conffiles)
 [ "$conffiles" = /etc/tclf/wheelchair.toml ] || bad "conffiles is '$conffiles', not /etc/tclf/wheelchair.toml"

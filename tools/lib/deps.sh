@@ -1,10 +1,24 @@
 # shellcheck shell=bash
+# tclf_package_installed PKG: PKG (PKG:ARCH for another architecture) is installed. dpkg-query,
+# not dpkg -s: with multiarch a bare name of a package installed for several architectures is
+# ambiguous to dpkg -s; here it means the native (or arch: all) one.
+tclf_package_installed() {
+  local status want
+  # Into a variable first: under pipefail, grep -q leaving early could fail the pipe.
+  status=$(dpkg-query -W -f='${db:Status-Abbrev}|${Architecture}\n' "$1" 2>/dev/null) || true
+  case $1 in
+    *:*) want="^ii *\\|" ;;
+    *) want="^ii *\\|($(dpkg --print-architecture)|all)\$" ;;
+  esac
+  grep -Eq "$want" <<<"$status"
+}
+
 # tclf_ensure_packages PKG...: as root, install the Debian packages that are missing.
-# dpkg -s first; apt-get update only when something is missing. Not root: say what is missing.
+# dpkg-query first; apt-get update only when something is missing. Not root: say what is missing.
 tclf_ensure_packages() {
   local missing=() pkg
   for pkg in "$@"; do
-    dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+    tclf_package_installed "$pkg" || missing+=("$pkg")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
   if [ "$(id -u)" -eq 0 ]; then
@@ -18,21 +32,49 @@ tclf_ensure_packages() {
   fi
 }
 
+# tclf_ensure_foreign_architectures ARCH...: as root, add the dpkg architectures (multiarch) that
+# are missing, so that tclf_ensure_packages can install PKG:ARCH (its apt-get update then reads
+# their package lists). Not root: say what to run.
+tclf_ensure_foreign_architectures() {
+  local arch missing=()
+  for arch in "$@"; do
+    [ "$arch" = "$(dpkg --print-architecture)" ] && continue
+    dpkg --print-foreign-architectures | grep -qx "$arch" || missing+=("$arch")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  if [ "$(id -u)" -eq 0 ]; then
+    for arch in "${missing[@]}"; do
+      echo "tclf: adding the dpkg architecture $arch (multiarch)"
+      dpkg --add-architecture "$arch"
+    done
+  else
+    echo "tclf: dpkg does not know the architectures ${missing[*]}" >&2
+    echo "tclf: run as root, or: sudo dpkg --add-architecture ${missing[*]} && sudo apt-get update" >&2
+    return 1
+  fi
+}
+
 # Packages for building and running the native tests. lld links the test binaries
 # (TCLF_TEST_LINKER, cmake/TclfTargets.cmake). python3-canmatrix: the third-party DBC library
 # tests/tools/test_dbc_cross_decode.py checks tools/dbc's decoders against (Debian 12 has no
 # cantools package). help2man, dpkg-dev (dpkg-shlibdeps), xz-utils and lintian: the Debian
-# packages and their checks (cmake/TclfPackage.cmake, tests/package/).
+# packages and their checks (cmake/TclfPackage.cmake, tests/package/). libsystemd-dev: sd_notify(3)
+# of tclf-controller (firmware/service).
 TCLF_BUILD_PACKAGES=(cmake g++ make lld libeigen3-dev libtomlplusplus-dev libboost-dev libgtest-dev
                      libgmock-dev googletest libbenchmark-dev coinor-libipopt-dev pkg-config
-                     python3 python3-numpy python3-matplotlib python3-canmatrix
+                     libsystemd-dev python3 python3-numpy python3-matplotlib python3-canmatrix
                      help2man dpkg-dev xz-utils lintian)
 
 # Packages of tools/ci/cross.sh (aarch64 and armhf cross builds, the aarch64 unit tests under
-# qemu-user, the arm64 .deb and its lintian check).
+# qemu-user, the arm64 .deb and its lintian check). libsystemd is the one compiled library the
+# targets link besides the toolchain's: the target's own, through multiarch (the architectures of
+# TCLF_CROSS_ARCHITECTURES; the cross compilers search /usr/include and /usr/lib/<triplet>, the
+# toolchains' PKG_CONFIG_LIBDIR holds its .pc file).
+TCLF_CROSS_ARCHITECTURES=(arm64 armhf)
 TCLF_CROSS_PACKAGES=(cmake make lld g++-aarch64-linux-gnu g++-arm-linux-gnueabihf
                      binutils-aarch64-linux-gnu qemu-user googletest libeigen3-dev
-                     libtomlplusplus-dev libboost-dev help2man dpkg-dev xz-utils lintian)
+                     libtomlplusplus-dev libboost-dev pkg-config libsystemd-dev
+                     libsystemd-dev:arm64 libsystemd-dev:armhf help2man dpkg-dev xz-utils lintian)
 
 # Packages of tools/ci/vcan.sh (the vcan0 tests in a user-mode Linux guest; python3-can: the HIL
 # scenario library tools/tclf-hil), tools/ci/fuzz.sh (libFuzzer) and tools/ci/aarch64-system.sh
@@ -40,5 +82,6 @@ TCLF_CROSS_PACKAGES=(cmake make lld g++-aarch64-linux-gnu g++-arm-linux-gnueabih
 TCLF_VCAN_PACKAGES=(user-mode-linux kmod iproute2 can-utils python3-can)
 TCLF_FUZZ_PACKAGES=(clang libclang-rt-14-dev)
 TCLF_AARCH64_SYSTEM_PACKAGES=(cmake make g++-aarch64-linux-gnu binutils-aarch64-linux-gnu
-                              libeigen3-dev libtomlplusplus-dev libboost-dev qemu-system-arm cpio
+                              libeigen3-dev libtomlplusplus-dev libboost-dev pkg-config
+                              libsystemd-dev libsystemd-dev:arm64 qemu-system-arm cpio
                               kmod file python3 python3-numpy python3-matplotlib)
