@@ -46,7 +46,10 @@ constexpr const char* kUsage =
     "  -i, --can IFACE    CAN interface, overrides [can] interface\n"
     "  -p, --drive-profile NAME\n"
     "                     tclf, cia402 or odrive: overrides [drive] profile\n"
-    "  -l, --log DIR      write DIR/telemetry.csv from a logger thread (never blocks the loop)\n"
+    "  -l, --log DIR      write telemetry to DIR/telemetry-N-UTCTIME.csv from a logger thread\n"
+    "                     (never blocks the loop): a new file per start and per [telemetry]\n"
+    "                     max_file_mib, the newest keep_files kept, DIR/telemetry.csv links to\n"
+    "                     the current one\n"
     "      --sil          exec tclf-sil next to this binary with the other arguments\n"
     "  -h, --help         this text\n"
     "  -V, --version      print the version and exit\n"
@@ -209,6 +212,27 @@ tclf::hal::SocketCanConfig socketcan_config(const tclf::firmware::FirmwareConfig
   return can;
 }
 
+// --log DIR: the telemetry files of [telemetry] (telemetry_files.hpp); what goes wrong later
+// (rotation, deleting old files) is a warning in the journal.
+bool start_telemetry(tclf::firmware::CsvTelemetryLogger& logger,
+                     tclf::firmware::TelemetrySink& sink, const char* log_dir,
+                     const tclf::firmware::TelemetryConfig& config) {
+  tclf::firmware::TelemetryFileOptions files;
+  files.directory = log_dir;
+  files.max_file_bytes = static_cast<std::uint64_t>(config.max_file_mib) << 20;
+  files.keep_files = static_cast<std::uint32_t>(config.keep_files);
+  files.warn = [](const char* message) {
+    tclf::firmware::log_line(tclf::firmware::LogPriority::warning,
+                             "tclf-controller: warning: telemetry: %s", message);
+  };
+  auto started = logger.start(sink, std::move(files));
+  if (!started) {
+    tclf::firmware::log_line(tclf::firmware::LogPriority::err, "tclf-controller: %s",
+                             started.error().text.data());
+  }
+  return started.has_value();
+}
+
 // Until SIGINT/SIGTERM, then the controlled stop (ControlLoop::run), real-time and watched by
 // systemd.
 void run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock,
@@ -262,14 +286,7 @@ int main(int argc, char** argv) {
   keep_helpers_off_cpu(config->loop.cpu);
   auto sink = std::make_unique<tclf::firmware::TelemetrySink>();
   tclf::firmware::CsvTelemetryLogger logger;
-  if (log_dir != nullptr) {
-    const std::string path = std::string(log_dir) + "/telemetry.csv";
-    if (auto started = logger.start(*sink, path.c_str()); !started) {
-      tclf::firmware::log_line(tclf::firmware::LogPriority::err, "tclf-controller: %s",
-                               started.error().text.data());
-      return 1;
-    }
-  }
+  if (log_dir != nullptr && !start_telemetry(logger, *sink, log_dir, config->telemetry)) return 1;
 
   auto bus = tclf::hal::SocketCanBus::open(socketcan_config(*config, startup->bus));
   if (!bus) {

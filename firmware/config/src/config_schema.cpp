@@ -400,11 +400,19 @@ constexpr std::array kSchema{
     integer<&C::localization, &LocalizationConfig::refusals_in_row>(
         "localization", "refusals_in_row", "", 1, 1000, kNoW,
         "This many refused in a row: status localization_degraded (mode stop: STOPPING)"),
+    // [telemetry]
+    integer<&C::telemetry, &TelemetryConfig::max_file_mib>(
+        "telemetry", "max_file_mib", "MiB", 1, 4096, kNoW,
+        "--log DIR: a telemetry file this large is closed and the next one begun"),
+    integer<&C::telemetry, &TelemetryConfig::keep_files>(
+        "telemetry", "keep_files", "files", 1, 10000, kNoW,
+        "--log DIR: the newest this many telemetry files are kept (the current one among them), "
+        "older ones deleted"),
 };
 
-constexpr std::array<const char*, 14> kSections{
-    "chair",    "limits", "constraint", "controller", "trajectory",   "loop", "can",
-    "timeouts", "safety", "drive",      "envelope",   "localization", "sim",  "sil"};
+constexpr std::array<const char*, 15> kSections{
+    "chair",  "limits", "constraint", "controller",   "trajectory", "loop", "can", "timeouts",
+    "safety", "drive",  "envelope",   "localization", "telemetry",  "sim",  "sil"};
 
 constexpr bool rows_are_sane() {
   for (const ConfigKey& row : kSchema) {

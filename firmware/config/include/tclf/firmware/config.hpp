@@ -291,6 +291,14 @@ struct LocalizationConfig {
   std::int32_t refusals_in_row = 5;  // this many refused in a row: localization_degraded
 };
 
+// The telemetry files of `tclf-controller --log DIR` (telemetry_files.hpp): each start and each
+// max_file_mib begins a new file, and the newest keep_files stay. Defaults for a chair's SD card:
+// at most 16 × 64 MiB = 1 GiB.
+struct TelemetryConfig {
+  std::int32_t max_file_mib = 64;
+  std::int32_t keep_files = 16;
+};
+
 struct FirmwareConfig {
   ChairConfig chair;
   LimitsConfig limits;
@@ -304,6 +312,7 @@ struct FirmwareConfig {
   DriveConfig drive;
   EnvelopeConfig envelope;
   LocalizationConfig localization;
+  TelemetryConfig telemetry;
 };
 
 // Parse and validate, including Assumption 2 (the reference input stays inside U along the whole

@@ -1,18 +1,23 @@
 #pragma once
 // Telemetry from the control loop to a logger thread. The loop pushes one record per cycle into
 // a wait-free single-producer/single-consumer ring of compile-time capacity; when it is full the
-// record is dropped and counted: the loop never waits. A logger thread drains it to CSV.
+// record is dropped and counted: the loop never waits. A logger thread drains it to CSV files
+// (telemetry_files.hpp: a new file per start and per size cap, the newest few kept); the file
+// work, rotation included, is the logger thread's alone.
 #include <array>
 #include <atomic>
 #include <boost/lockfree/spsc_queue.hpp>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <expected>
+#include <memory>
 #include <thread>
 
 #include "tclf/core/error.hpp"
 #include "tclf/firmware/localization/pose_corrector.hpp"
+#include "tclf/firmware/telemetry_files.hpp"
 
 namespace tclf::firmware {
 
@@ -81,14 +86,17 @@ class TelemetrySink {
   std::atomic<std::uint64_t> dropped_{0};
 };
 
-// Writes the CSV header line and one line per record. ref_last_refusal and loc_last_refusal are
-// written as the reason's name (reference_reason.hpp, pose_corrector.hpp), so a log says what to
-// do about it.
-void write_csv_header(std::FILE* file);
-void write_csv_record(std::FILE* file, const TelemetryRecord& record);
+// Writes the CSV header line and one line per record; each returns the bytes written.
+// ref_last_refusal and loc_last_refusal are written as the reason's name (reference_reason.hpp,
+// pose_corrector.hpp), so a log says what to do about it.
+std::size_t write_csv_header(std::FILE* file);
+std::size_t write_csv_record(std::FILE* file, const TelemetryRecord& record);
 
-// Logger thread: drains a sink into a CSV file until stop(). Not real-time; runs at normal
-// priority, polling every few milliseconds.
+// Logger thread: drains a sink into the CSV files of a directory until stop(). Not real-time;
+// runs at normal priority, polling every few milliseconds, flushing at least once a second (a
+// crash loses at most that). A file that reaches max_file_bytes is closed and the next begun
+// (every file starts with the header); if the next cannot be made, the current one grows on,
+// options.warn says why, and it is tried again a second later.
 class CsvTelemetryLogger {
  public:
   CsvTelemetryLogger() = default;
@@ -96,17 +104,27 @@ class CsvTelemetryLogger {
   CsvTelemetryLogger& operator=(const CsvTelemetryLogger&) = delete;
   ~CsvTelemetryLogger() { stop(); }
 
-  std::expected<void, tclf::Error> start(TelemetrySink& sink, const char* csv_path);
+  // Opens the first file (the error names the directory and what to do) and starts the thread.
+  std::expected<void, tclf::Error> start(TelemetrySink& sink, TelemetryFileOptions options);
   void stop();  // drains what is left, closes the file
   [[nodiscard]] std::uint64_t written() const { return written_.load(std::memory_order_relaxed); }
+  // Files begun after the first because the current one was full.
+  [[nodiscard]] std::uint64_t rotations() const {
+    return rotations_.load(std::memory_order_relaxed);
+  }
 
  private:
   void drain();
+  void rotate();
   TelemetrySink* sink_ = nullptr;
-  std::FILE* file_ = nullptr;
+  std::unique_ptr<TelemetryFileSet> files_;
+  std::uint64_t file_bytes_ = 0;
+  std::chrono::steady_clock::time_point retry_at_{};
+  std::chrono::steady_clock::time_point flushed_at_{};
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> written_{0};
+  std::atomic<std::uint64_t> rotations_{0};
 };
 
 }  // namespace tclf::firmware
