@@ -3,9 +3,10 @@
 # (BUILD_DIR/package/, made by build_package.sh) into a fresh root and runs the INSTALLED
 # tclf-controller with the INSTALLED /etc/tclf/wheelchair.toml on vcan0 (--can vcan0: the
 # shipped config says can0, and a notify socket as systemd's), then asks the INSTALLED
-# tclf-supervisor for its status: IDLE, no faults, and the FirmwareVersion line (this version, a config fingerprint); READY=1 and
-# WATCHDOG=1 on the notify socket; SCHED_FIFO on the loop thread only. No drives on the bus: IDLE
-# needs none. Runs inside tools/with-vcan (label vcan); exit 77 (skipped) without vcan0.
+# tclf-supervisor for its status: IDLE, no faults, and the FirmwareVersion line (this version, a config fingerprint); READY=1,
+# WATCHDOG=1 and (on SIGTERM) STOPPING=1 on the notify socket; SCHED_FIFO on the loop thread
+# only; the first telemetry file of --log DIR, with telemetry.csv linking to it. No drives on the
+# bus: IDLE needs none. Runs inside tools/with-vcan (label vcan); exit 77 (skipped) without vcan0.
 set -eu
 build=$1
 if ! ip link show vcan0 >/dev/null 2>&1; then
@@ -91,6 +92,17 @@ grep -q '^WATCHDOG=1$' "$root/notify.log" || { echo "installed_vcan: no WATCHDOG
 kill -TERM "$controller_pid"
 wait "$controller_pid" || { echo "installed_vcan: the controller's SIGTERM stop did not exit 0" >&2; fail=1; }
 controller_pid=
+grep -q '^STOPPING=1$' "$root/notify.log" || { echo "installed_vcan: no STOPPING=1 on SIGTERM" >&2; fail=1; }
+# --log DIR: the first file of the sequence, with the CSV header, and telemetry.csv linking to it
+# (docs/deploy.md, Telemetry files).
+telemetry=$(readlink "$root/log/telemetry.csv" || true)
+echo "telemetry files: $(ls "$root/log" | tr '\n' ' ')(telemetry.csv -> $telemetry)"
+case $telemetry in
+  telemetry-000001-[0-9]*T[0-9]*Z.csv) ;;
+  *) echo "installed_vcan: telemetry.csv does not link to telemetry-000001-UTCTIME.csv" >&2; fail=1 ;;
+esac
+head -n1 "$root/log/telemetry.csv" | grep -q '^time_ns,t_s,state,' ||
+  { echo "installed_vcan: the telemetry file has no CSV header" >&2; fail=1; }
 cat "$root/controller.log"
 [ $fail = 0 ] && echo "installed_vcan: OK"
 exit $fail
