@@ -55,7 +55,10 @@ constexpr const char* kUsage =
     "  -i, --can IFACE    CAN interface, overrides [can] interface\n"
     "  -p, --drive-profile NAME\n"
     "                     tclf, cia402 or odrive: overrides [drive] profile\n"
-    "  -l, --log DIR      write DIR/telemetry.csv from a logger thread (never blocks the loop)\n"
+    "  -l, --log DIR      write telemetry to DIR/telemetry-N-UTCTIME.csv from a logger thread\n"
+    "                     (never blocks the loop): a new file per start and per [telemetry]\n"
+    "                     max_file_mib, the newest keep_files kept, DIR/telemetry.csv links to\n"
+    "                     the current one\n"
     "      --sil          exec tclf-sil next to this binary with the other arguments\n"
     "  -h, --help         this text\n"
     "  -V, --version      print the version and exit\n"
@@ -249,6 +252,27 @@ bool make_ros2(const tclf::firmware::FirmwareConfig& config, tclf::firmware::Con
   return true;
 }
 
+// --log DIR: the telemetry files of [telemetry] (telemetry_files.hpp); what goes wrong later
+// (rotation, deleting old files) is a warning in the journal.
+bool start_telemetry(tclf::firmware::CsvTelemetryLogger& logger,
+                     tclf::firmware::TelemetrySink& sink, const char* log_dir,
+                     const tclf::firmware::TelemetryConfig& config) {
+  tclf::firmware::TelemetryFileOptions files;
+  files.directory = log_dir;
+  files.max_file_bytes = static_cast<std::uint64_t>(config.max_file_mib) << 20;
+  files.keep_files = static_cast<std::uint32_t>(config.keep_files);
+  files.warn = [](const char* message) {
+    tclf::firmware::log_line(tclf::firmware::LogPriority::warning,
+                             "tclf-controller: warning: telemetry: %s", message);
+  };
+  auto started = logger.start(sink, std::move(files));
+  if (!started) {
+    tclf::firmware::log_line(tclf::firmware::LogPriority::err, "tclf-controller: %s",
+                             started.error().text.data());
+  }
+  return started.has_value();
+}
+
 // Until SIGINT/SIGTERM, then the controlled stop (ControlLoop::run), real-time and watched by
 // systemd. False: the ROS 2 node did not start (nothing moved).
 bool run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock,
@@ -260,11 +284,11 @@ bool run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock
   sigaction(SIGTERM, &action, nullptr);
 
   // systemd (Type=notify, WatchdogSec=): READY=1 after the first cycle on time, then WATCHDOG=1
-  // while the cycles meet their deadlines (tclf/firmware/service_notify.hpp). Started before
-  // go_realtime(), so the thread keeps SCHED_OTHER; the loop thread only stores a time.
+  // while the cycles meet their deadlines, STOPPING=1 on SIGTERM (service_notify.hpp). Started
+  // before go_realtime(), so the thread keeps SCHED_OTHER; the loop thread only stores a time.
   const tclf::firmware::ServiceNotifier notifier;
   tclf::firmware::DeadlineHeartbeat heartbeat;
-  tclf::firmware::ServiceWatchdog watchdog(notifier, heartbeat, clock);
+  tclf::firmware::ServiceWatchdog watchdog(notifier, heartbeat, clock, &g_stop);
   watchdog.start();
   tclf::firmware::CycleObserver* observer = &heartbeat;
 #ifdef TCLF_WITH_DDS
@@ -292,7 +316,6 @@ bool run_until_signal(tclf::firmware::ControlLoop& loop, tclf::hal::Clock& clock
                            tclf::firmware::to_string(config.controller.type));
 
   loop.run(g_stop, observer);
-  (void)notifier.send("STOPPING=1");
   watchdog.stop();
 #ifdef TCLF_WITH_DDS
   if (ros2 != nullptr) ros2->stop();
@@ -323,14 +346,7 @@ int main(int argc, char** argv) {
   keep_helpers_off_cpu(config->loop.cpu);
   auto sink = std::make_unique<tclf::firmware::TelemetrySink>();
   tclf::firmware::CsvTelemetryLogger logger;
-  if (log_dir != nullptr) {
-    const std::string path = std::string(log_dir) + "/telemetry.csv";
-    if (auto started = logger.start(*sink, path.c_str()); !started) {
-      tclf::firmware::log_line(tclf::firmware::LogPriority::err, "tclf-controller: %s",
-                               started.error().text.data());
-      return 1;
-    }
-  }
+  if (log_dir != nullptr && !start_telemetry(logger, *sink, log_dir, config->telemetry)) return 1;
 
   auto bus = tclf::hal::SocketCanBus::open(socketcan_config(*config, startup->bus));
   if (!bus) {

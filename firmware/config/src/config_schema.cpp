@@ -469,11 +469,19 @@ constexpr std::array kSchema{
     integer<&C::ros2, &Ros2Config::max_sample_size_kib>(
         "ros2", "max_sample_size_kib", "KiB", 128, 65536, kNoW,
         "Larger DDS samples are dropped before reassembly (Cyclone DDS Internal/MaxSampleSize)"),
+    // [telemetry]
+    integer<&C::telemetry, &TelemetryConfig::max_file_mib>(
+        "telemetry", "max_file_mib", "MiB", 1, 4096, kNoW,
+        "--log DIR: a telemetry file this large is closed and the next one begun"),
+    integer<&C::telemetry, &TelemetryConfig::keep_files>(
+        "telemetry", "keep_files", "files", 1, 10000, kNoW,
+        "--log DIR: the newest this many telemetry files are kept (the current one among them), "
+        "older ones deleted"),
 };
 
-constexpr std::array<const char*, 15> kSections{
-    "chair",  "limits", "constraint", "controller",   "trajectory", "loop", "can", "timeouts",
-    "safety", "drive",  "envelope",   "localization", "ros2",       "sim",  "sil"};
+constexpr std::array<const char*, 16> kSections{
+    "chair",  "limits", "constraint", "controller",   "trajectory", "loop",      "can", "timeouts",
+    "safety", "drive",  "envelope",   "localization", "ros2",       "telemetry", "sim", "sil"};
 
 constexpr bool rows_are_sane() {
   for (const ConfigKey& row : kSchema) {
