@@ -16,7 +16,8 @@ namespace tclf::firmware::drive::test {
 // nodes answer, poll, 10 ms pass.
 class Bench {
  public:
-  explicit Bench(const FirmwareConfig& cfg) : config(cfg), profile(cfg) {
+  explicit Bench(const FirmwareConfig& cfg)
+      : config(cfg), profile(Cia402Profile::params_from(cfg)) {
     nodes[0].id = static_cast<std::uint8_t>(config.drive.left_node_id);
     nodes[1].id = static_cast<std::uint8_t>(config.drive.right_node_id);
   }

@@ -620,7 +620,7 @@ TEST(Cia402Profile, NoFirmwareHeartbeatOnlyWithAllowUnmonitored) {
 TEST(Cia402Profile, VelocityUnitsRoundTrip) {
   FirmwareConfig config = cia402_config();
   {
-    const Cia402Profile p(config);
+    const Cia402Profile p(Cia402Profile::params_from(config));
     // rpm, gear 1: 1 rad/s -> 9.549 -> 10 rpm -> 10·2π/60 = 1.047 rad/s; right mirrored.
     const auto applied = p.as_applied({1.0, 1.0});
     EXPECT_NEAR(applied[kLeft], 10 * 2 * std::numbers::pi / 60, 1e-12);
@@ -633,7 +633,7 @@ TEST(Cia402Profile, VelocityUnitsRoundTrip) {
   config.drive.gear_ratio = 16.0;
   config.drive.encoder_increments_per_rev = 4096;
   {
-    const Cia402Profile p(config);
+    const Cia402Profile p(Cia402Profile::params_from(config));
     // 1 rad/s · 16 · 4096 / 2π = 10430.38 -> 10430 inc/s -> 10430·2π/65536 = 0.999963 rad/s.
     EXPECT_EQ(p.units().velocity_to_drive(1.0, 1), 10430);
     EXPECT_NEAR(p.as_applied({1.0, -1.0})[kLeft], 10430 * 2 * std::numbers::pi / 65536, 1e-12);
@@ -683,7 +683,7 @@ TEST(Cia402Profile, PositionGoesStaleWithoutTpdo) {
 }
 
 TEST(Cia402Profile, ReceiveIdsAndForeignFrames) {
-  const Cia402Profile p(cia402_config());
+  const Cia402Profile p(Cia402Profile::params_from(cia402_config()));
   std::array<std::uint32_t, 16> ids{};
   const std::size_t n = p.receive_ids(ids);
   EXPECT_EQ(std::vector<std::uint32_t>(ids.begin(), ids.begin() + static_cast<long>(n)),

@@ -175,7 +175,7 @@ class OdriveProfileTest : public ::testing::TestWithParam<OdriveFirmware> {
 
   // Constructed and configured (the loop's read stage configures it in its first cycle).
   OdriveProfile& make() {
-    OdriveProfile& p = profile.emplace(config);
+    OdriveProfile& p = profile.emplace(OdriveProfile::params_from(config));
     p.on_configure(now);
     return p;
   }
@@ -489,7 +489,7 @@ TEST_P(OdriveProfileTest, EnableSequenceInOrderThenReadyOnClosedLoop) {
 // CLOSED_LOOP_CONTROL; Estop 0x02; Clear_Errors 0x18).
 TEST_P(OdriveProfileTest, LifecycleTransitionsAndTheirFrames) {
   using S = LifecycleState;
-  OdriveProfile& p = profile.emplace(config);
+  OdriveProfile& p = profile.emplace(OdriveProfile::params_from(config));
   const std::array<double, kWheelCount> zero{};
   EXPECT_EQ(p.state(), S::unconfigured);
   p.write_cycle(zero, now, out);

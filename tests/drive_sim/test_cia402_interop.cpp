@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 
 #include <array>
-
 #include <vector>
 
 #include "tclf/drive_sim/cia402_slave.hpp"
@@ -55,7 +54,10 @@ struct Sink final : firmware::drive::FrameSink {
 class Cia402Interop : public ::testing::Test {
  protected:
   explicit Cia402Interop(const firmware::FirmwareConfig& config_in = config())
-      : config_(config_in), profile_(config_), left_(slave(1)), right_(slave(2)) {
+      : config_(config_in),
+        profile_(firmware::drive::Cia402Profile::params_from(config_)),
+        left_(slave(1)),
+        right_(slave(2)) {
     left_.power_on(now_);
     right_.power_on(now_);
   }

@@ -51,6 +51,12 @@ bool used_by_drives(const FirmwareConfig& config, std::uint32_t id) {
   return false;
 }
 
+// The profile P, made from its own parameters (the only reading of the config it gets).
+template <DriveProfile P>
+DriveProfileVariant make_profile(const FirmwareConfig& config) {
+  return DriveProfileVariant{std::in_place_type<P>, P::params_from(config)};
+}
+
 }  // namespace
 
 std::expected<void, tclf::Error> check_id_plan(const FirmwareConfig& config) {
@@ -84,11 +90,11 @@ std::expected<void, tclf::Error> check_id_plan(const FirmwareConfig& config) {
 std::expected<DriveProfileVariant, tclf::Error> make_drive_profile(const FirmwareConfig& config) {
   switch (config.drive.profile) {
     case DriveProfileType::tclf:
-      return DriveProfileVariant{std::in_place_type<TclfProfile>, config};
+      return make_profile<TclfProfile>(config);
     case DriveProfileType::odrive:
-      return DriveProfileVariant{std::in_place_type<OdriveProfile>, config};
+      return make_profile<OdriveProfile>(config);
     case DriveProfileType::cia402:
-      return DriveProfileVariant{std::in_place_type<Cia402Profile>, config};
+      return make_profile<Cia402Profile>(config);
   }
   return std::unexpected(Error::make(ErrorCode::invalid_argument, "drive.profile %d is unknown",
                                      static_cast<int>(config.drive.profile)));

@@ -53,29 +53,38 @@ DriveStreamHealth stream_rules(const FirmwareConfig& config) {
 
 }  // namespace
 
-OdriveProfile::OdriveProfile(const FirmwareConfig& config)
-    : version_(odrive::version_profile(config.drive.odrive_firmware)),
-      firmware_(config.drive.odrive_firmware),
-      input_mode_(config.drive.odrive_input_mode == OdriveInputMode::vel_ramp
+OdriveParams OdriveProfile::params_from(const FirmwareConfig& config) {
+  return {.drive = config.drive,
+          .vel_limit_turns_per_s = odrive::vel_limit_turns_per_s(config),
+          .current_limit_a = odrive::current_limit_a(config),
+          .check_limits = odrive::check_limits(config),
+          .encoder_rate_ms =
+              odrive::encoder_rate_ms(config.loop.period_ms, config.timeouts.odometry_ms),
+          .streams = stream_rules(config)};
+}
+
+OdriveProfile::OdriveProfile(const Params& params)
+    : version_(odrive::version_profile(params.drive.odrive_firmware)),
+      firmware_(params.drive.odrive_firmware),
+      input_mode_(params.drive.odrive_input_mode == OdriveInputMode::vel_ramp
                       ? odrive::kInputModeVelRamp
                       : odrive::kInputModePassthrough),
-      gear_ratio_(config.drive.gear_ratio),
-      vel_limit_turns_per_s_(odrive::vel_limit_turns_per_s(config)),
-      current_limit_a_(odrive::current_limit_a(config)),
-      check_limits_(odrive::check_limits(config)),
-      endpoint_ids_{endpoint_id(config.drive.odrive_endpoint_enable_watchdog),
-                    endpoint_id(config.drive.odrive_endpoint_watchdog_timeout),
-                    endpoint_id(config.drive.odrive_endpoint_enable_vel_limit),
-                    endpoint_id(config.drive.odrive_endpoint_vel_limit)},
-      endpoints_fw_(dotted(config.drive.odrive_endpoints_fw_version)),
-      endpoints_hw_(dotted(config.drive.odrive_endpoints_hw_version)),
-      heartbeat_timeout_ns_(hal::ms_to_ns(config.drive.heartbeat_timeout_ms)),
-      enable_timeout_ns_(hal::ms_to_ns(config.drive.enable_operation_timeout_ms)),
-      boot_timeout_ns_(hal::ms_to_ns(config.drive.boot_timeout_ms)),
-      encoder_period_ns_(hal::ms_to_ns(
-          odrive::encoder_rate_ms(config.loop.period_ms, config.timeouts.odometry_ms))),
-      streams_{stream_rules(config)} {
-  const DriveConfig& d = config.drive;
+      gear_ratio_(params.drive.gear_ratio),
+      vel_limit_turns_per_s_(params.vel_limit_turns_per_s),
+      current_limit_a_(params.current_limit_a),
+      check_limits_(params.check_limits),
+      endpoint_ids_{endpoint_id(params.drive.odrive_endpoint_enable_watchdog),
+                    endpoint_id(params.drive.odrive_endpoint_watchdog_timeout),
+                    endpoint_id(params.drive.odrive_endpoint_enable_vel_limit),
+                    endpoint_id(params.drive.odrive_endpoint_vel_limit)},
+      endpoints_fw_(dotted(params.drive.odrive_endpoints_fw_version)),
+      endpoints_hw_(dotted(params.drive.odrive_endpoints_hw_version)),
+      heartbeat_timeout_ns_(hal::ms_to_ns(params.drive.heartbeat_timeout_ms)),
+      enable_timeout_ns_(hal::ms_to_ns(params.drive.enable_operation_timeout_ms)),
+      boot_timeout_ns_(hal::ms_to_ns(params.drive.boot_timeout_ms)),
+      encoder_period_ns_(hal::ms_to_ns(params.encoder_rate_ms)),
+      streams_{params.streams} {
+  const DriveConfig& d = params.drive;
   valid_ = node_id_valid(d.left_node_id) && node_id_valid(d.right_node_id) &&
            d.left_node_id != d.right_node_id && (d.left_sign == 1 || d.left_sign == -1) &&
            (d.right_sign == 1 || d.right_sign == -1) && std::isfinite(d.gear_ratio) &&

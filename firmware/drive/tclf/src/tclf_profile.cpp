@@ -15,13 +15,17 @@ protocol::StreamHealthConfig stream_health_config(const StreamHealthRules& rules
   return stream;
 }
 
-TclfProfile::TclfProfile(const FirmwareConfig& config)
-    : rad_per_tick_(2.0 * std::numbers::pi /
-                    static_cast<double>(config.chair.encoder_ticks_per_rev)),
-      streams_{
-          .position = e2e_stream_rules(config.safety, hal::ms_to_ns(config.timeouts.odometry_ms)),
-          .status =
-              e2e_stream_rules(config.safety, hal::ms_to_ns(config.timeouts.drive_status_ms))},
+TclfProfileParams TclfProfile::params_from(const FirmwareConfig& config) {
+  return {.encoder_ticks_per_rev = config.chair.encoder_ticks_per_rev,
+          .streams = {.position = e2e_stream_rules(config.safety,
+                                                   hal::ms_to_ns(config.timeouts.odometry_ms)),
+                      .status = e2e_stream_rules(config.safety,
+                                                 hal::ms_to_ns(config.timeouts.drive_status_ms))}};
+}
+
+TclfProfile::TclfProfile(const Params& params)
+    : rad_per_tick_(2.0 * std::numbers::pi / static_cast<double>(params.encoder_ticks_per_rev)),
+      streams_{params.streams},
       odometry_health_(stream_health_config(streams_.position)),
       status_health_(stream_health_config(streams_.status)) {}
 

@@ -183,12 +183,16 @@ struct DriveStreamHealth {
 [[nodiscard]] StreamHealthRules e2e_stream_rules(const SafetyConfig& safety,
                                                  hal::TimeNs timeout_ns);
 
-// The seam: what the loop calls on a profile, through std::visit.
+// The seam: what the loop calls on a profile, through std::visit. A profile owns its
+// parameters: P::Params holds what it reads from the config, P::params_from takes them once at
+// start-up (make_drive_profile), and the profile is made from them alone.
 template <class P>
-concept DriveProfile = std::constructible_from<P, const FirmwareConfig&> &&
-    requires(P& p, const P& cp, const hal::CanFrame& frame, hal::TimeNs now_ns,
-             const std::array<double, kWheelCount>& radps, const DriveSetpoint& setpoint,
-             FrameSink& out, std::span<std::uint32_t> ids, std::FILE* file, bool estop) {
+concept DriveProfile = std::constructible_from<P, const typename P::Params&> &&
+    requires(const FirmwareConfig& config) {
+  { P::params_from(config) } -> std::same_as<typename P::Params>;
+} && requires(P& p, const P& cp, const hal::CanFrame& frame, hal::TimeNs now_ns,
+              const std::array<double, kWheelCount>& radps, const DriveSetpoint& setpoint,
+              FrameSink& out, std::span<std::uint32_t> ids, std::FILE* file, bool estop) {
   // Lifecycle: the state, and the transitions drive_lifecycle() requests. A transition only
   // records the request and its time; its frames go out with the following write_cycle() calls
   // (bounded work each, no allocation), so the order of frames on the bus is write_cycle()'s.

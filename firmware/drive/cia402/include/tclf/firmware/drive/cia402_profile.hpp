@@ -71,6 +71,15 @@
 
 namespace tclf::firmware::drive {
 
+// What the CiA 402 profile reads from the config, taken once at start-up (params_from).
+struct Cia402Params {
+  DriveConfig drive;                // [drive]: node IDs, signs, units, timeouts, SYNC, monitoring
+  cia402::ConfigValues values;      // the SDO configuration (cia402::config_values)
+  std::int32_t loop_period_ms = 0;  // [loop] period_ms (T): the SYNC / write period
+  std::int32_t odometry_timeout_ms = 0;      // [timeouts]: TPDO (position) stream
+  std::int32_t drive_status_timeout_ms = 0;  // [timeouts]: statusword stream
+};
+
 class Cia402Profile {
  public:
   // Where a node is in its life cycle.
@@ -104,7 +113,9 @@ class Cia402Profile {
 
   static constexpr std::size_t kMaxConfigSteps = cia402::kMaxConfigSteps;
 
-  explicit Cia402Profile(const FirmwareConfig& config);
+  using Params = Cia402Params;
+  [[nodiscard]] static Params params_from(const FirmwareConfig& config);
+  explicit Cia402Profile(const Params& params);
 
   // The seam (drive_profile.hpp).
   [[nodiscard]] LifecycleState state() const;

@@ -52,6 +52,16 @@ struct OdriveNotes {
   std::uint32_t refusal_value_bits = 0;
 };
 
+// What the ODrive profile reads from the config, taken once at start-up (params_from).
+struct OdriveParams {
+  DriveConfig drive;  // [drive]: node IDs, signs, gear ratio, odrive_* rows, timeouts
+  float vel_limit_turns_per_s = 0.0F;  // Set_Limits (odrive::vel_limit_turns_per_s)
+  float current_limit_a = 0.0F;        // Set_Limits (odrive::current_limit_a)
+  odrive::CheckLimits check_limits;    // the 0.6 enable check (odrive::check_limits)
+  std::int32_t encoder_rate_ms = 0;    // odrive::encoder_rate_ms of [loop] and [timeouts]
+  DriveStreamHealth streams;           // encoder estimates within timeouts.odometry_ms, heartbeats
+};
+
 class OdriveProfile {
  public:
   // Where the profile is in bringing both axes up.
@@ -62,9 +72,11 @@ class OdriveProfile {
     enabled,   // both in closed loop: setpoints are sent
   };
 
-  // config must have passed validate_config (node IDs 0..63 and distinct, signs +-1). A config
-  // that did not is caught here too: the profile then sends nothing and is never ready.
-  explicit OdriveProfile(const FirmwareConfig& config);
+  using Params = OdriveParams;
+  [[nodiscard]] static Params params_from(const FirmwareConfig& config);
+  // params from a config that passed validate_config (node IDs 0..63 and distinct, signs +-1).
+  // Params that did not are caught here too: the profile then sends nothing and is never ready.
+  explicit OdriveProfile(const Params& params);
 
   // The seam (drive_profile.hpp).
   [[nodiscard]] LifecycleState state() const;

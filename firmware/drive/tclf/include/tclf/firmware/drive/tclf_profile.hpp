@@ -21,9 +21,18 @@ namespace tclf::firmware::drive {
 // protocol::StreamHealth's config for an E2E stream with these rules (e2e_stream_rules).
 [[nodiscard]] protocol::StreamHealthConfig stream_health_config(const StreamHealthRules& rules);
 
+// What the native profile reads from the config, taken once at start-up (params_from).
+struct TclfProfileParams {
+  std::int32_t encoder_ticks_per_rev = 0;  // [chair]: one WheelOdometry tick
+  // WheelOdometry within timeouts.odometry_ms, DriveStatus within drive_status_ms; [safety] E2E.
+  DriveStreamHealth streams;
+};
+
 class TclfProfile {
  public:
-  explicit TclfProfile(const FirmwareConfig& config);
+  using Params = TclfProfileParams;
+  [[nodiscard]] static Params params_from(const FirmwareConfig& config);
+  explicit TclfProfile(const Params& params);
 
   // Lifecycle (drive_profile.hpp).
   [[nodiscard]] LifecycleState state() const { return state_; }
