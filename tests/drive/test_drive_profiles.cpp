@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <concepts>
 #include <numbers>
 #include <string>
 #include <utility>
@@ -165,6 +166,33 @@ TEST(DriveProfileFacts, OdriveSamplesAtItsEncoderEstimateRate) {
   EXPECT_EQ(odrive.stream_health().position.timeout_ns, 45 * kMs);
   EXPECT_EQ(odrive.stream_health().status.timeout_ns, config.drive.heartbeat_timeout_ms * kMs);
   EXPECT_EQ(odrive.stream_health().status.bad_in_row, config.safety.e2e_max_bad_in_row);
+}
+
+// A profile owns its parameters (drive_profile.hpp): it is made from P::Params alone, never from
+// the whole config, and it runs on what params_from took, not on the config's keys.
+static_assert(!std::constructible_from<TclfProfile, const FirmwareConfig&>);
+static_assert(!std::constructible_from<Cia402Profile, const FirmwareConfig&>);
+static_assert(!std::constructible_from<OdriveProfile, const FirmwareConfig&>);
+
+TEST(DriveProfileFacts, EachProfileRunsOnItsOwnParams) {
+  TclfProfileParams tclf = TclfProfile::params_from(with_profile(DriveProfileType::tclf, 1, 2));
+  tclf.encoder_ticks_per_rev = 500;
+  EXPECT_DOUBLE_EQ(TclfProfile(tclf).position_resolution_rad(), kTwoPi / 500.0);
+
+  FirmwareConfig config = with_profile(DriveProfileType::cia402, 1, 2);
+  config.drive.sync_period_ms = 50;
+  Cia402Params cia402 = Cia402Profile::params_from(config);
+  EXPECT_EQ(Cia402Profile(cia402).position_sample_period_ns(), 50 * kMs);
+  cia402.odometry_timeout_ms = 400;
+  EXPECT_EQ(Cia402Profile(cia402).stream_health().position.timeout_ns, 400 * kMs);
+
+  // The ODrive bad-frame rule is the profile's parameter, taken from [safety] once.
+  OdriveParams odrive = OdriveProfile::params_from(with_profile(DriveProfileType::odrive, 1, 2));
+  odrive.streams.status.bad_in_row = 7;
+  odrive.encoder_rate_ms = 5;
+  const OdriveProfile made(odrive);
+  EXPECT_EQ(made.stream_health().status.bad_in_row, 7);
+  EXPECT_EQ(made.position_sample_period_ns(), 5 * kMs);
 }
 
 // Native streams: the [safety] E2E rules, with the [timeouts] of each stream.
