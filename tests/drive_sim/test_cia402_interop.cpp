@@ -9,6 +9,7 @@
 #include <array>
 #include <vector>
 
+#include "cia402_pair_config.hpp"
 #include "tclf/drive_sim/cia402_slave.hpp"
 #include "tclf/firmware/drive/cia402_profile.hpp"
 
@@ -21,19 +22,7 @@ using firmware::drive::DriveInputs;
 using firmware::drive::DriveSetpoint;
 constexpr hal::TimeNs kMs = 1'000'000;
 
-firmware::FirmwareConfig config() {
-  firmware::FirmwareConfig config;
-  config.drive.profile = firmware::DriveProfileType::cia402;
-  config.drive.left_node_id = 1;
-  config.drive.right_node_id = 2;
-  config.drive.left_sign = 1;
-  config.drive.right_sign = -1;
-  config.drive.gear_ratio = 1.0;
-  config.drive.velocity_unit = firmware::DriveVelocityUnit::rpm;
-  config.drive.cia402_mode = firmware::Cia402Mode::profile_velocity;
-  config.loop.period_ms = 10;
-  return config;
-}
+firmware::FirmwareConfig config() { return drive_sim_test::cia402_pair_config(); }
 
 drive_sim::Cia402SlaveParams slave(int node_id) {
   drive_sim::Cia402SlaveParams params;

@@ -9,6 +9,7 @@
 #include <ostream>
 #include <vector>
 
+#include "cia402_pair_config.hpp"
 #include "tclf/drive_sim/cia402_slave.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/drive/profiles.hpp"
@@ -27,19 +28,7 @@ namespace {
 using firmware::drive::LifecycleState;
 constexpr hal::TimeNs kLoopMs = 1'000'000;
 
-firmware::FirmwareConfig lifecycle_config() {
-  firmware::FirmwareConfig config;
-  config.drive.profile = firmware::DriveProfileType::cia402;
-  config.drive.left_node_id = 1;
-  config.drive.right_node_id = 2;
-  config.drive.left_sign = 1;
-  config.drive.right_sign = -1;
-  config.drive.gear_ratio = 1.0;
-  config.drive.velocity_unit = firmware::DriveVelocityUnit::rpm;
-  config.drive.cia402_mode = firmware::Cia402Mode::profile_velocity;
-  config.loop.period_ms = 10;
-  return config;
-}
+firmware::FirmwareConfig lifecycle_config() { return drive_sim_test::cia402_pair_config(); }
 
 drive_sim::Cia402SlaveParams slave_params(std::uint8_t node_id) {
   drive_sim::Cia402SlaveParams params;
