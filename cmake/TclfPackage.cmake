@@ -41,7 +41,8 @@ install(FILES ${tclf_deploy}/60-tclf-cpu-dma-latency.rules DESTINATION /lib/udev
         COMPONENT controller)
 install(FILES ${tclf_deploy}/tclf.sysusers DESTINATION ${CMAKE_INSTALL_LIBDIR}/sysusers.d
         RENAME tclf.conf COMPONENT controller)
-install(FILES ${tclf_deploy}/wheelchair.toml DESTINATION /etc/tclf COMPONENT controller)
+install(FILES ${tclf_deploy}/wheelchair.toml ${tclf_deploy}/cyclonedds-robot.xml DESTINATION /etc/tclf
+        COMPONENT controller)
 install(FILES ${PROJECT_SOURCE_DIR}/docs/deploy-package.md
         DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/tclf COMPONENT controller)
 

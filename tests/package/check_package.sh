@@ -33,7 +33,7 @@ while read -r program; do
 done <"$build/package-files/programs.txt"
 for path in lib/systemd/system/tclf-controller.service lib/systemd/network/80-tclf-can0.network \
             lib/udev/rules.d/60-tclf-cpu-dma-latency.rules usr/lib/sysusers.d/tclf.conf \
-            etc/tclf/wheelchair.toml usr/share/doc/tclf/copyright \
+            etc/tclf/wheelchair.toml etc/tclf/cyclonedds-robot.xml usr/share/doc/tclf/copyright \
             usr/share/doc/tclf/changelog.Debian.gz usr/share/doc/tclf/deploy-package.md \
             usr/share/tclf/dbc/tclf.dbc usr/share/tclf/dbc/odrive_cansimple_fw0_5.dbc \
             usr/share/tclf/dbc/odrive_cansimple_fw0_6.dbc; do
@@ -60,7 +60,8 @@ case ", $depends," in
 esac
 
 conffiles=$(dpkg-deb --ctrl-tarfile "$controller" | tar -xOf - ./conffiles)
-[ "$conffiles" = /etc/tclf/wheelchair.toml ] || bad "conffiles is '$conffiles', not /etc/tclf/wheelchair.toml"
+want_conffiles=$(printf '%s\n' /etc/tclf/wheelchair.toml /etc/tclf/cyclonedds-robot.xml)
+[ "$conffiles" = "$want_conffiles" ] || bad "conffiles is '$conffiles', not '$want_conffiles'"
 
 # The unit runs as the user the sysusers.d file makes (systemd-sysusers into the extracted root).
 unit=$root/lib/systemd/system/tclf-controller.service

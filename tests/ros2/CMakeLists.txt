@@ -35,6 +35,15 @@ if(NOT CMAKE_CROSSCOMPILING)
                                                  ENVIRONMENT "${TCLF_DDS_TEST_ENV}")
 endif()
 
+# Every Cyclone DDS configuration of the project without multicast; the tests' and the
+# transport's built-in default on loopback only.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME dds_configs_no_multicast
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_dds_configs.py
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties(dds_configs_no_multicast PROPERTIES LABELS ros2)
+endif()
+
 # docs/ros2.md's topic table is the endpoint table's (tclf-ros2-doc --markdown).
 if(NOT CMAKE_CROSSCOMPILING)
   add_test(NAME ros2_topic_table

@@ -24,6 +24,14 @@ struct DomainSlot {
 std::mutex domains_mutex;
 std::array<DomainSlot, 8> domains{};
 
+// Without CYCLONEDDS_URI: this machine only. Cyclone's own default is multicast discovery on the
+// first interface; a network (firmware/deploy/cyclonedds-robot.xml) is chosen, never assumed.
+constexpr const char* kLoopbackOnly =
+    "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/>"
+    "</Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery>"
+    "<ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers>"
+    "<MaxAutoParticipantIndex>20</MaxAutoParticipantIndex></Discovery></Domain></CycloneDDS>";
+
 // ------------------------------------------------------------------------------- the log sink
 
 constexpr std::size_t kMaxTopics = 32;
@@ -140,7 +148,8 @@ std::expected<DomainRef, Error> DomainRef::acquire(dds_domainid_t id, std::int32
   std::string config = "<CycloneDDS><Domain Id=\"any\"><Internal><MaxSampleSize>" +
                        std::to_string(static_cast<long long>(max_sample_kib) * 1024) +
                        "B</MaxSampleSize></Internal></Domain></CycloneDDS>,";
-  if (const char* uri = std::getenv("CYCLONEDDS_URI"); uri != nullptr) config += uri;
+  const char* uri = std::getenv("CYCLONEDDS_URI");
+  config += (uri != nullptr && *uri != '\0') ? uri : kLoopbackOnly;
   dds_entity_t handle = dds_create_domain(id, config.c_str());
   if (handle == DDS_RETCODE_PRECONDITION_NOT_MET) {
     handle = 0;  // made already in this process, not through here: use it as it is, never delete

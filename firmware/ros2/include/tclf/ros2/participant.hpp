@@ -62,7 +62,8 @@ struct Ros2Stats {
 class Ros2Participant {
  public:
   // Creates the DDS domain (ros2.domain_id, with Cyclone's Internal/MaxSampleSize from
-  // ros2.max_sample_size_kib, then CYCLONEDDS_URI as rmw_cyclonedds_cpp reads it), the
+  // ros2.max_sample_size_kib, then CYCLONEDDS_URI as rmw_cyclonedds_cpp reads it, or without it
+  // loopback only: lo, no multicast, unicast discovery to 127.0.0.1), the
   // participant and every endpoint. Start-up only: allocates.
   static std::expected<std::unique_ptr<Ros2Participant>, Error> create(
       const firmware::Ros2Config& config, ReferenceSink& sink, Outbox& outbox);
