@@ -18,17 +18,25 @@ geometry_msgs_msg_dds__Quaternion_ yaw_quaternion(double yaw_rad) {
 
 RosTime stamp_or_now(RosTime stamp) { return stamp == RosTime{} ? ros_now() : stamp; }
 
+// header and child_frame_id of a message with a child frame (Odometry, TransformStamped): the
+// names copied into the message's own buffers, which the C struct points into.
+template <class WithChildFrame>
+void stamp_frames(WithChildFrame& m, RosTime stamp, Name& frame, std::string_view frame_id,
+                  Name& child_frame, std::string_view child_frame_id) {
+  copy_text(frame, frame_id);
+  copy_text(child_frame, child_frame_id);
+  m.header.stamp = to_msg(stamp_or_now(stamp));
+  m.header.frame_id = frame.data();
+  m.child_frame_id = child_frame.data();
+}
+
 }  // namespace
 
 void encode_odometry(const OdometrySample& sample, std::string_view odom_frame,
                      std::string_view base_frame, OdometryMessage& out) {
-  copy_text(out.frame, odom_frame);
-  copy_text(out.child_frame, base_frame);
   nav_msgs_msg_dds__Odometry_& m = out.msg;
   m = nav_msgs_msg_dds__Odometry_{};
-  m.header.stamp = to_msg(stamp_or_now(sample.stamp));
-  m.header.frame_id = out.frame.data();
-  m.child_frame_id = out.child_frame.data();
+  stamp_frames(m, sample.stamp, out.frame, odom_frame, out.child_frame, base_frame);
   m.pose.pose.position = {sample.x_m, sample.y_m, 0.0};
   m.pose.pose.orientation = yaw_quaternion(sample.heading_rad);
   m.pose.covariance[0] = sample.var_xy_m2;          // x
@@ -42,13 +50,9 @@ void encode_odometry(const OdometrySample& sample, std::string_view odom_frame,
 
 void encode_odom_tf(const OdometrySample& sample, std::string_view odom_frame,
                     std::string_view base_frame, TfMessage& out) {
-  copy_text(out.frame, odom_frame);
-  copy_text(out.child_frame, base_frame);
   geometry_msgs_msg_dds__TransformStamped_& t = out.transform;
   t = geometry_msgs_msg_dds__TransformStamped_{};
-  t.header.stamp = to_msg(stamp_or_now(sample.stamp));
-  t.header.frame_id = out.frame.data();
-  t.child_frame_id = out.child_frame.data();
+  stamp_frames(t, sample.stamp, out.frame, odom_frame, out.child_frame, base_frame);
   t.transform.translation = {sample.x_m, sample.y_m, 0.0};
   t.transform.rotation = yaw_quaternion(sample.heading_rad);
   out.msg.transforms._maximum = 1;
