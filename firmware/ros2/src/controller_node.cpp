@@ -76,6 +76,15 @@ void ControllerNode::print_stats(std::FILE* out) const {
                ", results %" PRIu64 " (results dropped %" PRIu64 ")\n",
                s.odom.published, s.tf.published, s.diagnostics.published, s.results.published,
                s.results_dropped);
+  const auto dropped_by_dds = [](const InputStats& in) {
+    return in.dds_malformed + in.dds_oversize + in.dds_lost + in.dds_rejected;
+  };
+  std::fprintf(
+      out,
+      "ros2: samples Cyclone DDS dropped (malformed, oversize, lost, rejected): paths %" PRIu64
+      ", corrections %" PRIu64 "; readers of odom at exit %" PRIu64 "\n",
+      dropped_by_dds(s.timed_path) + dropped_by_dds(s.untimed_path), dropped_by_dds(s.correction),
+      s.matched_readers);
 }
 
 }  // namespace tclf::ros2

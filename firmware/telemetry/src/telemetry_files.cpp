@@ -117,7 +117,6 @@ std::expected<void, Error> TelemetryFileSet::open_next() {
   ++next_sequence_;
   close();
   file_ = file;
-  path_ = path;
   link_current(name);
   prune();
   return {};

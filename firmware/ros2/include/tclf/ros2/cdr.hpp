@@ -29,20 +29,12 @@ class CdrReader {
   }
 
   [[nodiscard]] bool ok() const { return ok_; }
-  [[nodiscard]] std::size_t position() const { return position_; }
   [[nodiscard]] std::size_t remaining() const { return ok_ ? body_.size() - position_ : 0; }
 
   bool read(std::uint8_t& value) { return primitive(value); }
   bool read(std::int32_t& value) { return primitive(value); }
   bool read(std::uint32_t& value) { return primitive(value); }
   bool read(double& value) { return primitive(value); }
-  bool read_bool(bool& value) {
-    std::uint8_t byte = 0;
-    if (!primitive(byte)) return false;
-    if (byte > 1) return fail();
-    value = byte == 1;
-    return true;
-  }
   // A view of the string's characters inside the sample (without the NUL).
   bool read_string(std::string_view& value) {
     std::uint32_t length = 0;

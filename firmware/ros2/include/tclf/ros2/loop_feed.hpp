@@ -27,9 +27,6 @@ class LoopFeed final : public firmware::CycleObserver {
 
   void on_cycle(const firmware::CycleTiming& timing) override;
 
-  // The report as it is posted (tests; start-up texts included). Loop thread.
-  [[nodiscard]] const ControllerDiagnostics& diagnostics() const { return diagnostics_; }
-
  private:
   void post_odometry(const firmware::CycleReport& r);
   void post_diagnostics(const firmware::CycleReport& r);

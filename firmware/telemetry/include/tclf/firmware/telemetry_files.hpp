@@ -56,7 +56,6 @@ class TelemetryFileSet {
   void close();
 
   [[nodiscard]] std::FILE* file() const { return file_; }
-  [[nodiscard]] const std::string& path() const { return path_; }
   [[nodiscard]] const TelemetryFileOptions& options() const { return options_; }
 
  private:
@@ -68,7 +67,6 @@ class TelemetryFileSet {
   TelemetryFileOptions options_;
   std::uint64_t next_sequence_ = 1;
   std::FILE* file_ = nullptr;
-  std::string path_;
 };
 
 }  // namespace tclf::firmware
