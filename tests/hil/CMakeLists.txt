@@ -29,8 +29,9 @@ set_tests_properties(hil_scenarios PROPERTIES LABELS vcan TIMEOUT 900
 # tclf-hil replay against the deterministic SIL: a fresh tclf-sil --candump log of the
 # normal_wheelchair config (nothing committed) replayed into a real tclf-controller on vcan0; its
 # commands, states and flags must match the SIL controller's within tools/hil/replay_guest.toml.
-# Label guest_qemu: tools/ci/vcan.sh runs it in a QEMU guest, whose stalls under a loaded host are
-# tens of milliseconds, not the seconds of a UML guest; TCG makes it slower, hence the timeout.
+# Label guest_qemu: tools/ci/vcan.sh runs it in a QEMU guest, whose stalls under a loaded host
+# are at most hundreds of milliseconds (docs/results/hil-replay-load.md), not the seconds of a
+# UML guest; TCG makes it slower, hence the timeout.
 if(TARGET tclf_sil_tool AND TARGET tclf_controller)
   add_test(NAME hil_replay
            COMMAND /bin/sh ${CMAKE_CURRENT_SOURCE_DIR}/replay_sil.sh ${PROJECT_SOURCE_DIR}

@@ -5,7 +5,8 @@
 #      host (user-mode Linux, UML with the XSAVE shim, or QEMU);
 #   2. the tests labelled guest_qemu: one QEMU boot. They judge timing against a recording, and a
 #      UML guest whose host CPU is shared stalls for seconds at a time (docs/results/hil-load.md);
-#      a QEMU guest stalls for tens of milliseconds under the same load.
+#      a QEMU guest's stalls were 32-50 ms for hil_replay (up to 367 ms in its broken-gain
+#      replay) at load 11-13 (docs/results/hil-replay-load.md).
 # Fails when a test fails, when any vcan test was skipped (e.g. it found no vcan0), or when fewer
 # vcan tests ran than exist.
 #   TCLF_VCAN_BUILD_DIR  build tree to test (default build/ci)
@@ -35,7 +36,7 @@ echo "tclf vcan: $expected vcan test(s) in $build"
 # One ctest run in one guest boot; -j1: the tests take vcan0 down and up, they must not overlap.
 #   run_group JUNIT BACKEND CTEST_LABEL_ARGS...   (BACKEND "" = the way tools/with-vcan picks)
 # The QEMU guest runs at nice -10 (where allowed): a CPU-bound process at nice 0 on its CPU then
-# takes a tenth of it, and the guest's stalls stay under about 70 ms. Not SCHED_FIFO: the
+# takes a tenth of it (docs/results/hil-replay-load.md gives the stalls). Not SCHED_FIFO: the
 # emulated CPU's thread would then starve QEMU's own timer thread on that CPU.
 rc=0
 run_group() {
