@@ -69,6 +69,10 @@ function(_tclf_add_target command name)
   else()
     tclf_add_common_flags(${name})
   endif()
+  get_target_property(type ${name} TYPE)
+  if(TCLF_UNITY_BUILD GREATER 0 AND NOT type STREQUAL "INTERFACE_LIBRARY")
+    set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${TCLF_UNITY_BUILD})
+  endif()
 endfunction()
 
 # tclf_add_generated_c_library(<name> <sources...>): a static library of generated C (idlc's
@@ -167,6 +171,10 @@ option(TCLF_VCAN_TESTS "Build the tests that need a vcan0 (label vcan)" ON)
 # file); the CI presets set 8. The files of a folder must then not define the same names at namespace scope:
 # shared helpers go into the folder's header (e.g. tests/firmware/loop_harness.hpp).
 set(TCLF_TEST_UNITY_BUILD 0 CACHE STRING "Files per unity translation unit of a test binary (0: off)")
+# The same for the libraries and tools (tclf_add_library, tclf_add_executable): the ci and aarch64
+# presets set 8. The armhf preset builds every file of core/, hal/ and firmware/ on its own, the
+# check that each includes what it uses (a unity batch can hide a missing include).
+set(TCLF_UNITY_BUILD 0 CACHE STRING "Files per unity translation unit of a library or tool (0: off)")
 
 # tclf_add_test_build_flags(<target>): TCLF_TEST_LINKER on a test binary.
 function(tclf_add_test_build_flags target)

@@ -16,8 +16,6 @@ namespace tclf::firmware {
 
 namespace {
 
-bool is_zero(const Vec<2>& u) { return u(0) == 0.0 && u(1) == 0.0; }
-
 // Where this run's challenge sequence starts (FreshnessChallenge): the kernel's random pool,
 // mixed with the start-up time in case the pool is not ready this early in boot.
 std::uint16_t start_up_challenge_seed(hal::TimeNs now_ns) {
@@ -181,7 +179,7 @@ void ControlLoop::run(const std::atomic<bool>& stop_requested, CycleObserver* ob
     one_period();
     const ControllerState state = s.updater.state_machine().state();
     if ((state == ControllerState::idle || state == ControllerState::fault) &&
-        is_zero(s.updater.u_prev())) {
+        (s.updater.u_prev().array() == 0.0).all()) {
       break;
     }
   }

@@ -17,8 +17,6 @@ namespace {
 constexpr double kRestSpeedMps = 0.02;
 constexpr double kRestYawRateRadps = 0.05;
 
-bool is_zero(const Vec<2>& u) { return u(0) == 0.0 && u(1) == 0.0; }
-
 // Found after the state machine's step, so they can only be FAULT at once (StateMachine::
 // fault_now).
 static_assert(reaction_of(FaultId::non_finite).reaction == FaultReaction::fault_now);
@@ -179,13 +177,13 @@ StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in) const {
   f.set(FaultId::drive_status_timeout, !d.status.fresh);
   f.set(FaultId::drive_status_e2e, d.status.tripped);
   f.set(FaultId::drive_fault, d.fault != drive::DriveFault::none);
-  f.set(FaultId::drive_not_neutral, d.moving || !is_zero(u_prev_));
+  f.set(FaultId::drive_not_neutral, d.moving || !(u_prev_.array() == 0.0).all());
   f.set(FaultId::bus_off, !in.bus_ok);
   f.set(FaultId::trajectory_end, before == ControllerState::tracking &&
                                      static_cast<double>(in.now_ns - t0_ns_) * 1e-9 >= duration_s_);
   m.blocks_enable.set(FaultId::odometry_e2e, d.position.fresh && !d.position.healthy);
   m.blocks_enable.set(FaultId::drive_status_e2e, d.status.fresh && !d.status.healthy);
-  m.stopped = is_zero(u_prev_) && std::abs(odometry_.linear_mps()) < kRestSpeedMps &&
+  m.stopped = (u_prev_.array() == 0.0).all() && std::abs(odometry_.linear_mps()) < kRestSpeedMps &&
               std::abs(odometry_.angular_radps()) < kRestYawRateRadps &&
               !(d.status.fresh && d.moving);
   return m;

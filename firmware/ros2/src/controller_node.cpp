@@ -4,12 +4,11 @@
 #include <utility>
 
 #include "tclf/firmware/localization/localization_config.hpp"
+#include "tclf/hal/clock.hpp"
 
 namespace tclf::ros2 {
 
 namespace {
-
-constexpr std::int64_t kNsPerMs = 1'000'000;
 
 std::optional<firmware::CorrectionService> make_corrections(const firmware::FirmwareConfig& config,
                                                             firmware::ControlLoop& loop) {
@@ -28,7 +27,7 @@ ControllerNode::ControllerNode(const firmware::FirmwareConfig& config, firmware:
       service_(std::move(service)),
       corrections_(make_corrections(config, loop)),
       front_end_(service_, corrections_ ? &*corrections_ : nullptr, outbox_, odometry_, offset_ns,
-                 config.localization.max_age_ms * kNsPerMs) {}
+                 hal::ms_to_ns(config.localization.max_age_ms)) {}
 
 ControllerNode::~ControllerNode() { stop(); }
 

@@ -5,13 +5,12 @@
 
 #include "tclf/firmware/drive_profile.hpp"
 #include "tclf/firmware/faults.hpp"
+#include "tclf/hal/clock.hpp"
 #include "tclf/protocol/faults.hpp"
 
 namespace tclf::ros2 {
 
 namespace {
-
-constexpr std::int64_t kNsPerMs = 1'000'000;
 
 // The reasons of an ordinary stop (the trajectory ended, the supervisor disabled): reported in
 // the state, not listed as faults.
@@ -62,8 +61,8 @@ LoopFeed::LoopFeed(const firmware::FirmwareConfig& config, const firmware::Contr
       odometry_(&odometry),
       next_(next),
       ros_offset_ns_(ros_offset_ns),
-      odom_period_ns_(config.ros2.odom_period_ms * kNsPerMs),
-      diagnostics_period_ns_(config.ros2.diagnostics_period_ms * kNsPerMs),
+      odom_period_ns_(hal::ms_to_ns(config.ros2.odom_period_ms)),
+      diagnostics_period_ns_(hal::ms_to_ns(config.ros2.diagnostics_period_ms)),
       certified_(config.safety.region == firmware::RegionMode::certified) {
   // Start-up: the texts that do not change while the loop runs.
   copy_text(diagnostics_.certificate, firmware::to_string(config.safety.region));

@@ -69,6 +69,12 @@ dds_qos_t* make_qos(const Qos& q, bool writer, bool ignore_local) {
   return qos;
 }
 
+}  // namespace
+
+// Named, not anonymous: Impl holds it (GCC -Wsubobject-linkage once this file is part of a
+// unity batch).
+namespace detail {
+
 // max_requests_per_s with a burst of as many: a token bucket.
 class RateLimit {
  public:
@@ -87,6 +93,10 @@ class RateLimit {
   double tokens_;
   Clock::time_point last_ = Clock::now();
 };
+
+}  // namespace detail
+
+namespace {
 
 void count_refusal(InputStats& stats, DecodeStatus status) {
   switch (status) {
@@ -159,7 +169,7 @@ struct Ros2Participant::Impl {
   // Only the participant's thread touches these.
   Ros2Stats local{};
   std::uint32_t request_seq = 0;
-  RateLimit timed_rate, untimed_rate;
+  detail::RateLimit timed_rate, untimed_rate;
   PathRequest path{};
   RosTime last_correction{};
   bool have_correction = false;

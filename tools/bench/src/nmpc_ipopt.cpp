@@ -7,7 +7,9 @@
 #include <chrono>
 
 namespace tclf::bench {
-namespace {
+// Named, not anonymous: NmpcIpopt::Impl holds the adapter (GCC -Wsubobject-linkage once this
+// file is part of a unity batch).
+namespace detail {
 
 using Ipopt::Index;
 using Ipopt::Number;
@@ -132,18 +134,18 @@ class NmpcTnlp : public Ipopt::TNLP {
   std::vector<double> w_, z_l_, z_u_, lambda_;
 };
 
-}  // namespace
+}  // namespace detail
 
 struct NmpcIpopt::Impl {
   NmpcProblem problem;
-  Ipopt::SmartPtr<NmpcTnlp> tnlp;
+  Ipopt::SmartPtr<detail::NmpcTnlp> tnlp;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   bool first = true;
   std::array<double, 2> last_u{};
 
   Impl(int horizon, double sample_s, const NmpcConstraint& constraint, const NmpcWeights& weights)
       : problem(horizon, sample_s, constraint, weights),
-        tnlp(new NmpcTnlp(&problem)),
+        tnlp(new detail::NmpcTnlp(&problem)),
         app(IpoptApplicationFactory()) {
     app->Options()->SetIntegerValue("print_level", 0);
     app->Options()->SetStringValue("sb", "yes");
