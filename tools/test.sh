@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test of tclf. On a fresh Debian machine, as root, it installs what it needs first.
-#   tools/test.sh            native build + unit tests, vcan0 tests in user-mode Linux, fuzz run,
+#   tools/test.sh            native build; then the vcan0 tests in guest kernels, and beside them
+#                            the unit tests, fuzz run,
 #                            aarch64 cross build with the unit tests under qemu, and its stripped
 #                            binaries on a bus in an emulated aarch64 machine
 # Exits non-zero on any failure, and when a vcan0 test was skipped.
@@ -27,19 +28,16 @@ step "native build (preset ci)"
 cmake --preset ci >/dev/null
 cmake --build --preset ci -j2
 
-step "unit tests (everything but the vcan0 tests)"
-ctest --preset ci -j2 -LE vcan
-
 # The vcan stage's guest (user-mode Linux, one CPU) keeps about half a core busy, and stalls for
 # up to seconds when another process shares its core, even one at SCHED_IDLE
-# (docs/results/ci-run-time.md). So it gets CPU 0 to itself, and the other stages run beside it
-# on the other CPUs; once the guest is done, they get every CPU. On one CPU: one stage after the
-# other.
+# (docs/results/ci-run-time.md). So it gets CPU 0 to itself as soon as the native build is done,
+# and every other stage runs beside it on the other CPUs, one after the other; once the guest is
+# done, they get every CPU. On one CPU: one stage after the other.
 # Each entry is a stage, or stages joined by " + " that run at the same time (the emulated
 # aarch64 machine uses one CPU, the armhf build the rest).
-# The fuzzers follow the guests on CPU 0: the two lanes then end at about the same time.
-cpu0_stages=(tools/ci/vcan.sh tools/ci/fuzz.sh)
-side_stages=("tools/ci/cross.sh aarch64" "tools/ci/aarch64-system.sh + tools/ci/cross.sh armhf")
+cpu0_stages=(tools/ci/vcan.sh)
+side_stages=("ctest --preset ci -j2 -LE vcan" "tools/ci/cross.sh aarch64" tools/ci/fuzz.sh
+  "tools/ci/aarch64-system.sh + tools/ci/cross.sh armhf")
 # The fuzzers start from their generated seeds in a clean clone: CI runs them 30 s (most of what
 # libFuzzer finds from those seeds comes early); tools/ci/fuzz.sh alone runs 60 s.
 export TCLF_FUZZ_SECONDS=${TCLF_FUZZ_SECONDS:-30}

@@ -5,9 +5,18 @@
 set -eu
 build=$1
 nice cmake --build "$build" --target tclf_package_inputs -j2
-rm -rf "$build/package"
-cpack --config "$build/CPackConfig.cmake" -B "$build/package" >"$build/package-cpack.log" 2>&1 ||
+# cpack works in a folder of its own; the .debs are then renamed into BUILD_DIR/package/, so a
+# reader at the same time (installed_vcan.sh in a guest, beside the unit tests that run this)
+# finds the old package or the new one, whole, never half of one.
+mkdir -p "$build/package"
+work=$(mktemp -d "$build/package-cpack.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+cpack --config "$build/CPackConfig.cmake" -B "$work" >"$build/package-cpack.log" 2>&1 ||
   { cat "$build/package-cpack.log" >&2; echo "build_package: cpack failed" >&2; exit 1; }
-# cpack's staging copies are not the build's binaries (tools/ci/size-budget.sh finds by name).
-rm -rf "$build/package/_CPack_Packages"
+for deb in "$build"/package/*.deb; do  # another version's
+  [ -e "$deb" ] && [ ! -e "$work/${deb##*/}" ] && rm -f "$deb"
+done
+for deb in "$work"/*.deb; do
+  mv -f "$deb" "$build/package/"
+done
 ls -l "$build"/package/*.deb

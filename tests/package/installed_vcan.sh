@@ -14,8 +14,9 @@ if ! ip link show vcan0 >/dev/null 2>&1; then
   exit 77
 fi
 version=$(sed -n 's/^CMAKE_PROJECT_VERSION:STATIC=//p' "$build/CMakeCache.txt")
-# The package of this build: made by the ctest package_build (CI runs it before the vcan stage);
-# made here when it is missing or older than the controller binary.
+# The package of this build: made by the ctest package_build (CI runs it beside the vcan stage;
+# build_package.sh renames a whole .deb into place); made here when it is missing or older than
+# the controller binary.
 deb=$(ls "$build"/package/tclf_*_amd64.deb 2>/dev/null || true)
 if [ -z "$deb" ] || [ "$build/bin/tclf-controller" -nt "$deb" ]; then
   "$(dirname "$0")/build_package.sh" "$build"
