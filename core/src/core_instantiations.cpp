@@ -1,17 +1,40 @@
-// Instantiates the core templates once (the list: tclf/core/instantiations.hpp, which declares
-// them extern for every other translation unit), under the firmware flags (-fno-exceptions
-// -fno-rtti, warnings as errors): template code that only tests instantiate would otherwise
-// escape those flags.
+// Instantiates the core templates once, for the unicycle of Sec. 6 with every constraint type,
+// under the firmware flags (-fno-exceptions -fno-rtti, warnings as errors): template code that
+// only tests instantiate would otherwise escape those flags.
 #include "tclf/core/all.hpp"
-#include "tclf/core/instantiations.hpp"
-
-TCLF_CORE_INSTANCES(template)
 
 namespace tclf {
 
-using instances::Ellipse3;
-using instances::Wheel3;
-using instances::Wheelchair3;
+using Ellipse3 = EllipseConstraint<3>;
+using Asymmetric3 = AsymmetricSpeedConstraint<3>;
+using Wheel3 = WheelSpeedConstraint<3>;
+using Scheduled3 = SpeedScheduledConstraint<3>;
+using Ball3 = BallConstraint<3, 2>;
+using Shifted3 = ShiftedBallConstraint<3, 2>;
+using Wheelchair3 = Intersection<Asymmetric3, Wheel3>;
+
+#define TCLF_INSTANTIATE_SOLVERS(C)                                                            \
+  template MinimizingInput<2> minimizing_input(const C&, const Vec<3>&, const Vec<2>&,         \
+                                               const Vec<2>&, const SolverOptions&,            \
+                                               SolverWarmStart<2>*);                           \
+  template MinimizingInput<2> minimizing_input_generic(const C&, const Vec<3>&, const Vec<2>&, \
+                                                       const Vec<2>&, const SolverOptions&,    \
+                                                       SolverWarmStart<2>*);                   \
+  template class ProposedController<UnicycleTclf, C>;                                          \
+  template class ScaledSontagController<UnicycleTclf, C>;
+
+TCLF_INSTANTIATE_SOLVERS(Ball3)
+TCLF_INSTANTIATE_SOLVERS(Shifted3)
+TCLF_INSTANTIATE_SOLVERS(Ellipse3)
+TCLF_INSTANTIATE_SOLVERS(Asymmetric3)
+TCLF_INSTANTIATE_SOLVERS(Wheel3)
+TCLF_INSTANTIATE_SOLVERS(Scheduled3)
+TCLF_INSTANTIATE_SOLVERS(Wheelchair3)
+#undef TCLF_INSTANTIATE_SOLVERS
+
+template class SontagController<UnicycleTclf>;
+template class NormConstrainedController<UnicycleTclf>;
+template Vec<3> rk4_step(const Unicycle&, const Vec<3>&, const Vec<2>&, double);
 
 static_assert(Controller<ProposedController<UnicycleTclf, Wheelchair3>>);
 static_assert(Controller<SontagController<UnicycleTclf>>);

@@ -16,7 +16,6 @@
 #include "tclf/core/controllers/sontag.hpp"
 #include "tclf/core/error.hpp"
 #include "tclf/core/error_system.hpp"
-#include "tclf/core/instantiations.hpp"
 #include "tclf/core/integrators/rk4.hpp"
 #include "tclf/core/minimizing_input.hpp"
 #include "tclf/core/reference.hpp"

@@ -13,7 +13,6 @@
 #include "tclf/core/controllers/proposed.hpp"
 #include "tclf/core/controllers/scaled_sontag.hpp"
 #include "tclf/core/error.hpp"
-#include "tclf/core/instantiations.hpp"
 #include "tclf/firmware/build.hpp"
 #include "tclf/firmware/drive/profiles.hpp"
 #include "tclf/firmware/validated_config.hpp"
