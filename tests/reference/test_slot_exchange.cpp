@@ -30,6 +30,9 @@ void expect_no_torn_read(int takes_wanted) {
       Pattern& p = exchange->back();
       for (std::uint64_t& w : p.words) w = stamp;
       exchange->publish();
+      // On one CPU the reader runs only when the writer gives the CPU up (and vice versa
+      // below): without the yields each take waited out a whole time slice.
+      std::this_thread::yield();
     }
   });
   using Index = typename SlotExchange<Pattern, R>::Index;
@@ -40,7 +43,10 @@ void expect_no_torn_read(int takes_wanted) {
   int torn = 0;
   for (std::size_t k = 0; takes < takes_wanted; k = (k + 1) % R) {
     const auto taken = exchange->take(held[k]);
-    if (!taken) continue;
+    if (!taken) {
+      std::this_thread::yield();
+      continue;
+    }
     held[k] = *taken;
     const Pattern& p = exchange->slot(held[k]);
     const std::uint64_t stamp = p.words[0];
