@@ -14,5 +14,9 @@ set_tests_properties(package_lintian PROPERTIES LABELS package TIMEOUT 120
                                                 RESOURCE_LOCK tclf_package_dir)
 add_test(NAME package_installed_vcan
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/installed_vcan.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(package_installed_vcan PROPERTIES LABELS vcan TIMEOUT 120 SKIP_RETURN_CODE 77
-                                                       RESOURCE_LOCK tclf_package_dir)
+# In CI the ctest package_build runs beside the vcan stage (tools/test.sh): after hil_scenarios,
+# the longest vcan test, the package is long made (without one, installed_vcan.sh makes it in
+# the guest, which took 107 s). In one ctest run of everything, after package_build.
+set_tests_properties(package_installed_vcan PROPERTIES LABELS vcan TIMEOUT 300 SKIP_RETURN_CODE 77
+                                                       RESOURCE_LOCK tclf_package_dir
+                                                       DEPENDS "package_build;hil_scenarios")
