@@ -8,4 +8,7 @@ endif()
 # The simulator, SIL, end-to-end, HIL and tool tests run programs from tools/.
 if(TCLF_BUILD_TOOLS)
   tclf_add_subdirectories(sim drive_sim e2e hil qemu tools cli)
+  if(TCLF_WITH_DDS)
+    tclf_add_subdirectories(nav)  # tclf-nav (tools/nav)
+  endif()
 endif()

@@ -1,0 +1,293 @@
+// tclf-nav: a command-line DDS client of tclf-controller's ROS 2 interface (docs/ros2.md,
+// "tclf-nav"), for people and scripts: sends a path and waits for its answer, sends a map
+// correction, prints what the controller publishes. The topics, types and QoS are the
+// transport's (endpoints.hpp) under the [ros2] names of the controller's own config file.
+#include <getopt.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "tclf/cli.hpp"
+#include "tclf/firmware/config.hpp"
+#include "tclf/nav/client.hpp"
+#include "tclf/nav/path_file.hpp"
+
+namespace {
+
+using namespace tclf;
+
+constexpr const char* kUsage =
+    "usage: tclf-nav --config FILE [OPTIONS] send-path PATHFILE\n"
+    "       tclf-nav --config FILE [--cov-xy M2] [--cov-theta RAD2] pose X Y THETA\n"
+    "       tclf-nav --config FILE [--count N] [--timeout-s S] watch\n"
+    "       tclf-nav --config FILE topics\n"
+    "Talks to tclf-controller's ROS 2 interface ([ros2] mode = \"on\") over DDS, as a ROS 2\n"
+    "node would: the domain, namespace and topic names are the [ros2] keys of FILE, the\n"
+    "controller's own config; the network is CYCLONEDDS_URI's (unset: loopback only).\n"
+    "\n"
+    "Commands:\n"
+    "  send-path PATHFILE  publish a nav_msgs/msg/Path and wait for the TrajectoryRequestResult\n"
+    "                      that answers it (matched by the path's stamp); print it. PATHFILE is\n"
+    "                      CSV (t,x,y[,theta] timed, or x,y untimed; a header line may name the\n"
+    "                      columns) or JSON ([{\"t\":0,\"x\":0,\"y\":0,\"theta\":0}, ...], or x, "
+    "y\n"
+    "                      only). Timed paths go to timed_path_topic, untimed ones to\n"
+    "                      untimed_path_topic, which the controller times at\n"
+    "                      ros2.cruise_speed_mps. Either replaces the running reference\n"
+    "  pose X Y THETA      the chair's pose in map_frame (m, m, rad) as a correction, in the form\n"
+    "                      ros2.correction_source takes: \"pose\": a PoseWithCovarianceStamped on\n"
+    "                      pose_topic; \"tf\": the map -> odom transform on tf_topic that puts\n"
+    "                      base_frame there, made from the controller's newest odometry\n"
+    "  watch               print odometry, diagnostics and request results, one JSON object a\n"
+    "                      line, until --count lines or --timeout-s\n"
+    "  topics              print the DDS topic, type and QoS of every endpoint under FILE\n"
+    "\n"
+    "Options:\n"
+    "  -c, --config FILE      the controller's TOML config (required)\n"
+    "  -t, --timeout-s S      how long to wait for the controller, 0.1..600 (default 5; watch:\n"
+    "                         how long to print, default: until --count or Ctrl-C)\n"
+    "      --cruise-mps V     send-path, untimed: the speed the controller times it at; the\n"
+    "                         Path message carries none, so V must be FILE's\n"
+    "                         ros2.cruise_speed_mps (a check that both sides agree)\n"
+    "      --json             send-path: print the answer as one JSON object\n"
+    "      --cov-xy M2        pose: variance of x and of y (default 0.0025)\n"
+    "      --cov-theta RAD2   pose: variance of the heading (default 0.0025)\n"
+    "  -n, --count N          watch: stop after N lines (default 0: no limit)\n"
+    "  -h, --help             this text\n"
+    "  -V, --version          print the version and exit\n";
+
+constexpr cli::ExitStatus kExitStatuses[] = {
+    {0, "send-path: accepted; pose: sent; watch: --count lines printed, or --timeout-s ended"},
+    {1, "error (config file, path file, DDS)"},
+    {cli::kUsageStatus, "usage error"},
+    {3, "send-path: the controller refused the path (the reason is printed)"},
+    {4,
+     "no answer within --timeout-s (is tclf-controller running with [ros2] mode = \"on\"?); "
+     "watch: fewer than --count lines"},
+};
+static_assert(cli::valid_exit_table(kExitStatuses));
+constexpr cli::Program kProgram{"tclf-nav", kUsage, kExitStatuses};
+
+int usage_error(const std::string& why) { return cli::usage_error(kProgram, why); }
+
+struct Options {
+  const char* config = nullptr;
+  double timeout_s = -1.0;
+  double cruise_mps = -1.0;
+  bool json = false;
+  double cov_xy = 0.0025;
+  double cov_theta = 0.0025;
+  long count = 0;
+  std::vector<std::string> args;
+};
+
+bool parse_double(const char* text, double lo, double hi, double& out) {
+  char* end = nullptr;
+  out = std::strtod(text, &end);
+  return end != text && *end == '\0' && std::isfinite(out) && out >= lo && out <= hi;
+}
+
+int parse_options(int argc, char** argv, Options& o) {
+  enum : int { kCruise = 1000, kJson, kCovXy, kCovTheta };
+  static const option kOptions[] = {{"config", required_argument, nullptr, 'c'},
+                                    {"timeout-s", required_argument, nullptr, 't'},
+                                    {"cruise-mps", required_argument, nullptr, kCruise},
+                                    {"json", no_argument, nullptr, kJson},
+                                    {"cov-xy", required_argument, nullptr, kCovXy},
+                                    {"cov-theta", required_argument, nullptr, kCovTheta},
+                                    {"count", required_argument, nullptr, 'n'},
+                                    {"help", no_argument, nullptr, 'h'},
+                                    {"version", no_argument, nullptr, 'V'},
+                                    {nullptr, 0, nullptr, 0}};
+  opterr = 0;
+  double count = 0.0;
+  // Options anywhere; a number (pose -1.5 2 0) is an argument, never an option.
+  while (optind < argc) {
+    const char* arg = argv[optind];
+    double number = 0.0;
+    if (arg[0] != '-' || arg[1] == '\0' || parse_double(arg, -1e300, 1e300, number)) {
+      o.args.emplace_back(arg);
+      ++optind;
+      continue;
+    }
+    if (std::string_view(arg) == "--") {
+      for (++optind; optind < argc; ++optind) o.args.emplace_back(argv[optind]);
+      break;
+    }
+    const int opt = getopt_long(argc, argv, "+:c:t:n:hV", kOptions, nullptr);
+    if (opt == -1) break;
+    switch (opt) {
+      case 'c':
+        o.config = optarg;
+        break;
+      case 't':
+        if (!parse_double(optarg, 0.1, 600.0, o.timeout_s)) {
+          return usage_error("--timeout-s must be 0.1..600");
+        }
+        break;
+      case kCruise:
+        if (!parse_double(optarg, 0.0, 100.0, o.cruise_mps) || o.cruise_mps <= 0.0) {
+          return usage_error("--cruise-mps must be a positive speed in m/s");
+        }
+        break;
+      case kJson:
+        o.json = true;
+        break;
+      case kCovXy:
+        if (!parse_double(optarg, 0.0, 1e6, o.cov_xy)) return usage_error("--cov-xy must be >= 0");
+        break;
+      case kCovTheta:
+        if (!parse_double(optarg, 0.0, 1e6, o.cov_theta)) {
+          return usage_error("--cov-theta must be >= 0");
+        }
+        break;
+      case 'n':
+        if (!parse_double(optarg, 0, 1e9, count) || count != std::floor(count)) {
+          return usage_error("--count must be a whole number >= 0");
+        }
+        o.count = static_cast<long>(count);
+        break;
+      default:
+        return cli::common_option(opt, kProgram, argv, -1);
+    }
+  }
+  return 0;
+}
+
+int error(const std::string& what) {
+  std::fprintf(stderr, "tclf-nav: %s\n", what.c_str());
+  return 1;
+}
+
+nav::Millis millis(double s) { return nav::Millis(std::llround(s * 1000.0)); }
+
+int send_path(nav::Client& client, const firmware::FirmwareConfig& config, const Options& o) {
+  auto path = nav::read_path_file(o.args[1].c_str());
+  if (!path) return error(path.error());
+  if (o.cruise_mps > 0.0) {
+    if (path->timed) return usage_error("--cruise-mps goes with an untimed path (x, y)");
+    if (std::fabs(o.cruise_mps - config.ros2.cruise_speed_mps) > 1e-9) {
+      return error("--cruise-mps " + std::to_string(o.cruise_mps) +
+                   ": the controller times an "
+                   "untimed path at ros2.cruise_speed_mps = " +
+                   std::to_string(config.ros2.cruise_speed_mps) + " of " + o.config +
+                   " (nav_msgs/msg/Path carries no speed); change it there, or send a timed path");
+    }
+  }
+  const double timeout_s = o.timeout_s > 0 ? o.timeout_s : 5.0;
+  const ros2::RosTime stamp = ros2::ros_now();
+  const auto start = std::chrono::steady_clock::now();
+  if (auto sent = client.send_path(*path, stamp, millis(timeout_s)); !sent) {
+    std::fprintf(stderr, "tclf-nav: %s\n", sent.error().c_str());
+    return 4;
+  }
+  const auto left = millis(timeout_s) - std::chrono::duration_cast<nav::Millis>(
+                                            std::chrono::steady_clock::now() - start);
+  const auto result = client.wait_result(stamp, std::max(left, nav::Millis(100)));
+  if (!result) {
+    std::fprintf(stderr, "tclf-nav: no answer on %s within %.1f s\n",
+                 client.dds_topic(ros2::Endpoint::results).c_str(), timeout_s);
+    return 4;
+  }
+  if (o.json) {
+    std::printf("%s\n", nav::result_json(*result).c_str());
+  } else if (result->accepted) {
+    std::printf("accepted: trajectory %u (request %u, %zu points on %s)%s%s\n",
+                result->trajectory_id, result->request_seq, path->points.size(),
+                client.dds_topic(nav::Client::path_endpoint(*path)).c_str(),
+                result->message.empty() ? "" : ": ", result->message.c_str());
+  } else {
+    std::printf("refused: %s (%u): %s\n", result->reason.c_str(), unsigned{result->reason_code},
+                result->message.c_str());
+  }
+  return result->accepted ? 0 : 3;
+}
+
+int pose(nav::Client& client, const Options& o) {
+  nav::MapPose p;
+  if (!parse_double(o.args[1].c_str(), -1e6, 1e6, p.x_m) ||
+      !parse_double(o.args[2].c_str(), -1e6, 1e6, p.y_m) ||
+      !parse_double(o.args[3].c_str(), -100.0, 100.0, p.theta_rad)) {
+    return usage_error("pose X Y THETA takes three numbers (m, m, rad)");
+  }
+  p.var_xy_m2 = o.cov_xy;
+  p.var_theta_rad2 = o.cov_theta;
+  auto sent = client.send_pose(p, millis(o.timeout_s > 0 ? o.timeout_s : 5.0));
+  if (!sent) {
+    std::fprintf(stderr, "tclf-nav: %s\n", sent.error().c_str());
+    return 4;
+  }
+  std::printf("%s\n", sent->c_str());
+  return 0;
+}
+
+int watch(nav::Client& client, const Options& o) {
+  const double timeout_s = o.timeout_s > 0 ? o.timeout_s : 1e9;
+  const std::size_t lines =
+      client.watch(static_cast<std::size_t>(o.count), millis(timeout_s), [](const std::string& l) {
+        std::printf("%s\n", l.c_str());
+        return std::fflush(stdout) == 0;  // a closed pipe (| head) ends the watch
+      });
+  return o.count > 0 && lines < static_cast<std::size_t>(o.count) ? 4 : 0;
+}
+
+std::string dds_topic(const firmware::Ros2Config& config, ros2::Endpoint endpoint) {
+  firmware::Ros2Topic topic{};
+  return ros2::endpoint_dds_topic(config, endpoint, topic) ? std::string(topic.data()) : "";
+}
+
+int topics(const firmware::FirmwareConfig& config) {
+  for (const ros2::EndpointInfo& e : ros2::kEndpoints) {
+    const ros2::Qos& q = e.qos;
+    std::printf(
+        "{\"endpoint\":\"%s\",\"controller\":\"%s\",\"used\":%s,\"topic\":%s,"
+        "\"type\":\"%s\",\"reliability\":\"%s\",\"durability\":\"%s\",\"depth\":%d}\n",
+        ros2::to_string(e.endpoint), e.writer ? "writes" : "reads",
+        ros2::endpoint_enabled(config.ros2, e.endpoint) ? "true" : "false",
+        nav::json_string(dds_topic(config.ros2, e.endpoint)).c_str(), e.ros_type,
+        ros2::to_string(q.reliability), ros2::to_string(q.durability), q.depth);
+  }
+  return 0;
+}
+
+int run(const Options& o) {
+  const std::string& command = o.args[0];
+  const std::size_t want = command == "send-path" ? 2 : command == "pose" ? 4 : 1;
+  if (command != "send-path" && command != "pose" && command != "watch" && command != "topics") {
+    return usage_error("unknown command " + command + ": send-path, pose, watch or topics");
+  }
+  if (o.args.size() != want) {
+    return usage_error(command == "send-path" ? "send-path takes one PATHFILE"
+                       : command == "pose"    ? "pose takes X Y THETA"
+                                              : command + " takes no arguments");
+  }
+  if (o.count > 0 && command != "watch") return usage_error("--count goes with watch");
+  auto config = firmware::load_config(o.config);
+  if (!config) return error(std::string(o.config) + ": " + std::string(config.error().message()));
+  if (config->ros2.mode != firmware::Ros2Mode::on) {
+    std::fprintf(stderr,
+                 "tclf-nav: note: %s has [ros2] mode = \"off\": a controller started "
+                 "with it does not join DDS\n",
+                 o.config);
+  }
+  if (command == "topics") return topics(*config);
+  auto client = nav::Client::open(config->ros2);
+  if (!client) return error(client.error());
+  if (command == "send-path") return send_path(**client, *config, o);
+  if (command == "pose") return pose(**client, o);
+  return watch(**client, o);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  if (const int rc = parse_options(argc, argv, o); rc != 0) return rc < 0 ? 0 : rc;
+  if (o.config == nullptr) return usage_error("--config FILE is needed (the controller's config)");
+  if (o.args.empty()) return usage_error("a command is needed: send-path, pose, watch or topics");
+  return run(o);
+}
