@@ -39,6 +39,9 @@ setup() {
     ip link set up "vcan$i" || return 1
     i=$((i + 1))
   done
+  # The loopback interface, as QEMU's init brings it up: DDS on the guest's own loopback
+  # (tclf-controller with [ros2] mode = "on", tclf-nav; the HIL scenario mission).
+  ip link set lo up || return 1
   hostname tclf-uml 2>/dev/null || true
   return 0
 }
