@@ -280,6 +280,57 @@ class NewChecksTest(unittest.TestCase):
                                                        "min_ms": 10000}))["passed"])
 
 
+class ReferenceRequestTest(unittest.TestCase):
+    """reference_request from ReferenceStatus frames (the four pages in turn, 10 Hz)."""
+
+    REASON = DBC.value("ReferenceStatus", "last_refusal", "speed_above_envelope")
+
+    def bus(self, answer_t, seq, refused, active=lambda t: 1, progress=lambda t: t):
+        b = Bus()
+        b.run(4.0, lambda t: (1.0, 1.0), lambda t: 1)
+        for k in range(40):
+            t = k * 0.1 + 0.05
+            answered = t >= answer_t
+            common = dict(runtime_active=1, last_refused=int(refused and answered),
+                          last_refusal=self.REASON if refused and answered else 0)
+            page = k % 4
+            extra = [dict(progress=progress(t), remaining=5.0),
+                     dict(last_sequence=seq if answered else seq - 1), dict(active_id=active(t)),
+                     dict(loc_accepted=0)][page]
+            b.add(t, "ReferenceStatus", page=page, **common, **extra)
+        b.frames.sort(key=lambda f: f.t)
+        return b
+
+    def test_a_refusal_leaves_the_running_reference_untouched(self):
+        ev = {"too_fast": {"t": 1.0, "request_seq": 2, "trajectory_id": 0}}
+        spec = {"kind": "reference_request", "after": "too_fast", "accepted": False,
+                "reason": "speed_above_envelope"}
+        r = self.bus(1.2, 2, True).judge(spec, ev)
+        self.assertTrue(r["passed"], r["message"])
+        # the refused request replaced the reference all the same: another active_id, or the
+        # progress restarted at 0
+        r = self.bus(1.2, 2, True, active=lambda t: 2 if t > 1.3 else 1).judge(spec, ev)
+        self.assertFalse(r["passed"], r["message"])
+        self.assertIn("active reference changed", r["message"])
+        r = self.bus(1.2, 2, True, progress=lambda t: t if t < 1.5 else t - 1.5).judge(spec, ev)
+        self.assertFalse(r["passed"], r["message"])
+        self.assertIn("progress went back", r["message"])
+        # accepted where a refusal was due; never answered
+        self.assertFalse(self.bus(1.2, 2, False).judge(spec, ev)["passed"])
+        self.assertFalse(self.bus(9.0, 2, True).judge(spec, ev)["passed"])
+
+    def test_an_accepted_request_becomes_the_active_reference(self):
+        ev = {"leg": {"t": 1.0, "request_seq": 3, "trajectory_id": 3}}
+        spec = {"kind": "reference_request", "after": "leg"}
+        b = self.bus(1.2, 3, False, active=lambda t: 3 if t > 1.25 else 1)
+        r = b.judge(spec, ev)
+        self.assertTrue(r["passed"], r["message"])
+        # answered, but the active reference never became it
+        r = self.bus(1.2, 3, False).judge(spec, ev)
+        self.assertFalse(r["passed"], r["message"])
+        self.assertIn("active_id 3 (runtime) not reported", r["message"])
+
+
 class ReplayTest(unittest.TestCase):
     """tclf-hil replay's comparison of a replayed controller with the recorded one."""
 

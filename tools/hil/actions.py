@@ -7,6 +7,7 @@ t_send, when given, is the event's time: when its frame went out); sc is the run
 runner.Scenario (its clock, sender, recorder, processes, log). An action that cannot be done
 raises RunError: the scenario could not run, which is an error, never a pass.
 """
+import json
 import os
 import random
 import shlex
@@ -222,6 +223,87 @@ def mark(sc, step):
     return {}
 
 
+# tclf-nav's exit statuses (tools/nav/src/main.cpp).
+NAV_ACCEPTED, NAV_REFUSED = 0, 3
+
+
+def nav_command(sc, *args):
+    """tclf-nav (beside the controller's binary) with the scenario's merged config, and the
+    environment the DUT has for DDS: the CYCLONEDDS_URI=... its [dut] command sets through env,
+    if it sets one (else the transport's own default, loopback only, on both sides)."""
+    nav = os.path.join(os.path.dirname(sc.bins["controller"]), "tclf-nav")
+    dut = sc.spec["dut"].get("command") or []
+    uri = [a for a in sc.expand(dut) if a.startswith("CYCLONEDDS_URI=")] if dut else []
+    return ["env", *uri[:1], nav, "--config", sc.config_path, *args]
+
+
+def _nav_run(sc, argv, timeout_s):
+    try:
+        p = sc.run_cmd(argv, capture_output=True, text=True, timeout=timeout_s + 30)
+    except subprocess.TimeoutExpired as e:
+        raise RunError(f"{shlex.join(argv)} did not finish", inconclusive=sc.stall_note()) from e
+    out = (p.stdout or "").strip()
+    sc.say(f"{shlex.join(argv)}: exit {p.returncode}: {out} {(p.stderr or '').strip()}")
+    if p.returncode not in (NAV_ACCEPTED, NAV_REFUSED):
+        raise RunError(f"tclf-nav exited {p.returncode}: {(p.stderr or out).strip()} (DDS on "
+                       "the guest's loopback: lo up? [ros2] mode = \"on\"?)",
+                       inconclusive=sc.stall_note())
+    return p.returncode, out
+
+
+def nav_path(sc, step):
+    """nav_path: a path through tclf-nav send-path, `points` ([t, x, y(, theta)] timed, [x, y]
+    untimed; written to the results folder as CSV) or `file` (from the repository's top); the
+    answer (accepted or refused, request_seq, trajectory_id, reason) is kept with the event for
+    the record, and judged from the bus by reference_request."""
+    timeout_s = float(step.get("timeout_s", 5.0))
+    if "points" in step:
+        rows = step["points"]
+        width = len(rows[0]) if rows else 0
+        header = {2: "x,y", 3: "t,x,y", 4: "t,x,y,theta"}.get(width)
+        if header is None or any(len(r) != width for r in rows):
+            raise RunError(f"nav_path: points of 2 (x, y), 3 (t, x, y) or 4 (t, x, y, theta) "
+                           f"numbers each, all alike; got {rows!r}")
+        path = os.path.join(sc.out, f"{step['label']}.csv".replace("#", "_"))
+        with open(path, "w", encoding="ascii") as f:
+            f.write(header + "\n" + "".join(",".join(repr(float(v)) for v in r) + "\n"
+                                            for r in rows))
+    elif "file" in step:
+        path = os.path.join(sc.top, step["file"])
+    else:
+        raise RunError("nav_path: needs points or file")
+    argv = nav_command(sc, "--timeout-s", str(timeout_s), "--json", "send-path", path)
+    rc, out = _nav_run(sc, argv, timeout_s)
+    answer = json.loads(out.splitlines()[-1])
+    return {"exit": rc, "accepted": answer["accepted"], "request_seq": answer["request_seq"],
+            "trajectory_id": answer["trajectory_id"], "reason": answer["reason"],
+            "reason_code": answer["reason_code"], "message": answer["message"]}
+
+
+def nav_pose(sc, step):
+    """nav_pose: the chair's map pose (x, y, theta) as a correction through tclf-nav pose, in
+    the form the config's ros2.correction_source takes; cov_xy, cov_theta its variances."""
+    timeout_s = float(step.get("timeout_s", 5.0))
+    args = ["--timeout-s", str(timeout_s)]
+    for key, option in (("cov_xy", "--cov-xy"), ("cov_theta", "--cov-theta")):
+        if key in step:
+            args += [option, str(float(step[key]))]
+    argv = nav_command(sc, *args, "pose", "--", *(str(float(step[k])) for k in ("x", "y",
+                                                                               "theta")))
+    rc, out = _nav_run(sc, argv, timeout_s)
+    return {"exit": rc, "sent": out}
+
+
+def nav_watch(sc, step):
+    """nav_watch: tclf-nav watch in the background for `seconds` (default: to the scenario's
+    end), its JSON lines in NAME.log of the results folder, for dds_watch."""
+    name = step["label"].replace("#", "_")
+    seconds = float(step.get("seconds", max(1.0, float(sc.spec["duration_s"]) - sc.now())))
+    sc.start(name, nav_command(sc, "--timeout-s", f"{seconds:.1f}", "watch"))
+    sc.expected_exit.add(name)
+    return {"log": os.path.join(sc.out, name + ".log"), "seconds": seconds}
+
+
 def supervisor_bus_t(sc, ev, frames):
     """Where the bus saw a supervisor action: its last E2E-valid SupervisorCommand with that
     action value between the action's start and 0.1 s after its end (the try that counted)."""
@@ -306,6 +388,16 @@ ACTIONS = {
     "wait_state": Action(wait_state, {"state": "the state to wait for",
                                       "timeout_s": "a timeout is an error (10)"}, ("state",)),
     "sleep": Action(sleep, {"seconds": "how long (1)"}),
+    "nav_path": Action(nav_path, {"points": "[t, x, y(, theta)] timed or [x, y] untimed, m, s, "
+                                            "rad in the map frame",
+                                  "file": "a CSV or JSON path file from the repository's top",
+                                  "timeout_s": "tclf-nav --timeout-s (5)"}),
+    "nav_pose": Action(nav_pose, {"x": "m in the map frame", "y": "m", "theta": "rad",
+                                  "cov_xy": "variance of x and y, m² (tclf-nav's 0.0025)",
+                                  "cov_theta": "variance of the heading, rad² (0.0025)",
+                                  "timeout_s": "tclf-nav --timeout-s (5)"},
+                       ("x", "y", "theta")),
+    "nav_watch": Action(nav_watch, {"seconds": "how long (to the scenario's end)"}),
     "mark": Action(mark, {}),
 }
 

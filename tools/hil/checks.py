@@ -12,6 +12,7 @@ did not run for about that timeout, a tracking error after a long stall) is `inc
 runner runs the scenario once more, and fails it when the retry is inconclusive too.
 """
 import bisect
+import json
 import math
 
 from . import bus as busmod
@@ -533,6 +534,123 @@ def drives_stop(run, spec):
     return drive_stop.drives_stop(run, spec)
 
 
+def _reference_status(run, t0, t1):
+    """The DUT's E2E-valid ReferenceStatus frames in [t0, t1] as (t, page name, signals)."""
+    cid = run.names["ReferenceStatus"]
+    pages = _DBC.values("ReferenceStatus", "page")
+    return [(f.t, pages.get(f.signals.get("raw_page")), f.signals) for f in run._ok(cid)
+            if t0 <= f.t <= t1]
+
+
+def reference_request(run, spec):
+    """A run-time request (the `after` action, e.g. nav_path) answered on the bus: within
+    `within_ms` a ReferenceStatus names its `sequence` (default: the action's request_seq) as
+    the last one answered. accepted = true (default): not refused, and the active reference
+    becomes `active_id` (default: the action's trajectory_id) with runtime_active set, within
+    `within_ms` too. accepted = false: refused with `reason` (a DBC value of last_refusal, if
+    given), and the running reference untouched to `until`: the active_id and runtime_active of
+    the last report before the request stay, and its progress never goes back (a replace would
+    restart it at 0)."""
+    ev = run.events.get(spec["after"], {})
+    seq = int(spec.get("sequence", ev.get("request_seq", -1)))
+    want_ok = bool(spec.get("accepted", True))
+    bound_ms = float(spec.get("within_ms", 1000))
+    t0, t1 = _window(run, spec)
+    before = _reference_status(run, run.t_start, t0)
+    after = _reference_status(run, t0, t1)
+    answer = next(((t, sg) for t, page, sg in after
+                   if page == "request" and sg.get("raw_last_sequence") == seq), None)
+    if answer is None:
+        return Result(spec, False, None, bound_ms, "ms", f"no ReferenceStatus names request {seq}"
+                      f" as answered ({len(after)} frames in the window)", window=(t0, t1))
+    t_ans, sg = answer
+    latency = (t_ans - t0) * 1e3
+    stalled = run.stalled_ms(t0, t_ans)
+    refusals = _DBC.values("ReferenceStatus", "last_refusal")
+    refused, reason = bool(sg.get("raw_last_refused")), refusals.get(sg.get("raw_last_refusal"))
+    problems = []
+    if latency - stalled > bound_ms:
+        problems.append(f"answered {latency:.0f} ms after the request (bound {bound_ms:g} ms"
+                        f"{_stall_text(stalled, latency, bound_ms)})")
+    if refused == want_ok:
+        problems.append(f"{'refused' if refused else 'accepted'} (last_refusal {reason})")
+    ids = [(t, s.get("raw_active_id"), s.get("raw_runtime_active"))
+           for t, page, s in after if page == "trajectory"]
+    if want_ok:
+        want_id = int(spec.get("active_id", ev.get("trajectory_id", seq)))
+        took = next((t for t, i, rt in ids if i == want_id and rt == 1), None)
+        if took is None or (took - t0) * 1e3 - run.stalled_ms(t0, took) > bound_ms:
+            problems.append(f"active_id {want_id} (runtime) not reported within {bound_ms:g} ms"
+                            f" (reported: {sorted({i for _, i, _ in ids})})")
+        what = f"request {seq} accepted, active_id {want_id}"
+    else:
+        if "reason" in spec and reason != spec["reason"]:
+            problems.append(f"refused for {reason}, not {spec['reason']}")
+        prior = [(s.get("raw_active_id"), s.get("raw_runtime_active"))
+                 for _, page, s in before if page == "trajectory"]
+        if not prior:
+            problems.append("no ReferenceStatus trajectory page before the request")
+        changed = [(round(t - t0, 2), i, rt) for t, i, rt in ids if prior and (i, rt) != prior[-1]]
+        if changed:
+            problems.append(f"the active reference changed after the refusal: {changed[:3]}")
+        progress = [(t, s.get("progress")) for t, page, s in before[-5:] + after
+                    if page == "progress" and s.get("progress") is not None]
+        back = [(round(t - t0, 2), p) for (_, q), (t, p) in zip(progress, progress[1:])
+                if p < q - 0.05]
+        if back:
+            problems.append(f"the progress went back (restarted) at {back[:3]}")
+        what = (f"request {seq} refused ({reason}); active reference "
+                f"{prior[-1] if prior else '?'} (active_id, runtime) untouched over "
+                f"{len(ids)} reports, progress only forward")
+    return Result(spec, not problems, round(latency, 1), bound_ms, "ms",
+                  "; ".join(problems) if problems else what, window=(t0, t1),
+                  stalled_ms=round(stalled, 1), reason=reason)
+
+
+def dds_watch(run, spec):
+    """What `tclf-nav watch` (the nav_watch action `after`) received over DDS, from its log
+    (not the bus: the other half of the end-to-end test): at least `min_odom` odometry lines
+    (default 10), the farthest of them at least `moved_m` from the first (default 0),
+    `min_diagnostics` diagnostic
+    arrays (default 1), one of them with the controller's state `state` if given (e.g.
+    "TRACKING"), and `min_results` request results (default 0)."""
+    ev = run.events.get(spec["after"], {})
+    path = ev.get("log")
+    lines = []
+    try:
+        with open(path, encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("{"):
+                    try:
+                        lines.append(json.loads(line))
+                    except ValueError:
+                        pass  # a line cut by the end of the process
+    except (OSError, TypeError) as e:
+        return Result(spec, False, 0, None, "lines", f"no tclf-nav watch log: {e}")
+    odom = [x for x in lines if x.get("type") == "odom"]
+    diags = [x for x in lines if x.get("type") == "diagnostics"]
+    results = [x for x in lines if x.get("type") == "result"]
+    states = {st.get("values", {}).get("state") for d in diags for st in d.get("status", [])}
+    states.discard(None)
+    xy = [(x["x"], x["y"]) for x in odom if None not in (x.get("x"), x.get("y"))]
+    moved = max((math.hypot(x - xy[0][0], y - xy[0][1]) for x, y in xy), default=0.0)
+    need = {"odometry": (len(odom), int(spec.get("min_odom", 10))),
+            "diagnostics": (len(diags), int(spec.get("min_diagnostics", 1))),
+            "results": (len(results), int(spec.get("min_results", 0)))}
+    problems = [f"{n} {what} lines (need >= {k})" for what, (n, k) in need.items() if n < k]
+    if moved < float(spec.get("moved_m", 0.0)):
+        problems.append(f"the odometry got {moved:.2f} m from its first pose (need >= "
+                        f"{spec['moved_m']} m)")
+    if "state" in spec and spec["state"] not in states:
+        problems.append(f"no diagnostics with state {spec['state']} (seen: {sorted(states)})")
+    text = (f"over DDS: {len(odom)} odometry (up to {moved:.2f} m from the first pose), "
+            f"{len(diags)} diagnostics"
+            f" (states {sorted(states)}), {len(results)} request results")
+    return Result(spec, not problems, len(odom), need["odometry"][1], "lines",
+                  text + ("; " + "; ".join(problems) if problems else ""),
+                  diagnostics=len(diags), results=len(results), moved_m=round(moved, 3))
+
+
 CHECKS = {
     "drives_stop": drives_stop,
     "status_flag": status_flag,
@@ -541,6 +659,7 @@ CHECKS = {
     "state_within": state_within, "state_reached": state_within,
     "tracking_error": tracking_error, "no_gap": no_gap, "replay_no_effect": replay_no_effect,
     "frames_present": frames_present,
+    "reference_request": reference_request, "dds_watch": dds_watch,
 }
 
 
