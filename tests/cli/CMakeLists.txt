@@ -31,7 +31,8 @@ if(NOT CMAKE_CROSSCOMPILING)
       tclf-bench-compare tclf-bench-compare
       tclf-loop-latency tclf-loop-latency
       tclf-sil-speed tclf-sil-speed
-      tclf-envelope-check tclf-envelope-check)
+      tclf-envelope-check tclf-envelope-check
+      tclf_nav_tool tclf-nav)
   set(tclf_cli_paths)
   set(tclf_cli_left_out)
   while(tclf_cli_programs)
