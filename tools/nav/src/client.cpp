@@ -383,7 +383,7 @@ std::size_t Client::watch(std::size_t count, Millis timeout, const LineSink& sin
 }
 
 std::string result_json(const Result& r) {
-  char head[160];
+  char head[320];
   std::snprintf(
       head, sizeof head,
       "{\"type\":\"result\",\"stamp\":%" PRId32 ".%09" PRIu32 ",\"request_stamp\":%" PRId32
