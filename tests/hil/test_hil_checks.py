@@ -331,6 +331,36 @@ class ReferenceRequestTest(unittest.TestCase):
         self.assertIn("active_id 3 (runtime) not reported", r["message"])
 
 
+class PoseCorrectionTest(unittest.TestCase):
+    """pose_correction from ReferenceStatus localization pages (every 0.4 s)."""
+
+    def bus(self, t_counted, accepted, refusal="none"):
+        b = Bus()
+        b.run(3.0, lambda t: (0.0, 0.0), lambda t: 0)
+        why = DBC.value("ReferenceStatus", "loc_last_refusal", refusal)
+        for k in range(8):
+            t = k * 0.4 + 0.05
+            counted = t >= t_counted
+            b.add(t, "ReferenceStatus", page=3, loc_accepted=4 + int(counted and accepted),
+                  loc_refused=2 + int(counted and not accepted),
+                  loc_last_refusal=why if counted else 0)
+        b.frames.sort(key=lambda f: f.t)
+        return b
+
+    def test_each_correction_is_counted_as_it_was_judged(self):
+        ev = {"pose": {"t": 1.0}}
+        ok = {"kind": "pose_correction", "after": "pose"}
+        refused = dict(ok, accepted=False, reason="jump_too_large")
+        self.assertTrue(self.bus(1.2, True).judge(ok, ev)["passed"])
+        self.assertFalse(self.bus(1.2, False, "jump_too_large").judge(ok, ev)["passed"])
+        r = self.bus(1.2, False, "jump_too_large").judge(refused, ev)
+        self.assertTrue(r["passed"], r["message"])
+        r = self.bus(1.2, False, "too_old").judge(refused, ev)
+        self.assertFalse(r["passed"], r["message"])
+        self.assertIn("refused for too_old", r["message"])
+        self.assertFalse(self.bus(9.0, True).judge(ok, ev)["passed"])  # never counted
+
+
 class ReplayTest(unittest.TestCase):
     """tclf-hil replay's comparison of a replayed controller with the recorded one."""
 

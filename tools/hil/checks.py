@@ -607,6 +607,49 @@ def reference_request(run, spec):
                   stalled_ms=round(stalled, 1), reason=reason)
 
 
+def pose_correction(run, spec):
+    """A pose correction (the `after` action, e.g. nav_pose) judged from the bus: within
+    `within_ms` (1000) a ReferenceStatus localization page counts it, against the last one
+    before the action: accepted = true (default): loc_accepted one more (modulo 65536) and
+    loc_refused unchanged; accepted = false: loc_refused one more (modulo 256), loc_accepted
+    unchanged, and loc_last_refusal `reason` (a DBC value name) if given."""
+    want_ok = bool(spec.get("accepted", True))
+    bound_ms = float(spec.get("within_ms", 1000))
+    t0, t1 = _window(run, spec)
+    def counts(frames):
+        return [(t, sg.get("raw_loc_accepted"), sg.get("raw_loc_refused"),
+                 sg.get("raw_loc_last_refusal")) for t, page, sg in frames
+                if page == "localization"]
+    before = counts(_reference_status(run, run.t_start, t0))
+    after = counts(_reference_status(run, t0, t1))
+    if not before or not after:
+        return Result(spec, False, None, bound_ms, "ms", f"ReferenceStatus localization pages: "
+                      f"{len(before)} before the correction, {len(after)} after", window=(t0, t1))
+    _, acc0, ref0, _ = before[-1]
+    reasons = _DBC.values("ReferenceStatus", "loc_last_refusal")
+    hit = next(((t, a, r, why) for t, a, r, why in after if (a, r) != (acc0, ref0)), None)
+    if hit is None:
+        return Result(spec, False, None, bound_ms, "ms", f"the correction was never counted "
+                      f"(accepted {acc0}, refused {ref0} throughout)", window=(t0, t1))
+    t, acc, ref, why = hit
+    latency = (t - t0) * 1e3
+    stalled = run.stalled_ms(t0, t)
+    d_acc, d_ref = (acc - acc0) % 65536, (ref - ref0) % 256
+    problems = []
+    if (d_acc, d_ref) != ((1, 0) if want_ok else (0, 1)):
+        problems.append(f"accepted +{d_acc}, refused +{d_ref} (last refusal {reasons.get(why)})")
+    if not want_ok and "reason" in spec and reasons.get(why) != spec["reason"]:
+        problems.append(f"refused for {reasons.get(why)}, not {spec['reason']}")
+    if latency - stalled > bound_ms:
+        problems.append(f"counted {latency:.0f} ms after the correction (bound {bound_ms:g} ms"
+                        f"{_stall_text(stalled, latency, bound_ms)})")
+    what = (f"correction {'accepted' if d_acc else 'refused (' + str(reasons.get(why)) + ')'} "
+            f"{latency:.0f} ms after it was sent")
+    return Result(spec, not problems, round(latency, 1), bound_ms, "ms",
+                  "; ".join(problems) if problems else what, window=(t0, t1),
+                  stalled_ms=round(stalled, 1))
+
+
 def dds_watch(run, spec):
     """What `tclf-nav watch` (the nav_watch action `after`) received over DDS, from its log
     (not the bus: the other half of the end-to-end test): at least `min_odom` odometry lines
@@ -660,6 +703,7 @@ CHECKS = {
     "tracking_error": tracking_error, "no_gap": no_gap, "replay_no_effect": replay_no_effect,
     "frames_present": frames_present,
     "reference_request": reference_request, "dds_watch": dds_watch,
+    "pose_correction": pose_correction,
 }
 
 
