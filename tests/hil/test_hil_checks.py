@@ -315,6 +315,17 @@ class ReferenceRequestTest(unittest.TestCase):
         r = self.bus(1.2, 2, True, progress=lambda t: t if t < 1.5 else t - 1.5).judge(spec, ev)
         self.assertFalse(r["passed"], r["message"])
         self.assertIn("progress went back", r["message"])
+        # the reference ended (STOPPING from 2 s): its progress back at 0 is no restart
+        b = self.bus(1.2, 2, True, progress=lambda t: t if t < 2.0 else 0.0)
+        for f in b.frames:
+            if f.can_id == DBC.by_name["ControllerStatus"] and f.t >= 2.0:
+                cid, data = DBC.encode("ControllerStatus",
+                                       alive_counter=f.signals["raw_alive_counter"],
+                                       controller_state=2)
+                f.data, f.signals = data, {}
+                DBC.decode(f)
+        r = b.judge(spec, ev)
+        self.assertTrue(r["passed"], r["message"])
         # accepted where a refusal was due; never answered
         self.assertFalse(self.bus(1.2, 2, False).judge(spec, ev)["passed"])
         self.assertFalse(self.bus(9.0, 2, True).judge(spec, ev)["passed"])

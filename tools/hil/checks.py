@@ -549,8 +549,8 @@ def reference_request(run, spec):
     becomes `active_id` (default: the action's trajectory_id) with runtime_active set, within
     `within_ms` too. accepted = false: refused with `reason` (a DBC value of last_refusal, if
     given), and the running reference untouched to `until`: the active_id and runtime_active of
-    the last report before the request stay, and its progress never goes back (a replace would
-    restart it at 0)."""
+    the last report before the request stay, and its progress never goes back while TRACKING (a
+    replace would restart it at 0; the reference's own end may come within the window)."""
     ev = run.events.get(spec["after"], {})
     seq = int(spec.get("sequence", ev.get("request_seq", -1)))
     want_ok = bool(spec.get("accepted", True))
@@ -595,8 +595,9 @@ def reference_request(run, spec):
             problems.append(f"the active reference changed after the refusal: {changed[:3]}")
         progress = [(t, s.get("progress")) for t, page, s in before[-5:] + after
                     if page == "progress" and s.get("progress") is not None]
+        # While TRACKING: at the reference's end (STOPPING, IDLE) the progress is 0 again.
         back = [(round(t - t0, 2), p) for (_, q), (t, p) in zip(progress, progress[1:])
-                if p < q - 0.05]
+                if p < q - 0.05 and run.state_at(t) == "tracking"]
         if back:
             problems.append(f"the progress went back (restarted) at {back[:3]}")
         what = (f"request {seq} refused ({reason}); active reference "
