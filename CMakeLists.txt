@@ -6,6 +6,12 @@ set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Every function and object in a section of its own, and the linker drops what nothing uses: a
+# binary carries only the code it calls, however its objects are batched (TCLF_UNITY_BUILD). The
+# stripped aarch64 tclf-controller (tools/ci/size-budget.sh): 546,800 bytes; 743,464 in unity
+# batches without this, 612,344 file by file.
+add_compile_options(-ffunction-sections -fdata-sections)
+add_link_options(LINKER:--gc-sections)
 
 option(TCLF_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TCLF_BUILD_TOOLS "Build tools/ (simulators, reproduction, benchmarks)" ON)

@@ -6,15 +6,14 @@ set -euo pipefail
 build_dir=${1:-build/aarch64}
 strip_tool=${TCLF_STRIP:-aarch64-linux-gnu-strip}
 
-# Budget: 606696 bytes measured on 2026-12-24 (aarch64, preset aarch64 = -O2, stripped, libstdc++
-# dynamic) plus ~10 % headroom, rounded: 670000 bytes (654 KiB). Of the file, about 490 KB are
-# code and data (.text 330 KB, .rodata 62 KB, .eh_frame 58 KB); the rest is the read-write
-# segment's 64 KiB file alignment (aarch64 binaries run on 64 KiB-page kernels too), so the size
-# moves in steps. The last rise (from 540320 bytes: +12 KB .text, +6 KB .rodata, one step) came
-# from the one start-up path (validation, plant and bus plan with their messages) and the
-# ReferenceStatus message. Growth beyond it means a heavy dependency or a lot of code crept in;
-# look (nm --size-sort) before raising it.
-budget_bytes=${TCLF_SIZE_BUDGET_BYTES:-670000}
+# Budget: 546800 bytes measured on 2026-12-24 (aarch64, preset aarch64 = -O2, unity batches,
+# sections collected by the linker, stripped, libstdc++ dynamic) plus ~10 % headroom, rounded:
+# 600000 bytes (586 KiB). Of the file, about 520 KB are code and data (.text 303 KB, .rodata
+# 62 KB, .eh_frame 51 KB, .rela.dyn 46 KB); the rest is the read-write segment's 64 KiB file
+# alignment (aarch64 binaries run on 64 KiB-page kernels too), so the size moves in steps.
+# Growth beyond it means a heavy dependency or a lot of code crept in; look (nm --size-sort)
+# before raising it.
+budget_bytes=${TCLF_SIZE_BUDGET_BYTES:-600000}
 
 if [ ! -f "$build_dir/CMakeCache.txt" ]; then
   echo "size-budget: $build_dir is not a configured build directory" >&2
