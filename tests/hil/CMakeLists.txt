@@ -20,8 +20,13 @@ set(hil_out ${PROJECT_BINARY_DIR}/hil)
 # 1: the guest has one CPU, and three shards of SCHED_FIFO controllers, sims and recorders on it
 # stall one another (measured idle: guest stalls up to 1.8 s, 2 of 32 scenarios failing).
 set(TCLF_HIL_SHARDS 1 CACHE STRING "vcan interfaces the HIL scenario library runs sharded over")
+# A build without the DDS transport leaves out the scenarios that need it (needs = ["dds"]).
+set(hil_without)
+if(NOT TCLF_WITH_DDS)
+  set(hil_without "--without dds")
+endif()
 add_test(NAME hil_scenarios
-         COMMAND /bin/sh -c "ip link show vcan0 >/dev/null 2>&1 || { echo 'no vcan0 here: run inside tools/with-vcan [  SKIPPED ]'; exit 0; }; rm -rf '${hil_out}' && exec '${PROJECT_SOURCE_DIR}/tools/tclf-hil' run '${PROJECT_SOURCE_DIR}'/tools/hil/scenarios/[!_]*.toml --out '${hil_out}' --bin '$<TARGET_FILE_DIR:tclf_controller>' --shards ${TCLF_HIL_SHARDS} --no-plots"
+         COMMAND /bin/sh -c "ip link show vcan0 >/dev/null 2>&1 || { echo 'no vcan0 here: run inside tools/with-vcan [  SKIPPED ]'; exit 0; }; rm -rf '${hil_out}' && exec '${PROJECT_SOURCE_DIR}/tools/tclf-hil' run '${PROJECT_SOURCE_DIR}'/tools/hil/scenarios/[!_]*.toml --out '${hil_out}' --bin '$<TARGET_FILE_DIR:tclf_controller>' --shards ${TCLF_HIL_SHARDS} ${hil_without} --no-plots"
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(hil_scenarios PROPERTIES LABELS vcan TIMEOUT 900
                                               SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

@@ -312,3 +312,23 @@ class JudgeTest(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class WithoutTest(unittest.TestCase):
+    """run --without F: a build without a feature leaves out the scenarios that need it."""
+
+    def test_a_scenario_that_needs_dds_is_left_out_only_without_dds(self):
+        paths = [os.path.join(cli.TOP, "tools/hil/scenarios", n)
+                 for n in ("mission.toml", "normal_wheelchair.toml")]
+        err = io.StringIO()
+        self.assertEqual(cli.without(paths, {"dds"}, stream=err), paths[1:])
+        self.assertIn("mission.toml left out: needs TCLF_WITH_DDS", err.getvalue())
+        self.assertEqual(cli.without(paths, set(), stream=err), paths)
+
+    def test_an_unknown_need_is_a_scenario_error(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "x.toml")
+            with open(path, "w", encoding="utf-8") as f:
+                f.write('needs = ["ros3"]\n[[assert]]\nkind = "g_le_0"\n')
+            with self.assertRaisesRegex(scenario.ScenarioError, "needs = \\['ros3'\\]"):
+                scenario.load(path)

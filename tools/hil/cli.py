@@ -243,8 +243,27 @@ def _shard_worker(queue, lock, iface, args, bins, probe_log, entries):
             entries[path] = entry
 
 
+def without(paths, features, stream=None):
+    """The scenarios that need none of `features` (the build lacks them); says which it left
+    out. A scenario that does not load stays in: it is reported as an error."""
+    kept = []
+    for path in paths:
+        try:
+            needs = [n for n in scen.load(path)["needs"] if n in features]
+        except scen.ScenarioError:
+            needs = []
+        if needs:
+            print(f"tclf-hil: {os.path.basename(path)} left out: needs "
+                  f"{', '.join(scen.FEATURES[n] for n in needs)}, which this build lacks",
+                  file=stream or sys.stderr)
+        else:
+            kept.append(path)
+    return kept
+
+
 def cmd_run(args):
     bins = find_bins(args.bin)
+    args.scenarios = without(args.scenarios, set(getattr(args, "without", None) or ()))
     os.makedirs(args.out, exist_ok=True)
     ifaces = interfaces_for(args)
     problems = ensure_interfaces(ifaces)
@@ -433,6 +452,8 @@ def main(argv=None):
                    help="play each timeline SCHED_FIFO N when permitted (its thread, candump "
                    "and tclf-supervisor; default %(default)s: above the DUT's 80 and the sim's "
                    "90; set-up and judging run SCHED_OTHER; 0: all SCHED_OTHER)")
+    p.add_argument("--without", action="append", default=[], choices=sorted(scen.FEATURES),
+                   help="leave out the scenarios that need this (a build without it)")
     p.add_argument("--no-plots", action="store_true",
                    help="no timeline.png (draw them later with tclf-hil plot DIR, e.g. outside "
                    "a slow guest)")

@@ -118,6 +118,11 @@ def readme_watchdog_ms(top, readme=None):
     return round(float(m.group(1)) * 1e3, 3)
 
 
+# What a scenario may need beyond the controller, the sim and the supervisor (`needs`), and the
+# build option that gives it: `tclf-hil run --without F` leaves such scenarios out.
+FEATURES = {"dds": "TCLF_WITH_DDS (tclf-nav and [ros2] mode = \"on\")"}
+
+
 def load(path):
     try:
         with open(path, "rb") as f:
@@ -134,6 +139,10 @@ def load(path):
     s.setdefault("dut", {})
     s.setdefault("sim", {})
     s.setdefault("config", {})
+    s.setdefault("needs", [])
+    unknown = [n for n in s["needs"] if n not in FEATURES]
+    if unknown:
+        raise ScenarioError(f"{path}: needs = {unknown}; known: {', '.join(sorted(FEATURES))}")
     if s["expect"] not in ("pass", "fail"):
         raise ScenarioError(f"{path}: expect = {s['expect']!r}; use \"pass\" or \"fail\"")
     labels = set()
