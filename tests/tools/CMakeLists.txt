@@ -44,9 +44,13 @@ endif()
 # --- loop latency and SIL speed: smoke tests that the programs run briefly and write their JSON
 # (tools/bench/loop_latency, tools/bench/sil_speed); no timing is asserted ---
 if(NOT loop_latency_skipped)
+  set(loop_latency_dds)
+  if(TCLF_WITH_DDS)
+    set(loop_latency_dds TCLF_LOOP_LATENCY_DDS=1)  # the program has --dds-traffic
+  endif()
   tclf_add_gtest(test_loop_latency_smoke.cpp LABELS tools TIMEOUT 120
                  DEFINITIONS TCLF_LOOP_LATENCY_EXE="$<TARGET_FILE:tclf-loop-latency>"
-                             TCLF_SMOKE_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+                             TCLF_SMOKE_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}" ${loop_latency_dds}
                  DEPENDS tclf-loop-latency)
 endif()
 if(NOT sil_speed_skipped)

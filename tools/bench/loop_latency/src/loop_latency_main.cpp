@@ -17,6 +17,11 @@
 // over the blocks; [localization] mode = "report" in both, so corrections have a channel. The
 // loop's own figures (and the comparison with cyclictest) are those without requests; the flood's
 // are reported beside them with the ratio p99(flood) / p99(none), pooled and per block.
+// --dds-traffic N (builds with TCLF_WITH_DDS): each block's loop part runs twice with the
+// controller's ROS 2 node (ControllerNode::create, as tclf-controller), once with the front end
+// idle (no peer) and once while a peer process sends N paths per second on each path topic and
+// map -> odom at 20 Hz and takes odom, tf, diagnostics and the results (dds_traffic.hpp), in ABBA
+// order; p99(traffic) / p99(idle), pooled and per block, and the traffic both ends counted.
 #include <getopt.h>
 #include <sched.h>
 #include <sys/stat.h>
@@ -40,6 +45,10 @@
 #include <vector>
 
 #include "request_flood.hpp"
+#ifdef TCLF_WITH_DDS
+#include "dds_traffic.hpp"
+#include "tclf/ros2/controller_node.hpp"
+#endif
 #include "tclf/bench/json_text.hpp"
 #include "tclf/cli.hpp"
 #include "tclf/firmware/bootstrap.hpp"
@@ -147,6 +156,9 @@ struct OurBlock {
   std::string final_state;
   Percentiles wake;
   RequestOutcome requests;  // with --requests-per-s, the flooded run
+#ifdef TCLF_WITH_DDS
+  tclf::bench::DdsTraffic dds;  // with --dds-traffic: both runs (the peer's part: traffic only)
+#endif
 };
 
 // The bench's cycle observer: records the runner's timing, polls the simulated drive (after the
@@ -259,10 +271,83 @@ struct LoopInputs {
   tclf::robot_sim::SimConfig sim;
 };
 
-struct RequestMode {
-  double requests_per_s = 0.0;  // 0: off
-  bool flood = false;           // this run: with the flood (else the same set-up without it)
+// --dds-traffic: the peer's rate, its domain and what the child reads; the process's CPU mask
+// before RealTimeSetup, which the node's threads get (tclf-controller starts them before).
+struct DdsMode {
+  double paths_per_s = 0.0;  // per path topic; 0: off
+  int domain_id = 0;
+  std::string config_path;
+  std::string uri;  // CYCLONEDDS_URI
+  cpu_set_t start_mask{};
 };
+
+#ifdef TCLF_WITH_DDS
+constexpr double kDdsTfPerSForJson = tclf::bench::kDdsTfPerS;
+#else
+constexpr double kDdsTfPerSForJson = 0.0;
+#endif
+
+struct RequestMode {
+  double requests_per_s = 0.0;   // 0: off
+  bool flood = false;            // this run: with the flood (else the same set-up without it)
+  const DdsMode* dds = nullptr;  // --dds-traffic: the node in both runs, the peer in one
+  bool traffic = false;          // this run: with the peer
+};
+
+// While alive, the calling thread is as tclf-controller's main thread is when it builds and
+// starts its ROS 2 node: SCHED_OTHER and the process's CPU mask (before RealTimeSetup), so the
+// threads made now (the participant's, Cyclone DDS's, the peer process) get those, not the loop's.
+class AsAtStartUp {
+ public:
+  explicit AsAtStartUp(const cpu_set_t& mask) {
+    policy_ = ::sched_getscheduler(0);
+    (void)::sched_getparam(0, &param_);
+    (void)::sched_getaffinity(0, sizeof mask_, &mask_);
+    const sched_param normal{};
+    if (policy_ != SCHED_OTHER) (void)::sched_setscheduler(0, SCHED_OTHER, &normal);
+    (void)::sched_setaffinity(0, sizeof mask, &mask);
+  }
+  AsAtStartUp(const AsAtStartUp&) = delete;
+  AsAtStartUp& operator=(const AsAtStartUp&) = delete;
+  ~AsAtStartUp() {
+    (void)::sched_setaffinity(0, sizeof mask_, &mask_);
+    if (policy_ != SCHED_OTHER) (void)::sched_setscheduler(0, policy_, &param_);
+  }
+
+ private:
+  int policy_ = SCHED_OTHER;
+  sched_param param_{};
+  cpu_set_t mask_{};
+};
+
+#ifdef TCLF_WITH_DDS
+// The node of one run, built and started as at start-up, and the peer when the run has traffic
+// (ready: its endpoints matched the node's). Null with the reason printed.
+std::unique_ptr<tclf::ros2::ControllerNode> start_dds(const tclf::firmware::FirmwareConfig& config,
+                                                      tclf::firmware::ControlLoop& loop,
+                                                      tclf::hal::Clock& clock,
+                                                      const RequestMode& mode,
+                                                      tclf::bench::DdsPeerProcess& peer) {
+  const AsAtStartUp start_up(mode.dds->start_mask);
+  auto node = tclf::ros2::ControllerNode::create(config, loop, clock);
+  if (!node) {
+    std::fprintf(stderr, "tclf-loop-latency: %s\n", node.error().text.data());
+    return nullptr;
+  }
+  if (auto started = (*node)->start(); !started) {
+    std::fprintf(stderr, "tclf-loop-latency: ros2: %s\n", started.error().text.data());
+    return nullptr;
+  }
+  std::string why;
+  if (mode.traffic &&
+      (!peer.spawn(mode.dds->config_path, mode.dds->domain_id, mode.dds->paths_per_s, why) ||
+       !peer.wait_ready(15'000, why))) {
+    std::fprintf(stderr, "tclf-loop-latency: %s\n", why.c_str());
+    return nullptr;
+  }
+  return std::move(*node);
+}
+#endif
 
 // One block: a fresh loop, drive and bus (built outside the measurement), then the real run().
 std::optional<OurBlock> measure_block(const LoopInputs& in, int period_ms, std::int64_t cycles,
@@ -303,6 +388,20 @@ std::optional<OurBlock> measure_block(const LoopInputs& in, int period_ms, std::
   BenchObserver observer(*loop, drive, **supervisor_bus, cycles, samples, stop,
                          with_view ? view.get() : nullptr);
   observer.reserve(static_cast<std::size_t>(cycles));
+  tclf::firmware::CycleObserver* first_observer = &observer;
+#ifdef TCLF_WITH_DDS
+  tclf::bench::DdsPeerProcess peer;  // before the node: ends first
+  std::unique_ptr<tclf::ros2::ControllerNode> node;
+  if (requests.dds != nullptr) {
+    node = start_dds(config, *loop, clock, requests, peer);
+    if (!node) return std::nullopt;
+    first_observer = node->observer(&observer);  // the feed, then the bench (as the heartbeat)
+    if (requests.traffic && !peer.go()) {
+      std::fprintf(stderr, "tclf-loop-latency: the DDS peer ended before its run\n");
+      return std::nullopt;
+    }
+  }
+#endif
   std::optional<tclf::bench::RequestFlood> flood;
   if (requests.flood) {
     flood.emplace(config, loop->reference_channel(), loop->correction_channel(), *view,
@@ -312,7 +411,22 @@ std::optional<OurBlock> measure_block(const LoopInputs& in, int period_ms, std::
       return std::nullopt;
     }
   }
-  loop->run(stop, &observer);
+  loop->run(stop, first_observer);
+#ifdef TCLF_WITH_DDS
+  if (node) {
+    tclf::bench::DdsTraffic& t = observer.block.dds;
+    std::string why;
+    if (requests.traffic && !peer.finish(t, why)) {
+      std::fprintf(stderr, "tclf-loop-latency: %s\n", why.c_str());
+      return std::nullopt;
+    }
+    node->stop();
+    t.read_node(*node);
+    const tclf::firmware::CycleReport& last = loop->last_report();
+    t.swaps = last.reference.swaps;
+    t.corrections_accepted = last.localization.counters.accepted;
+  }
+#endif
   if (flood) {
     flood->stop();
     RequestOutcome& r = observer.block.requests;
@@ -556,7 +670,7 @@ std::string read_loadavg() {
 constexpr const char* kUsage =
     "usage: tclf-loop-latency [--seconds S] [--block-seconds B] [--out DIR] [--config FILE]\n"
     "                         [--cyclictest PATH] [--cpu N] [--pm-qos-us N]\n"
-    "                         [--requests-per-s N]\n"
+    "                         [--requests-per-s N] [--dds-traffic N [--dds-domain D]]\n"
     "The firmware's control loop in real time (its own runner and real-time set-up) against\n"
     "cyclictest at the same period, priority and CPU, in alternating blocks, at 1 kHz and\n"
     "100 Hz: wake-up latency and work per cycle. Prints a table, writes DIR/loop_latency.json.\n"
@@ -572,6 +686,14 @@ constexpr const char* kUsage =
     "                         run-time references per second (and pose corrections) sent\n"
     "                         through ReferenceService from a normal-priority thread, in\n"
     "                         ABBA order: p99 with / without, side by side (default 0: off)\n"
+    "      --dds-traffic N    (a build with TCLF_WITH_DDS) run each block's loop twice with\n"
+    "                         the controller's ROS 2 node: idle, and while a peer process\n"
+    "                         sends N paths per second on each path topic (timed, untimed)\n"
+    "                         and map -> odom at 20 Hz and takes odom, tf, diagnostics and\n"
+    "                         results; ABBA order: p99 traffic / idle (default 0: off; not\n"
+    "                         with --requests-per-s). DDS on tests/ros2/cyclonedds-loopback.xml\n"
+    "      --dds-domain D     DDS domain of both (default 201 + pid % 31, apart from tests')\n"
+    "      --dds-peer-child   internal: the peer process of --dds-traffic\n"
     "  -h, --help             this text\n"
     "  -V, --version          print the version and exit\n";
 
@@ -677,9 +799,53 @@ void print_flood(const RateResult& r, const char* rate, double requests_per_s) {
       static_cast<unsigned long long>(q.corrections_accepted));
 }
 
+#ifdef TCLF_WITH_DDS
+void print_dds(const RateResult& r, const char* rate, double paths_per_s) {
+  const OurBlock& f = r.flood_total;
+  const tclf::bench::DdsTraffic& t = f.dds;
+  const tclf::bench::DdsTraffic& idle = r.ours_total.dds;
+  const auto u = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
+  std::printf(
+      "%-7s %-10s %9.1f %9.1f %9.1f %9.1f   wake latency, %.0f paths/s per topic, %llu cycles, "
+      "%llu late\n",
+      rate, "dds traffic", r.flood_wake.p50_us, r.flood_wake.p99_us, r.flood_wake.p999_us,
+      r.flood_wake.max_us, paths_per_s, u(f.cycles), u(f.late_cycles));
+  std::printf("%-7s %-10s %9.1f %9.1f %9s %9.1f   work of each cycle, final state %s\n", rate,
+              "dds traffic", r.flood_compute.p50_us, r.flood_compute.p99_us, "-",
+              r.flood_compute.max_us, f.final_state.c_str());
+  std::printf("%-7s %-10s p99 traffic / idle %.2f pooled, per block %.2f–%.2f (median %.2f)\n",
+              rate, "ratio", flood_ratio(r.flood_wake.p99_us, r.wake.p99_us), r.flood_p99_ratio.min,
+              r.flood_p99_ratio.max, r.flood_p99_ratio.median);
+  std::printf(
+      "%-7s %-10s peer sent %llu timed + %llu untimed paths, %llu tf (%.1f/s) in %.1f s; node "
+      "received %llu paths (%llu rate-limited), %llu corrections (%.1f/s)\n",
+      rate, "dds in", u(t.timed_sent), u(t.untimed_sent), u(t.tf_sent),
+      t.per_s(t.paths_sent() + t.tf_sent), t.peer_elapsed_s, u(t.paths_received),
+      u(t.paths_rate_limited), u(t.corrections_received),
+      t.per_s(t.paths_received + t.corrections_received));
+  std::printf(
+      "%-7s %-10s accepted by ReferenceService %llu paths, refused %llu (%s); loop swaps %llu; "
+      "corrections to the loop %llu, accepted by it %llu (%.1f/s accepted)\n",
+      rate, "dds use", u(t.paths_accepted), u(t.paths_refused),
+      tclf::bench::refused_reasons_text(t).c_str(), u(t.swaps), u(t.corrections_handed),
+      u(t.corrections_accepted), t.per_s(t.paths_accepted + t.corrections_handed));
+  std::printf(
+      "%-7s %-10s node published odom %llu, tf %llu, diagnostics %llu, results %llu; peer took "
+      "%llu, %llu, %llu, %llu (%.1f/s); idle runs: odom %llu, tf %llu published to no reader\n",
+      rate, "dds out", u(t.odom_published), u(t.tf_published), u(t.diagnostics_published),
+      u(t.results_published), u(t.odom_taken), u(t.tf_taken), u(t.diagnostics_taken),
+      u(t.results_taken), t.per_s(t.peer_taken()), u(idle.odom_published), u(idle.tf_published));
+}
+#endif
+
 }  // namespace
 
 int main(int argc, char** argv) {
+#ifdef TCLF_WITH_DDS
+  if (argc >= 2 && std::string_view(argv[1]) == "--dds-peer-child") {
+    return tclf::bench::run_dds_peer_child(argc - 2, argv + 2);
+  }
+#endif
   double seconds = 10.0;
   double block_seconds = 3.0;
   std::string out_dir = ".";
@@ -688,7 +854,9 @@ int main(int argc, char** argv) {
   std::optional<int> cpu_override;  // else [loop] cpu
   std::int32_t pm_qos_us = 0;
   double requests_per_s = 0.0;
-  enum { kCyclictest = 256, kCpu, kPmQos, kRequests };
+  DdsMode dds;
+  dds.domain_id = 201 + static_cast<int>(::getpid() % 31);
+  enum { kCyclictest = 256, kCpu, kPmQos, kRequests, kDdsTraffic, kDdsDomain, kDdsPeerChild };
   static const option kOptions[] = {{"seconds", required_argument, nullptr, 's'},
                                     {"block-seconds", required_argument, nullptr, 'b'},
                                     {"out", required_argument, nullptr, 'o'},
@@ -697,14 +865,17 @@ int main(int argc, char** argv) {
                                     {"cpu", required_argument, nullptr, kCpu},
                                     {"pm-qos-us", required_argument, nullptr, kPmQos},
                                     {"requests-per-s", required_argument, nullptr, kRequests},
+                                    {"dds-traffic", required_argument, nullptr, kDdsTraffic},
+                                    {"dds-domain", required_argument, nullptr, kDdsDomain},
+                                    {"dds-peer-child", no_argument, nullptr, kDdsPeerChild},
                                     {"help", no_argument, nullptr, 'h'},
                                     {"version", no_argument, nullptr, 'V'},
                                     {nullptr, 0, nullptr, 0}};
   opterr = 0;
   double value = 0.0;
   for (int opt; (opt = getopt_long(argc, argv, ":s:b:o:c:hV", kOptions, nullptr)) != -1;) {
-    const bool numeric =
-        opt == 's' || opt == 'b' || opt == kCpu || opt == kPmQos || opt == kRequests;
+    const bool numeric = opt == 's' || opt == 'b' || opt == kCpu || opt == kPmQos ||
+                         opt == kRequests || opt == kDdsTraffic || opt == kDdsDomain;
     if (numeric && !parse_number(optarg, value)) {
       return usage(tclf::cli::given_option(argv) + " needs a number");
     }
@@ -742,11 +913,30 @@ int main(int argc, char** argv) {
         }
         requests_per_s = value;
         break;
+      case kDdsTraffic:
+#ifndef TCLF_WITH_DDS
+        return usage("--dds-traffic needs a build with TCLF_WITH_DDS (Cyclone DDS 0.10)");
+#endif
+        if (!(value > 0.0 && value <= 1000.0)) return usage("--dds-traffic must be in (0, 1000]");
+        dds.paths_per_s = value;
+        break;
+      case kDdsDomain:
+        if (value < 0 || value > 232 || value != std::floor(value)) {
+          return usage("--dds-domain must be 0..232");
+        }
+        dds.domain_id = static_cast<int>(value);
+        break;
+      case kDdsPeerChild:
+        return usage("--dds-peer-child must come first (it is internal to --dds-traffic)");
       default:
         return tclf::cli::common_option(opt, kProgram, argv, 0);
     }
   }
   if (optind < argc) return usage(std::string("unexpected argument ") + argv[optind]);
+  if (requests_per_s > 0.0 && dds.paths_per_s > 0.0) {
+    return usage("--requests-per-s and --dds-traffic are separate runs: give one");
+  }
+  const bool paired = requests_per_s > 0.0 || dds.paths_per_s > 0.0;
   if (!(seconds > 0.0 && seconds <= 3600.0)) return usage("--seconds must be in (0, 3600]");
   if (!(block_seconds >= 0.1 && block_seconds <= 3600.0)) {
     return usage("--block-seconds must be in [0.1, 3600]");
@@ -777,6 +967,18 @@ int main(int argc, char** argv) {
     inputs.config = startup.config->config();
     inputs.sim = *sim_config;
     if (cpu_override) inputs.config.loop.cpu = *cpu_override;
+#ifdef TCLF_WITH_DDS
+    if (dds.paths_per_s > 0.0) {
+      std::string why;
+      if (!tclf::bench::use_loopback_dds_config(dds.uri, why)) {
+        std::fprintf(stderr, "tclf-loop-latency: %s\n", why.c_str());
+        return 1;
+      }
+      tclf::bench::apply_dds_bench_config(inputs.config, dds.domain_id, dds.paths_per_s);
+      dds.config_path = config_path;
+      (void)::sched_getaffinity(0, sizeof dds.start_mask, &dds.start_mask);
+    }
+#endif
     // Corrections need the loop's channel: both variants run with it, so both do the same work.
     if (requests_per_s > 0.0 &&
         inputs.config.localization.mode == tclf::firmware::LocalizationMode::off) {
@@ -797,6 +999,12 @@ int main(int argc, char** argv) {
   const bool fifo = rt.result(Step::fifo).ok;
   if (!fifo) std::printf("WARNING: not real time; the numbers below are SCHED_OTHER numbers\n");
   std::printf("load average before: %s\n", load_before.c_str());
+  if (dds.paths_per_s > 0.0) {
+    std::printf(
+        "DDS: domain %d, CYCLONEDDS_URI=%s, [ros2] max_requests_per_s %d; the \"tclf loop\" rows "
+        "are the runs with the ROS 2 node idle (built and started, no peer)\n",
+        dds.domain_id, dds.uri.c_str(), static_cast<int>(inputs.config.ros2.max_requests_per_s));
+  }
   const std::string cyclictest_exe = find_in_path(cyclictest_name);
 
   const auto block_count = std::max(1L, std::lround(seconds / block_seconds));
@@ -816,7 +1024,7 @@ int main(int argc, char** argv) {
     pooled.wake_ns.reserve(static_cast<std::size_t>(block_count * rate.cycles_per_block));
     pooled.work_ns.reserve(static_cast<std::size_t>(block_count * rate.cycles_per_block));
     Samples pooled_flood;
-    if (requests_per_s > 0.0) {
+    if (paired) {
       pooled_flood.wake_ns.reserve(pooled.wake_ns.capacity());
       pooled_flood.work_ns.reserve(pooled.work_ns.capacity());
     }
@@ -836,12 +1044,16 @@ int main(int argc, char** argv) {
                                            rate.cycles_per_block, bare_pooled);
         }
         if ((half == 0) == block.ours_first) {
-          // With the flood: none / flood, then flood / none, flood / none, none / flood (ABBA).
-          block.flood_first = requests_per_s > 0.0 && (b % 4 == 1 || b % 4 == 2);
-          for (int run = 0; run < (requests_per_s > 0.0 ? 2 : 1); ++run) {
-            const bool flood = (run == 0) == block.flood_first && requests_per_s > 0.0;
+          // With the flood (or DDS traffic): none / flood, then flood / none, flood / none,
+          // none / flood (ABBA).
+          block.flood_first = paired && (b % 4 == 1 || b % 4 == 2);
+          for (int run = 0; run < (paired ? 2 : 1); ++run) {
+            const bool flood = (run == 0) == block.flood_first && paired;
+            const RequestMode mode{requests_per_s, flood && requests_per_s > 0.0,
+                                   dds.paths_per_s > 0.0 ? &dds : nullptr,
+                                   flood && dds.paths_per_s > 0.0};
             auto ours = measure_block(inputs, period_ms, rate.cycles_per_block,
-                                      flood ? pooled_flood : pooled, {requests_per_s, flood});
+                                      flood ? pooled_flood : pooled, mode);
             if (!ours) return 1;
             if (flood) {
               block.flooded = *ours;
@@ -868,6 +1080,10 @@ int main(int argc, char** argv) {
         rate.flood_total.tracking_cycles += f.tracking_cycles;
         rate.flood_total.final_state = f.final_state;
         rate.flood_total.requests.add(f.requests);
+#ifdef TCLF_WITH_DDS
+        rate.flood_total.dds.add(f.dds);
+        rate.ours_total.dds.add(block.ours.dds);
+#endif
         flood_p99_ratios.push_back(flood_ratio(f.wake.p99_us, block.ours.wake.p99_us));
       }
       if (block.theirs.ok) {
@@ -882,7 +1098,7 @@ int main(int argc, char** argv) {
     rate.compute = percentiles_of(pooled.work_ns);
     rate.p50_ratio = spread_of(p50_ratios);
     rate.p99_ratio = spread_of(p99_ratios);
-    if (requests_per_s > 0.0) {
+    if (paired) {
       rate.flood_wake = percentiles_of(pooled_flood.wake_ns);
       rate.flood_compute = percentiles_of(pooled_flood.work_ns);
       rate.flood_p99_ratio = spread_of(flood_p99_ratios);
@@ -928,6 +1144,9 @@ int main(int argc, char** argv) {
       std::printf("%-7s %-10s %s\n", rate, "cyclictest", r.theirs.unavailable.c_str());
     }
     if (requests_per_s > 0.0) print_flood(r, rate, requests_per_s);
+#ifdef TCLF_WITH_DDS
+    if (dds.paths_per_s > 0.0) print_dds(r, rate, dds.paths_per_s);
+#endif
     for (std::size_t b = 0; b < r.blocks.size(); ++b) {
       const BlockResult& block = r.blocks[b];
       std::printf("%-7s block %-4zu ours p50/p99 %6.1f/%6.1f   bare %6.1f/%6.1f", rate, b + 1,
@@ -940,8 +1159,11 @@ int main(int argc, char** argv) {
                     ratio(block.ours.wake.p99_us, block.theirs.latency.p99_us));
       }
       if (block.flooded) {
-        std::printf("   flooded %6.1f/%6.1f (%s first)", block.flooded->wake.p50_us,
-                    block.flooded->wake.p99_us, block.flood_first ? "flooded" : "none");
+        const bool with_dds = dds.paths_per_s > 0.0;
+        std::printf(
+            "   %s %6.1f/%6.1f (%s first)", with_dds ? "dds traffic" : "flooded",
+            block.flooded->wake.p50_us, block.flooded->wake.p99_us,
+            block.flood_first ? (with_dds ? "traffic" : "flooded") : (with_dds ? "idle" : "none"));
       }
       std::printf("   (%s first)\n", block.ours_first ? "ours" : "cyclictest");
     }
@@ -967,6 +1189,17 @@ int main(int argc, char** argv) {
   json += "  \"seconds_per_rate\": " + number(seconds) + ",\n";
   json += "  \"blocks_per_rate\": " + std::to_string(block_count) + ",\n";
   json += "  \"requests_per_s\": " + number(requests_per_s) + ",\n";
+  json += "  \"dds_traffic\": ";
+  if (dds.paths_per_s > 0.0) {
+    json += "{\"paths_per_s_per_topic\": " + number(dds.paths_per_s) +
+            ", \"tf_per_s\": " + number(kDdsTfPerSForJson) +
+            ", \"domain_id\": " + std::to_string(dds.domain_id) + ", \"cyclonedds_uri\": \"" +
+            json_escape(dds.uri) +
+            "\", \"max_requests_per_s\": " + std::to_string(inputs.config.ros2.max_requests_per_s) +
+            ", \"baseline\": \"idle: the same node built and started, no peer\"},\n";
+  } else {
+    json += "null,\n";
+  }
   json += "  \"sched_fifo\": {\"priority\": " + std::to_string(inputs.config.loop.rt_priority) +
           ", \"granted\": " + std::string(fifo ? "true" : "false") + ", \"detail\": \"" +
           json_escape(rt.result(Step::fifo).detail) + "\"},\n";
@@ -1012,6 +1245,25 @@ int main(int argc, char** argv) {
               ", \"p99_ratio_per_block\": " + spread_json(r.flood_p99_ratio) +
               ",\n       \"counters\": " + requests_json(f.requests) + "},\n";
     }
+#ifdef TCLF_WITH_DDS
+    if (dds.paths_per_s > 0.0) {
+      // wake_latency_us and compute_us above are the runs with the front end idle.
+      const OurBlock& f = r.flood_total;
+      json += "     \"dds_traffic\": {\"paths_per_s_per_topic\": " + number(dds.paths_per_s) +
+              ", \"tf_per_s\": " + number(tclf::bench::kDdsTfPerS) +
+              ", \"cycles\": " + std::to_string(f.cycles) +
+              ", \"late_cycles\": " + std::to_string(f.late_cycles) +
+              ", \"tracking_cycles\": " + std::to_string(f.tracking_cycles) +
+              ",\n       \"wake_latency_us\": " + percentiles_json(r.flood_wake, true) +
+              ",\n       \"compute_us\": " + percentiles_json(r.flood_compute, false) +
+              ",\n       \"p99_ratio_to_idle\": " +
+              number(flood_ratio(r.flood_wake.p99_us, r.wake.p99_us)) +
+              ", \"p99_ratio_per_block\": " + spread_json(r.flood_p99_ratio) +
+              ",\n       \"traffic\": " + tclf::bench::dds_traffic_json(f.dds) +
+              ",\n       \"idle_node\": " + tclf::bench::dds_traffic_json(r.ours_total.dds) +
+              "},\n";
+    }
+#endif
     json += "     \"blocks\": [";
     for (std::size_t b = 0; b < r.blocks.size(); ++b) {
       const BlockResult& block = r.blocks[b];
@@ -1019,7 +1271,18 @@ int main(int argc, char** argv) {
               (block.ours_first ? "ours" : "cyclictest") +
               "\", \"wake_latency_us\": " + percentiles_json(block.ours.wake, false) +
               ", \"bare_runner_us\": " + percentiles_json(block.bare, false);
-      if (block.flooded) {
+#ifdef TCLF_WITH_DDS
+      if (block.flooded && dds.paths_per_s > 0.0) {
+        const OurBlock& f = *block.flooded;
+        json += ", \"dds_traffic\": {\"first\": \"" +
+                std::string(block.flood_first ? "traffic" : "idle") +
+                "\", \"wake_latency_us\": " + percentiles_json(f.wake, false) +
+                ", \"p99_ratio\": " + number(flood_ratio(f.wake.p99_us, block.ours.wake.p99_us)) +
+                ", \"traffic\": " + tclf::bench::dds_traffic_json(f.dds) +
+                ", \"idle_node\": " + tclf::bench::dds_traffic_json(block.ours.dds) + "}";
+      }
+#endif
+      if (block.flooded && requests_per_s > 0.0) {
         const OurBlock& f = *block.flooded;
         json += ", \"flood\": {\"first\": \"" + std::string(block.flood_first ? "flood" : "none") +
                 "\", \"wake_latency_us\": " + percentiles_json(f.wake, false) +

@@ -41,6 +41,9 @@ class ControllerNode {
 
   // At exit: what the transport and the front end counted (stdio).
   void print_stats(std::FILE* out) const;
+  // The same counters as values (any thread; tools/bench/loop_latency reports them).
+  [[nodiscard]] Ros2Stats participant_stats() const { return participant_->stats(); }
+  [[nodiscard]] FrontEndStats front_end_stats() const { return front_end_.stats(); }
 
  private:
   ControllerNode(const firmware::FirmwareConfig& config, firmware::ControlLoop& loop,
