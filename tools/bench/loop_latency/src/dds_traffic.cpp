@@ -44,13 +44,14 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The peer's paths: an untimed path of 100 poses 5 cm apart on a 10 m radius (5 m, as a Nav2
-// plan), and timed waypoints, 50 poses 0.1 m and 0.2 s apart (0.5 m/s), both from the chair's
-// last odometry (map -> odom is the identity the peer itself sends).
+// plan), and timed waypoints, 50 poses 0.08 m and 0.2 s apart (0.4 m/s: below [ros2]
+// cruise_speed_mps, so that an untimed replace starting at the timed reference's speed is
+// inside E), both from the chair's last odometry (map -> odom is the identity the peer sends).
 constexpr int kUntimedPoses = 100;
 constexpr double kUntimedStepM = 0.05;
 constexpr double kUntimedCurvature = 0.1;
 constexpr int kTimedPoses = 50;
-constexpr double kTimedStepM = 0.1;
+constexpr double kTimedStepM = 0.08;
 constexpr double kTimedStepS = 0.2;
 constexpr std::int64_t kTakeEveryNs = 5'000'000;  // the peer's readers, as a ROS 2 executor
 constexpr std::int64_t kDrainNs = 50'000'000;     // after the run: what is still in flight

@@ -808,10 +808,10 @@ void print_dds(const RateResult& r, const char* rate, double paths_per_s) {
   std::printf(
       "%-7s %-10s %9.1f %9.1f %9.1f %9.1f   wake latency, %.0f paths/s per topic, %llu cycles, "
       "%llu late\n",
-      rate, "dds traffic", r.flood_wake.p50_us, r.flood_wake.p99_us, r.flood_wake.p999_us,
+      rate, "traffic", r.flood_wake.p50_us, r.flood_wake.p99_us, r.flood_wake.p999_us,
       r.flood_wake.max_us, paths_per_s, u(f.cycles), u(f.late_cycles));
   std::printf("%-7s %-10s %9.1f %9.1f %9s %9.1f   work of each cycle, final state %s\n", rate,
-              "dds traffic", r.flood_compute.p50_us, r.flood_compute.p99_us, "-",
+              "traffic", r.flood_compute.p50_us, r.flood_compute.p99_us, "-",
               r.flood_compute.max_us, f.final_state.c_str());
   std::printf("%-7s %-10s p99 traffic / idle %.2f pooled, per block %.2f–%.2f (median %.2f)\n",
               rate, "ratio", flood_ratio(r.flood_wake.p99_us, r.wake.p99_us), r.flood_p99_ratio.min,
