@@ -52,7 +52,7 @@ constexpr double kUntimedStepM = 0.05;
 constexpr double kUntimedCurvature = 0.1;
 constexpr int kTimedPoses = 50;
 constexpr double kTimedStepM = 0.08;
-constexpr double kTimedStepS = 0.2;
+constexpr double kPeerTimedStepS = 0.2;
 constexpr std::int64_t kTakeEveryNs = 5'000'000;  // the peer's readers, as a ROS 2 executor
 constexpr std::int64_t kDrainNs = 50'000'000;     // after the run: what is still in flight
 constexpr int kMatchTimeoutMs = 10'000;
@@ -267,7 +267,7 @@ void Peer::publish_timed(std::int64_t now_real_ns) {
   poses_.resize(kTimedPoses);
   for (int i = 0; i < kTimedPoses; ++i) {
     auto& p = poses_[static_cast<std::size_t>(i)];
-    const std::int64_t t_ns = now_real_ns + std::llround(i * kTimedStepS * 1e9);
+    const std::int64_t t_ns = now_real_ns + std::llround(i * kPeerTimedStepS * 1e9);
     p.header = {ros_time(t_ns), config_.map_frame.data()};
     p.pose.position = {pose_.x + i * kTimedStepM * std::cos(pose_.yaw),
                        pose_.y + i * kTimedStepM * std::sin(pose_.yaw), 0.0};
