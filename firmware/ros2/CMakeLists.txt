@@ -43,8 +43,9 @@ tclf_add_library(tclf_ros2 STATIC src/decode.cpp src/encode.cpp src/endpoints.cp
                                   src/dds_support.cpp src/participant.cpp)
 add_library(tclf::ros2 ALIAS tclf_ros2)
 target_include_directories(tclf_ros2 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(tclf_ros2 PUBLIC tclf_config tclf_core tclf_ros2_msgs Boost::headers
-                                       Threads::Threads)
+# tclf_reference: its SlotExchange is the outbox's latest-value hand-over.
+target_link_libraries(tclf_ros2 PUBLIC tclf_config tclf_core tclf_reference tclf_ros2_msgs
+                                       Boost::headers Threads::Threads)
 
 # tclf_ros2_node: the transport inside tclf-controller ([ros2] mode = "on"): ReferenceFrontEnd
 # hands paths and corrections to the loop's ReferenceService and CorrectionService (the interface

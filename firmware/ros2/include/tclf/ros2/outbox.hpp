@@ -10,14 +10,14 @@
 #include <cstdint>
 #include <type_traits>
 
+#include "tclf/firmware/reference/slot_exchange.hpp"
 #include "tclf/ros2/messages.hpp"
 
 namespace tclf::ros2 {
 
-// Latest-value hand-over between one writer and one reader: three slots, the writer fills its
-// own and swaps it with the middle one; the reader swaps the middle one with its own when the
-// writer has put a new value there. Neither side waits, and each slot is touched by one side at
-// a time (no torn reads, no data race).
+// The latest value of T from one writer to one reader: the firmware's SlotExchange (the triple
+// buffer the loop's references and corrections use), one slot on the reader's side. Neither side
+// waits; the reader sees whole values only, the newest one, once.
 template <class T>
 class LatestValue {
   static_assert(std::is_trivially_copyable_v<T>);
@@ -25,27 +25,22 @@ class LatestValue {
  public:
   // Writer side (e.g. the control loop).
   void post(const T& value) noexcept {
-    slots_[back_] = value;
-    const std::uint8_t previous =
-        middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel);
-    back_ = previous & kIndex;
+    exchange_.back() = value;
+    exchange_.publish();
   }
   // Reader side: true and the newest value when one was posted since the last take.
   bool take(T& out) noexcept {
-    if ((middle_.load(std::memory_order_relaxed) & kFresh) == 0) return false;
-    const std::uint8_t previous = middle_.exchange(front_, std::memory_order_acq_rel);
-    front_ = previous & kIndex;
-    out = slots_[front_];
+    const auto taken = exchange_.take(held_);
+    if (!taken) return false;
+    held_ = *taken;
+    out = exchange_.slot(held_);
     return true;
   }
 
  private:
-  static constexpr std::uint8_t kIndex = 0x03;
-  static constexpr std::uint8_t kFresh = 0x04;
-  std::array<T, 3> slots_{};
-  std::uint8_t back_ = 0;                // writer's slot
-  std::uint8_t front_ = 1;               // reader's slot
-  std::atomic<std::uint8_t> middle_{2};  // the slot in between, and whether it is fresh
+  using Exchange = firmware::SlotExchange<T, 1>;
+  Exchange exchange_;
+  typename Exchange::Index held_ = Exchange::reader_slot(0);
 };
 
 inline constexpr std::size_t kResultQueueCapacity = 32;
