@@ -342,11 +342,4 @@ TEST_F(ParticipantTest, ABurstOfPathsIsRateLimited) {
   EXPECT_EQ(sink.paths(), st.timed_path.accepted);
 }
 
-TEST_F(ParticipantTest, ABadConfigIsRefusedAtCreation) {
-  config.map_frame = tclf::firmware::ros2_name("/map");
-  const auto made = Ros2Participant::create(config, sink, outbox);
-  ASSERT_FALSE(made.has_value());
-  EXPECT_NE(made.error().message().find("ros2.map_frame"), std::string_view::npos);
-}
-
 }  // namespace

@@ -532,9 +532,6 @@ Ros2Participant::~Ros2Participant() { stop(); }
 
 std::expected<std::unique_ptr<Ros2Participant>, Error> Ros2Participant::create(
     const firmware::Ros2Config& config, ReferenceSink& sink, Outbox& outbox) {
-  if (auto valid = firmware::validate_ros2(config, firmware::LoopConfig{.period_ms = 1}); !valid) {
-    return Unexpected(valid.error());
-  }
   auto impl = std::make_unique<Impl>(config, sink, outbox);
   if (auto made = impl->create_entities(); !made) return Unexpected(made.error());
   return std::unique_ptr<Ros2Participant>(new Ros2Participant(std::move(impl)));

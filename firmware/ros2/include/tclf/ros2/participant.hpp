@@ -64,7 +64,9 @@ class Ros2Participant {
   // Creates the DDS domain (ros2.domain_id, with Cyclone's Internal/MaxSampleSize from
   // ros2.max_sample_size_kib, then CYCLONEDDS_URI as rmw_cyclonedds_cpp reads it, or without it
   // loopback only: lo, no multicast, unicast discovery to 127.0.0.1), the
-  // participant and every endpoint. Start-up only: allocates.
+  // participant and every endpoint. Start-up only: allocates. config is a validated one
+  // (load_config / validate_config, which run validate_ros2 against the loop's period once, at
+  // start-up); a name that does not fit an endpoint is still refused here.
   static std::expected<std::unique_ptr<Ros2Participant>, Error> create(
       const firmware::Ros2Config& config, ReferenceSink& sink, Outbox& outbox);
   ~Ros2Participant();
