@@ -27,14 +27,7 @@ using namespace tclf::ros2;
 class AnsweringSink : public ReferenceSink {
  public:
   explicit AnsweringSink(Outbox& outbox) : outbox_(outbox) {}
-  void on_timed_path(const PathRequest& p) override { answer(p); }
-  void on_untimed_path(const PathRequest& p) override { answer(p); }
-  void on_correction(const PoseCorrection&) override { ++corrections; }
-  std::atomic<std::uint64_t> paths{0};
-  std::atomic<std::uint64_t> corrections{0};
-
- private:
-  void answer(const PathRequest& p) {
+  void on_path(const PathRequest& p) override {
     ++paths;
     RequestResult r;
     r.request_stamp = p.stamp;
@@ -46,6 +39,11 @@ class AnsweringSink : public ReferenceSink {
     std::snprintf(r.message.data(), r.message.size(), "%zu poses", p.count);
     outbox_.post_result(r);
   }
+  void on_correction(const PoseCorrection&) override { ++corrections; }
+  std::atomic<std::uint64_t> paths{0};
+  std::atomic<std::uint64_t> corrections{0};
+
+ private:
   Outbox& outbox_;
   std::uint32_t next_id_ = 0;
 };

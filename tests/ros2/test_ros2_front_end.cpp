@@ -113,12 +113,12 @@ TEST(Ros2FrontEnd, PathsCorrectionsAndTheFeedAllocateNothing) {
   fw::CycleReport r;
   {
     tclf::test::AllocationCounter counter;
-    rig->front.on_untimed_path(*near);
+    rig->front.on_path(*near);
     got_accepted = rig->outbox.take_result(accepted);
     for (int i = 0; i < 2000; ++i) {
       r = rig->tick();
       if (i == 500) rig->front.on_correction(tf);
-      if (i == 1000) rig->front.on_untimed_path(*far);
+      if (i == 1000) rig->front.on_path(*far);
       if (rig->outbox.take_odometry(odom)) {
         ++odometry_posts;
         max_v_mps = std::max(max_v_mps, odom.v_mps);
@@ -173,7 +173,7 @@ TEST(Ros2FrontEnd, APathDoesNotEnableTheChair) {
   const fw::CycleReport start = rig->h.loop().last_report();
   ASSERT_EQ(start.state, fw::ControllerState::idle);
   const auto path = straight(3, start.pose[0], start.pose[1], start.pose[2], 6);
-  rig->front.on_untimed_path(*path);
+  rig->front.on_path(*path);
   RequestResult result;
   ASSERT_TRUE(rig->outbox.take_result(result));
   EXPECT_TRUE(result.accepted) << result.message.data();

@@ -26,8 +26,7 @@ using tclf::firmware::Ros2Config;
 
 class RecordingSink : public ReferenceSink {
  public:
-  void on_timed_path(const PathRequest& p) override { add(p); }
-  void on_untimed_path(const PathRequest& p) override { add(p); }
+  void on_path(const PathRequest& p) override { add(p); }
   void on_correction(const PoseCorrection& c) override {
     const std::lock_guard lock(mutex_);
     corrections_.push_back(c);

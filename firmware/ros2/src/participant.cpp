@@ -294,11 +294,7 @@ void Ros2Participant::Impl::handle_path(Endpoint endpoint, std::span<const unsig
     return;
   }
   ++stats.accepted;
-  if (timed) {
-    sink.on_timed_path(path);
-  } else {
-    sink.on_untimed_path(path);
-  }
+  sink.on_path(path);
 }
 
 void Ros2Participant::Impl::take_paths(Endpoint endpoint) {

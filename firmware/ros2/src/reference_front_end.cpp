@@ -57,10 +57,7 @@ ReferenceFrontEnd::ReferenceFrontEnd(firmware::ReferenceService& service,
       clock_offset_ns_(clock_offset_ns),
       max_correction_age_ns_(max_correction_age_ns) {}
 
-void ReferenceFrontEnd::on_timed_path(const PathRequest& path) { submit(path); }
-void ReferenceFrontEnd::on_untimed_path(const PathRequest& path) { submit(path); }
-
-void ReferenceFrontEnd::submit(const PathRequest& path) {
+void ReferenceFrontEnd::on_path(const PathRequest& path) {
   fill_request(path, request_);
   const firmware::ReferenceAnswer answer = service_->submit(request_);
   RequestResult result;

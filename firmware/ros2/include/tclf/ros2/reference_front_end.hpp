@@ -53,15 +53,13 @@ class ReferenceFrontEnd final : public ReferenceSink {
                     Outbox& outbox, LatestValue<LoopOdometry>& odometry,
                     std::int64_t clock_offset_ns, std::int64_t max_correction_age_ns);
 
-  void on_timed_path(const PathRequest& path) override;
-  void on_untimed_path(const PathRequest& path) override;
+  void on_path(const PathRequest& path) override;
   void on_correction(const PoseCorrection& correction) override;
 
   // Any thread.
   [[nodiscard]] FrontEndStats stats() const;
 
  private:
-  void submit(const PathRequest& path);
   void count(std::atomic<std::uint64_t>& counter) {
     counter.fetch_add(1, std::memory_order_relaxed);
   }

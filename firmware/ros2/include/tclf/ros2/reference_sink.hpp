@@ -11,10 +11,9 @@ namespace tclf::ros2 {
 class ReferenceSink {
  public:
   virtual ~ReferenceSink() = default;
-  // A path from the timed-path topic: poses[i].t_s from 0, stamps as sent.
-  virtual void on_timed_path(const PathRequest& path) = 0;
-  // A path from the untimed-path topic, with cruise_mps.
-  virtual void on_untimed_path(const PathRequest& path) = 0;
+  // A path, by path.kind: from the timed-path topic (poses[i].t_s from 0, stamps as sent) or
+  // from the untimed-path topic (with cruise_mps).
+  virtual void on_path(const PathRequest& path) = 0;
   // The newest valid correction of each batch the transport takes, newer than the last one.
   virtual void on_correction(const PoseCorrection& correction) = 0;
 };
