@@ -190,6 +190,53 @@ TEST_F(ParticipantTest, RefusedPathsAreAnsweredAndCounted) {
   }));
 }
 
+// Accepts every path at once, through the outbox (as the firmware's front end answers).
+class AcceptingSink : public ReferenceSink {
+ public:
+  explicit AcceptingSink(Outbox& outbox) : outbox_(&outbox) {}
+  void on_path(const PathRequest& p) override {
+    RequestResult r;
+    r.request_stamp = p.stamp;
+    r.request_seq = p.request_seq;
+    r.trajectory_id = p.request_seq;
+    r.kind = p.kind;
+    r.accepted = true;
+    copy_text(r.reason, "ok");
+    ASSERT_TRUE(outbox_->post_result(r));
+  }
+  void on_correction(const PoseCorrection&) override {}
+
+ private:
+  Outbox* outbox_;
+};
+
+// Every answer, the transport's refusals too, goes out through the outbox, in the order of the
+// requests: three paths already waiting when the thread starts are taken in one pass.
+TEST_F(ParticipantTest, ResultsGoOutInTheOrderOfTheRequests) {
+  AcceptingSink accepting(outbox);
+  auto made = Ros2Participant::create(config, accepting, outbox);
+  ASSERT_TRUE(made.has_value()) << made.error().message();
+  const dds_entity_t timed = peer.writer("rt/tclf/timed_path", &nav_msgs_msg_dds__Path__desc);
+  const dds_entity_t results =
+      peer.reader("rt/tclf/request_results", &tclf_msgs_msg_dds__TrajectoryRequestResult__desc,
+                  {true, true, 10});
+  ASSERT_TRUE(Peer::matched(timed, true) && Peer::matched(results, false));
+  PathSample good(2, "map", 1000);
+  PathSample bad(2, "odom", 2000);
+  PathSample good_again(2, "map", 3000);
+  for (PathSample* p : {&good, &bad, &good_again}) ASSERT_EQ(dds_write(timed, &p->msg), 0);
+  ASSERT_EQ(dds_wait_for_acks(timed, DDS_SECS(10)), 0);  // all three in the reader's history
+  ASSERT_TRUE((*made)->start().has_value());
+  std::vector<std::int32_t> order;
+  EXPECT_TRUE(Peer::take_until<tclf_msgs_msg_dds__TrajectoryRequestResult_>(
+      results, [&](const tclf_msgs_msg_dds__TrajectoryRequestResult_& r) {
+        order.push_back(r.request_stamp.sec);
+        return order.size() == 3;
+      }));
+  (*made)->stop();
+  EXPECT_EQ(order, (std::vector<std::int32_t>{1000, 2000, 3000}));
+}
+
 TEST_F(ParticipantTest, TheMapToOdomCorrectionFromAThousandTransforms) {
   start();
   const dds_entity_t tf =

@@ -370,8 +370,7 @@ void Ros2Participant::Impl::refuse(RequestKind kind, const DecodeReport& report)
                     report.index);
       break;
   }
-  encode_result(r, config.map_frame.data(), result_msg);
-  write(Endpoint::results, &result_msg.msg, local.results);
+  (void)outbox.post_result(r);  // in order with the sink's answers; a full queue is counted
 }
 
 void Ros2Participant::Impl::write(Endpoint endpoint, const void* sample, OutputStats& stats) {
