@@ -51,8 +51,8 @@ target_link_libraries(tclf_ros2 PUBLIC tclf_config tclf_core tclf_reference tclf
 # hands paths and corrections to the loop's ReferenceService and CorrectionService (the interface
 # the SIL's scripted client calls too), LoopFeed posts the loop's reports into the Outbox from the
 # loop's CycleObserver, ControllerNode builds and runs the three.
-tclf_add_library(tclf_ros2_node STATIC src/reference_front_end.cpp src/loop_feed.cpp
-                                       src/controller_node.cpp)
+tclf_add_library(tclf_ros2_node STATIC src/ros_clock.cpp src/reference_front_end.cpp
+                                       src/loop_feed.cpp src/controller_node.cpp)
 add_library(tclf::ros2_node ALIAS tclf_ros2_node)
 target_link_libraries(tclf_ros2_node PUBLIC tclf_ros2 tclf_loop tclf_reference tclf_localization)
 

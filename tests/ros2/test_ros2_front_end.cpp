@@ -49,13 +49,15 @@ std::unique_ptr<PathRequest> straight(std::uint32_t seq, double x, double y, dou
 
 // What a front end needs around a harness loop.
 struct Rig {
-  explicit Rig(const fw::FirmwareConfig& config)
+  explicit Rig(const fw::FirmwareConfig& config,
+               RosClock::RealtimeSource realtime = &realtime_now_ns)
       : config_(config),
         h(config),
         service(fw::ReferenceService::create(config, h.loop().reference_channel())),
         corrections(fw::LocalizationParams{}, *h.loop().correction_channel()),
-        front(*service, &corrections, outbox, odometry, 0, 1'000'000'000'000'000),
-        feed(config_, h.loop(), outbox, odometry, 0, nullptr) {}
+        front(*service, &corrections, outbox, odometry, RosClock(h.clock(), realtime),
+              config.localization.max_age_ms * 1'000'000),
+        feed(config_, h.loop(), outbox, odometry, RosClock(h.clock(), realtime), nullptr) {}
 
   fw::CycleReport tick() {
     const fw::CycleReport r = h.tick();
@@ -205,6 +207,60 @@ TEST(Ros2FrontEnd, FaultsAreReportedByTheirTableNames) {
     estop = estop || std::string_view(diag.faults[i].data()) == "estop";
   }
   EXPECT_TRUE(estop);
+}
+
+// ROS time of the next test, moved by the test: a chair without an RTC boots near 1970 and
+// NTP steps its CLOCK_REALTIME once the network is up.
+std::atomic<std::int64_t> front_end_ros_now_ns{0};
+std::int64_t front_end_realtime() { return front_end_ros_now_ns.load(); }
+
+TEST(Ros2FrontEnd, AnNtpStepAfterStartUpMovesNoStampAndNoCorrection) {
+  constexpr std::int64_t kMs = 1'000'000;
+  front_end_ros_now_ns = 12'000 * kMs;
+  auto rig = std::make_unique<Rig>(front_end_config(), &front_end_realtime);
+  ASSERT_TRUE(rig->service.has_value());
+  const std::int64_t period_ns = rig->h.loop().period_ns();
+  const auto tick = [&] {
+    const fw::CycleReport r = rig->tick();
+    front_end_ros_now_ns += period_ns;
+    return r;
+  };
+  for (int i = 0; i < 50; ++i) tick();
+  front_end_ros_now_ns += 1'798'000'000'000 * kMs;  // the step: 1970 + 12 s to 2026
+  OdometrySample odom;
+  ControllerDiagnostics diag;
+  bool got_odom = false, got_diag = false;
+  for (int i = 0; i < 120; ++i) {
+    tick();
+    if (rig->outbox.take_odometry(odom)) got_odom = true;
+    if (rig->outbox.take_diagnostics(diag)) got_diag = true;
+  }
+  // Stamped in the stepped ROS time (within the period the rig's feed lags its clock).
+  ASSERT_TRUE(got_odom && got_diag);
+  const std::int64_t now_ns = front_end_ros_now_ns.load();
+  EXPECT_LE(std::abs(to_ns(odom.stamp) - now_ns), 3 * period_ns);
+  EXPECT_LE(std::abs(to_ns(diag.stamp) - now_ns), 3'000 * kMs);  // posted once a second
+  // An amcl_pose of 50 ms ago, where the idle chair is: on the loop clock 50 ms back, so the
+  // loop's corrector takes it (a start-up offset would put it 57 years in the future).
+  const tclf::firmware::Pose2d at = rig->h.loop().odometry().pose();
+  PoseCorrection amcl;
+  amcl.kind = CorrectionKind::base_in_map;
+  amcl.stamp = from_ns(front_end_ros_now_ns.load() - 50 * kMs);
+  amcl.x_m = at.x_m;
+  amcl.y_m = at.y_m;
+  amcl.heading_rad = at.theta_rad;
+  amcl.covariance = {0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.001};
+  {
+    tclf::test::AllocationCounter counter;
+    rig->front.on_correction(amcl);
+    EXPECT_EQ(counter.count(), 0u);
+  }
+  fw::CycleReport r;
+  for (int i = 0; i < 5; ++i) r = tick();
+  EXPECT_EQ(rig->front.stats().corrections_submitted, 1u);
+  EXPECT_EQ(r.localization.counters.accepted, 1u);
+  EXPECT_EQ(r.localization.counters.refused_total(), 0u)
+      << tclf::firmware::to_string(r.localization.counters.last_refusal);
 }
 
 // A nav_msgs/msg/Path in "map" of n poses 1 m apart from (x, y) along heading h.

@@ -21,13 +21,13 @@ std::optional<firmware::CorrectionService> make_corrections(const firmware::Firm
 }  // namespace
 
 ControllerNode::ControllerNode(const firmware::FirmwareConfig& config, firmware::ControlLoop& loop,
-                               firmware::ReferenceService service, std::int64_t offset_ns)
+                               firmware::ReferenceService service, const hal::Clock& clock)
     : config_(config),
       loop_(&loop),
-      offset_ns_(offset_ns),
+      clock_(clock),
       service_(std::move(service)),
       corrections_(make_corrections(config, loop)),
-      front_end_(service_, corrections_ ? &*corrections_ : nullptr, outbox_, odometry_, offset_ns,
+      front_end_(service_, corrections_ ? &*corrections_ : nullptr, outbox_, odometry_, clock_,
                  config.localization.max_age_ms * kNsPerMs) {}
 
 ControllerNode::~ControllerNode() { stop(); }
@@ -40,7 +40,7 @@ std::expected<std::unique_ptr<ControllerNode>, Error> ControllerNode::create(
         Error::make(service.error().code, "ros2: %s", service.error().text.data()));
   }
   std::unique_ptr<ControllerNode> node(
-      new ControllerNode(config, loop, std::move(*service), loop_clock_offset_ns(clock.now_ns())));
+      new ControllerNode(config, loop, std::move(*service), clock));
   auto participant = Ros2Participant::create(config.ros2, node->front_end_, node->outbox_);
   if (!participant) return std::unexpected(participant.error());
   node->participant_ = std::move(*participant);
@@ -54,7 +54,7 @@ void ControllerNode::stop() {
 }
 
 firmware::CycleObserver* ControllerNode::observer(firmware::CycleObserver* next) {
-  feed_.emplace(config_, *loop_, outbox_, odometry_, offset_ns_, next);
+  feed_.emplace(config_, *loop_, outbox_, odometry_, clock_, next);
   return &*feed_;
 }
 

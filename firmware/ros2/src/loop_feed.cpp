@@ -55,13 +55,13 @@ void drive_detail(Text& out, const char* fault, std::uint32_t code, std::uint8_t
 }  // namespace
 
 LoopFeed::LoopFeed(const firmware::FirmwareConfig& config, const firmware::ControlLoop& loop,
-                   Outbox& outbox, LatestValue<LoopOdometry>& odometry, std::int64_t ros_offset_ns,
+                   Outbox& outbox, LatestValue<LoopOdometry>& odometry, RosClock clock,
                    firmware::CycleObserver* next)
     : loop_(&loop),
       outbox_(&outbox),
       odometry_(&odometry),
       next_(next),
-      ros_offset_ns_(ros_offset_ns),
+      clock_(clock),
       odom_period_ns_(config.ros2.odom_period_ms * kNsPerMs),
       diagnostics_period_ns_(config.ros2.diagnostics_period_ms * kNsPerMs),
       certified_(config.safety.region == firmware::RegionMode::certified) {
@@ -102,7 +102,7 @@ void LoopFeed::on_cycle(const firmware::CycleTiming& timing) {
 void LoopFeed::post_odometry(const firmware::CycleReport& r) {
   const firmware::DiffDriveOdometry& odometry = loop_->odometry();
   OdometrySample sample;
-  sample.stamp = from_ns(r.now_ns - ros_offset_ns_);
+  sample.stamp = clock_.to_ros(r.now_ns);
   sample.x_m = odometry.pose().x_m;
   sample.y_m = odometry.pose().y_m;
   sample.heading_rad = odometry.pose().theta_rad;
@@ -113,7 +113,7 @@ void LoopFeed::post_odometry(const firmware::CycleReport& r) {
 
 void LoopFeed::post_diagnostics(const firmware::CycleReport& r) {
   ControllerDiagnostics& d = diagnostics_;
-  d.stamp = from_ns(r.now_ns - ros_offset_ns_);
+  d.stamp = clock_.to_ros(r.now_ns);
   copy_text(d.state, firmware::to_string(r.state));
   d.state_level = level_of(r.state);
   d.fault_count = 0;

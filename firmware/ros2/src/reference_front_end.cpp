@@ -1,7 +1,5 @@
 #include "tclf/ros2/reference_front_end.hpp"
 
-#include <time.h>
-
 #include "tclf/core/trajectories/reference_reason.hpp"
 #include "tclf/core/trajectories/runtime_trajectory.hpp"
 
@@ -11,12 +9,6 @@ static_assert(kMaxPathPoses == kMaxReferencePoints,
               "a path the transport takes must fit a run-time reference");
 
 namespace {
-
-[[nodiscard]] std::int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 // The firmware's request from a decoded path. Timed: t from the pose stamps (PathPose::t_s,
 // from 0), headings where the pose has one; untimed: the points at the cruise speed.
@@ -43,18 +35,15 @@ void fill_request(const PathRequest& path, firmware::ReferenceRequest& out) {
 
 }  // namespace
 
-std::int64_t loop_clock_offset_ns(std::int64_t loop_now_ns) { return loop_now_ns - realtime_ns(); }
-
 ReferenceFrontEnd::ReferenceFrontEnd(firmware::ReferenceService& service,
                                      firmware::CorrectionService* corrections, Outbox& outbox,
-                                     LatestValue<LoopOdometry>& odometry,
-                                     std::int64_t clock_offset_ns,
+                                     LatestValue<LoopOdometry>& odometry, RosClock clock,
                                      std::int64_t max_correction_age_ns)
     : service_(&service),
       corrections_(corrections),
       outbox_(&outbox),
       odometry_(&odometry),
-      clock_offset_ns_(clock_offset_ns),
+      clock_(clock),
       max_correction_age_ns_(max_correction_age_ns) {}
 
 void ReferenceFrontEnd::on_path(const PathRequest& path) {
@@ -84,7 +73,7 @@ void ReferenceFrontEnd::on_correction(const PoseCorrection& correction) {
     return;
   }
   const std::int64_t stamp_ns = to_ns(correction.stamp);
-  if (realtime_ns() - stamp_ns > max_correction_age_ns_) {
+  if (clock_.ros_now_ns() - stamp_ns > max_correction_age_ns_) {
     count(corrections_too_old_);
     return;
   }
@@ -100,7 +89,7 @@ void ReferenceFrontEnd::on_correction(const PoseCorrection& correction) {
     out.stamp_ns = last_odometry_.stamp_ns;
     out.map_pose = firmware::compose(given, last_odometry_.odom);
   } else {
-    out.stamp_ns = stamp_ns + clock_offset_ns_;
+    out.stamp_ns = clock_.to_loop_ns(correction.stamp);
     out.map_pose = given;
     // The (x, y, yaw) block, row-major 3 x 3, as the upper triangle xx, xy, xθ, yy, yθ, θθ.
     const std::array<double, 9>& c = correction.covariance;

@@ -44,11 +44,11 @@ class ControllerNode {
 
  private:
   ControllerNode(const firmware::FirmwareConfig& config, firmware::ControlLoop& loop,
-                 firmware::ReferenceService service, std::int64_t offset_ns);
+                 firmware::ReferenceService service, const hal::Clock& clock);
 
   firmware::FirmwareConfig config_;
   firmware::ControlLoop* loop_;
-  std::int64_t offset_ns_;
+  RosClock clock_;
   Outbox outbox_;
   LatestValue<LoopOdometry> odometry_;
   firmware::ReferenceService service_;

@@ -15,14 +15,15 @@
 #include "tclf/firmware/runner.hpp"
 #include "tclf/ros2/outbox.hpp"
 #include "tclf/ros2/reference_front_end.hpp"
+#include "tclf/ros2/ros_clock.hpp"
 
 namespace tclf::ros2 {
 
 class LoopFeed final : public firmware::CycleObserver {
  public:
-  // ros_offset_ns: loop clock minus ROS time (loop_clock_offset_ns), to stamp what it posts.
+  // clock: stamps what it posts in ROS time (the offset read at each post).
   LoopFeed(const firmware::FirmwareConfig& config, const firmware::ControlLoop& loop,
-           Outbox& outbox, LatestValue<LoopOdometry>& odometry, std::int64_t ros_offset_ns,
+           Outbox& outbox, LatestValue<LoopOdometry>& odometry, RosClock clock,
            firmware::CycleObserver* next);
 
   void on_cycle(const firmware::CycleTiming& timing) override;
@@ -36,7 +37,7 @@ class LoopFeed final : public firmware::CycleObserver {
   Outbox* outbox_;
   LatestValue<LoopOdometry>* odometry_;
   firmware::CycleObserver* next_;
-  std::int64_t ros_offset_ns_;
+  RosClock clock_;
   std::int64_t odom_period_ns_;
   std::int64_t diagnostics_period_ns_;
   std::int64_t next_odom_ns_ = 0;

@@ -23,6 +23,7 @@
 #include "tclf/firmware/reference/reference_service.hpp"
 #include "tclf/ros2/outbox.hpp"
 #include "tclf/ros2/reference_sink.hpp"
+#include "tclf/ros2/ros_clock.hpp"
 
 namespace tclf::ros2 {
 
@@ -47,11 +48,10 @@ struct FrontEndStats {
 class ReferenceFrontEnd final : public ReferenceSink {
  public:
   // corrections: null when [localization] mode = "off" (corrections are then counted, not
-  // used). clock_offset: loop clock minus ROS time (CLOCK_REALTIME), in ns, measured at start-up
-  // (loop_clock_offset_ns) to put an amcl_pose's stamp on the loop clock.
+  // used). clock: puts an amcl_pose's stamp on the loop clock, and ages corrections.
   ReferenceFrontEnd(firmware::ReferenceService& service, firmware::CorrectionService* corrections,
-                    Outbox& outbox, LatestValue<LoopOdometry>& odometry,
-                    std::int64_t clock_offset_ns, std::int64_t max_correction_age_ns);
+                    Outbox& outbox, LatestValue<LoopOdometry>& odometry, RosClock clock,
+                    std::int64_t max_correction_age_ns);
 
   void on_path(const PathRequest& path) override;
   void on_correction(const PoseCorrection& correction) override;
@@ -69,7 +69,7 @@ class ReferenceFrontEnd final : public ReferenceSink {
   Outbox* outbox_;
   LatestValue<LoopOdometry>* odometry_;
   LoopOdometry last_odometry_{};
-  std::int64_t clock_offset_ns_;
+  RosClock clock_;
   std::int64_t max_correction_age_ns_;
   std::uint32_t correction_sequence_ = 0;
   firmware::ReferenceRequest request_{};  // ~20 KB: a member, not on the thread's stack
@@ -77,8 +77,5 @@ class ReferenceFrontEnd final : public ReferenceSink {
       corrections_refused_{0}, corrections_no_odom_{0}, corrections_too_old_{0},
       corrections_localization_off_{0};
 };
-
-// Loop clock minus CLOCK_REALTIME (ns), read now: converts a ROS stamp to the loop clock.
-[[nodiscard]] std::int64_t loop_clock_offset_ns(std::int64_t loop_now_ns);
 
 }  // namespace tclf::ros2
