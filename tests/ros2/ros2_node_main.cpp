@@ -143,10 +143,13 @@ int main(int argc, char** argv) {
        next += std::chrono::milliseconds(loop_period_ms)) {
     std::this_thread::sleep_until(next);
     if (quiet_loop) continue;
-    OdometrySample o;
-    o.stamp = ros_now();
-    o.x_m = 0.001 * static_cast<double>(cycle++);
-    outbox.post_odometry(o);
+    // At ros2.odom_period_ms, as LoopFeed posts (the one schedule the participant follows).
+    if (static_cast<std::int64_t>(cycle++) * loop_period_ms % config.odom_period_ms == 0) {
+      OdometrySample o;
+      o.stamp = ros_now();
+      o.x_m = 0.001 * static_cast<double>(cycle);
+      outbox.post_odometry(o);
+    }
     if (cycle % static_cast<std::uint64_t>(1000 / loop_period_ms) == 1) {
       ControllerDiagnostics d;
       copy_text(d.state, "IDLE");

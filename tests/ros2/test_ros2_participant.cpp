@@ -321,6 +321,7 @@ TEST_F(ParticipantTest, OdometryTfDiagnosticsAndResultsReachAPeer) {
            std::string(m.transforms._buffer[0].child_frame_id) == "base_link";
   }));
   ControllerDiagnostics d;
+  d.stamp = {88, 5};  // the loop's: published with it, not re-stamped on a schedule of its own
   copy_text(d.state, "TRACKING");
   d.fault_count = 1;
   copy_text(d.faults[0], "odometry_timeout");
@@ -330,7 +331,8 @@ TEST_F(ParticipantTest, OdometryTfDiagnosticsAndResultsReachAPeer) {
     if (m.status._length < 6) return false;
     const auto& state = m.status._buffer[0];
     const auto& faults = m.status._buffer[1];
-    return std::string(state.name) == "tclf: controller" && state.level == 1 &&
+    return m.header.stamp.sec == 88 && m.header.stamp.nanosec == 5 &&
+           std::string(state.name) == "tclf: controller" && state.level == 1 &&
            std::string(state.message) == "TRACKING" && faults.level == 2 &&
            faults.values._length == 1 &&
            std::string(faults.values._buffer[0].key) == "odometry_timeout" &&

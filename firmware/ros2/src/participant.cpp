@@ -169,7 +169,8 @@ struct Ros2Participant::Impl {
   DiagnosticsMessage diag_msg{};
   ControllerDiagnostics diagnostics{};
   bool have_diagnostics = false;
-  Clock::time_point diagnostics_at{};
+  Clock::time_point diagnostics_at{};            // the last report from the loop
+  Clock::time_point diagnostics_published_at{};  // the last DiagnosticArray
 
   mutable std::mutex stats_mutex;
   Ros2Stats shared{};
@@ -457,19 +458,25 @@ void Ros2Participant::Impl::add_transport_status() {
   diag_msg.add_valuef("results_dropped", "%" PRIu64, local.results_dropped);
 }
 
+// Each report the loop posted, with the loop's stamp; without one for two periods (a dead or
+// starved loop, or none yet), a stale one once a period.
 void Ros2Participant::Impl::publish_diagnostics(Clock::time_point now) {
-  if (outbox.take_diagnostics(diagnostics)) {
+  const auto period = std::chrono::milliseconds(config.diagnostics_period_ms);
+  const bool fresh = outbox.take_diagnostics(diagnostics);
+  if (fresh) {
     have_diagnostics = true;
     diagnostics_at = now;
+  } else if (now - diagnostics_published_at < period ||
+             (have_diagnostics && now - diagnostics_at <= 2 * period)) {
+    return;
   }
-  const auto period = std::chrono::milliseconds(config.diagnostics_period_ms);
-  const bool stale = !have_diagnostics || now - diagnostics_at > 2 * period;
   ControllerDiagnostics report = diagnostics;
-  report.stamp = ros_now();
-  encode_controller_diagnostics(report, stale, config.node_name.data(), diag_msg);
+  if (!fresh) report.stamp = ros_now();
+  encode_controller_diagnostics(report, !fresh, config.node_name.data(), diag_msg);
   poll_dds_status();
   add_transport_status();
   write(Endpoint::diagnostics, &diag_msg.msg(), local.diagnostics);
+  diagnostics_published_at = now;
 }
 
 void Ros2Participant::Impl::share_stats() {
@@ -477,26 +484,14 @@ void Ros2Participant::Impl::share_stats() {
   shared = local;
 }
 
-namespace {
-
-// The next deadline of a periodic task: one period on, or one period from now when late.
-Clock::time_point advance(Clock::time_point deadline, Clock::duration period,
-                          Clock::time_point now) {
-  deadline += period;
-  return deadline <= now ? now + period : deadline;
-}
-
-}  // namespace
-
+// One schedule, the loop's: LoopFeed posts odometry and diagnostics at their periods on the loop
+// clock, and this thread publishes each post it finds. It looks twice per the shorter period, so
+// that a post is taken before the next one replaces it, and at once when DDS input arrives.
 void Ros2Participant::Impl::run() {
-  const auto odom_period = std::chrono::milliseconds(config.odom_period_ms);
-  const auto diag_period = std::chrono::milliseconds(config.diagnostics_period_ms);
-  Clock::time_point next_odom = Clock::now() + odom_period;
-  Clock::time_point next_diag = Clock::now() + diag_period;
+  const dds_duration_t poll =
+      DDS_USECS(500 * std::min(config.odom_period_ms, config.diagnostics_period_ms));
   while (!stop_requested.load(std::memory_order_acquire)) {
-    const Clock::time_point wake = std::min(next_odom, next_diag);
-    const auto timeout = std::chrono::duration_cast<std::chrono::nanoseconds>(wake - Clock::now());
-    dds_waitset_wait(waitset, nullptr, 0, std::max<dds_duration_t>(0, timeout.count()));
+    dds_waitset_wait(waitset, nullptr, 0, poll);
     ++local.wakeups;
     for (const Endpoint e : {Endpoint::timed_path, Endpoint::untimed_path}) take_paths(e);
     if (entities[static_cast<std::size_t>(Endpoint::tf_in)] > 0) take_corrections(Endpoint::tf_in);
@@ -504,15 +499,8 @@ void Ros2Participant::Impl::run() {
       take_corrections(Endpoint::pose_in);
     }
     publish_results();
-    const Clock::time_point now = Clock::now();
-    if (now >= next_odom) {
-      publish_odometry();
-      next_odom = advance(next_odom, odom_period, now);
-    }
-    if (now >= next_diag) {
-      publish_diagnostics(now);
-      next_diag = advance(next_diag, diag_period, now);
-    }
+    publish_odometry();
+    publish_diagnostics(Clock::now());
     share_stats();
   }
   poll_dds_status();

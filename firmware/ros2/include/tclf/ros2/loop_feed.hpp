@@ -4,7 +4,8 @@
 //   odometry     every ros2.odom_period_ms (odom frame, wheel odometry's own twist)
 //   diagnostics  every ros2.diagnostics_period_ms: state, active faults by name from the fault
 //                table, the certificate of W, the drives, loop timing since the previous one
-// and, every cycle, the odometry on the loop clock for ReferenceFrontEnd's tf corrections. All
+// (the one schedule of both: the participant publishes each post, with its stamp) and, every
+// cycle, the odometry on the loop clock for ReferenceFrontEnd's tf corrections. All
 // wait-free copies into fixed buffers: no DDS call, no allocation, no system call, no lock. Then
 // it hands the cycle to the next observer (the systemd heartbeat). The loop's cycle is not
 // touched: it reads what ControlLoop already reports.
