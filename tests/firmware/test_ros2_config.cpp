@@ -71,7 +71,8 @@ TEST(Ros2Config, DefaultsAreValidAndTheSectionIsRead) {
   const auto config = parse_config(
       "[ros2]\nmode = \"on\"\ndomain_id = 42\nnamespace = \"/chair1\"\n"
       "untimed_path_topic = \"plan\"\ncorrection_source = \"pose\"\n"
-      "max_requests_per_s = 10\n");
+      "max_requests_per_s = 10\nodom_pose_variance = [0.01, 0.02, 0.05]\n"
+      "odom_twist_variance = [0.004, 0.0001, 0.09]\n");
   ASSERT_TRUE(config.has_value()) << config.error().message();
   EXPECT_EQ(config->ros2.mode, Ros2Mode::on);
   EXPECT_EQ(config->ros2.domain_id, 42);
@@ -79,6 +80,8 @@ TEST(Ros2Config, DefaultsAreValidAndTheSectionIsRead) {
   EXPECT_STREQ(config->ros2.untimed_path_topic.data(), "plan");
   EXPECT_EQ(config->ros2.correction_source, Ros2CorrectionSource::pose);
   EXPECT_EQ(config->ros2.max_requests_per_s, 10);
+  EXPECT_EQ(config->ros2.odom_pose_variance, (std::array<double, 3>{0.01, 0.02, 0.05}));
+  EXPECT_EQ(config->ros2.odom_twist_variance, (std::array<double, 3>{0.004, 0.0001, 0.09}));
 }
 
 TEST(Ros2Config, BadValuesAreRefusedWithTheKeyAndTheRule) {
@@ -104,6 +107,10 @@ TEST(Ros2Config, BadValuesAreRefusedWithTheKeyAndTheRule) {
       error_of(
           "[loop]\nperiod_ms = 20\n[timeouts]\nodometry_ms = 40\n[ros2]\nodom_period_ms = 10\n")
           .find("ros2.odom_period_ms = 10 is shorter than loop.period_ms = 20"),
+      std::string::npos);
+  // A variance of 0 claims exact odometry (a fuser would trust it over everything else).
+  EXPECT_NE(
+      error_of("[ros2]\nodom_pose_variance = [0.001, 0.001, 0]\n").find("ros2.odom_pose_variance"),
       std::string::npos);
   EXPECT_NE(error_of("[ros2]\nbogus = 1\n").find("unknown key ros2.bogus"), std::string::npos);
 }

@@ -166,6 +166,14 @@ TEST(Ros2FrontEnd, PathsCorrectionsAndTheFeedAllocateNothing) {
   // Odometry is the odom frame's: the wheel odometry, not the corrected map pose.
   EXPECT_NEAR(odom.x_m, rig->h.loop().odometry().pose().x_m, 0.05);
   EXPECT_GT(max_v_mps, 0.3);
+  // The covariance diagonals of [ros2] odom_pose_variance and odom_twist_variance; what planar
+  // odometry does not measure (z, roll, pitch) as unknown.
+  const auto& pose = rig->config_.ros2.odom_pose_variance;
+  const auto& twist = rig->config_.ros2.odom_twist_variance;
+  EXPECT_EQ(odom.pose_variance, (std::array<double, 6>{pose[0], pose[1], 1e6, 1e6, 1e6, pose[2]}));
+  EXPECT_EQ(odom.twist_variance,
+            (std::array<double, 6>{twist[0], twist[1], 1e6, 1e6, 1e6, twist[2]}));
+  EXPECT_GT(pose[0], 0.0);
 }
 
 TEST(Ros2FrontEnd, APathDoesNotEnableTheChair) {

@@ -505,10 +505,8 @@ OdometrySample odometry_sample() {
   o.heading_rad = 0.0;
   o.v_mps = 0.5;
   o.omega_radps = -0.25;
-  o.var_xy_m2 = 0.25;
-  o.var_heading_rad2 = 4.0;
-  o.var_v_m2ps2 = 0.0625;
-  o.var_omega_rad2ps2 = 0.125;
+  o.pose_variance = {0.25, 0.25, 0.0, 0.0, 0.0, 4.0};
+  o.twist_variance = {0.0625, 0.0, 0.0, 0.0, 0.0, 0.125};
   return o;
 }
 

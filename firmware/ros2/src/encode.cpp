@@ -39,13 +39,12 @@ void encode_odometry(const OdometrySample& sample, std::string_view odom_frame,
   stamp_frames(m, sample.stamp, out.frame, odom_frame, out.child_frame, base_frame);
   m.pose.pose.position = {sample.x_m, sample.y_m, 0.0};
   m.pose.pose.orientation = yaw_quaternion(sample.heading_rad);
-  m.pose.covariance[0] = sample.var_xy_m2;          // x
-  m.pose.covariance[7] = sample.var_xy_m2;          // y
-  m.pose.covariance[35] = sample.var_heading_rad2;  // yaw
   m.twist.twist.linear = {sample.v_mps, 0.0, 0.0};
   m.twist.twist.angular = {0.0, 0.0, sample.omega_radps};
-  m.twist.covariance[0] = sample.var_v_m2ps2;         // vx
-  m.twist.covariance[35] = sample.var_omega_rad2ps2;  // wz
+  for (std::size_t i = 0; i < 6; ++i) {  // the 6 × 6 row-major diagonals
+    m.pose.covariance[7 * i] = sample.pose_variance[i];
+    m.twist.covariance[7 * i] = sample.twist_variance[i];
+  }
 }
 
 void encode_odom_tf(const OdometrySample& sample, std::string_view odom_frame,

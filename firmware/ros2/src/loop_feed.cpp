@@ -36,6 +36,15 @@ DiagLevel level_of(firmware::ControllerState state) {
   return DiagLevel::error;
 }
 
+// What planar wheel odometry does not measure (z, roll, pitch and their rates): a variance that
+// tells a 3-D fuser to ignore it.
+constexpr double kNotMeasured = 1e6;
+
+// A 6 × 6 diagonal (x, y, z, roll, pitch, yaw) from a planar one (x, y, yaw).
+std::array<double, 6> planar_diagonal(const std::array<double, 3>& d) {
+  return {d[0], d[1], kNotMeasured, kNotMeasured, kNotMeasured, d[2]};
+}
+
 // text + " 0x" + 8 hex digits + " node " + decimal, without printf (loop thread).
 void drive_detail(Text& out, const char* fault, std::uint32_t code, std::uint8_t node) {
   std::size_t n = 0;
@@ -64,7 +73,9 @@ LoopFeed::LoopFeed(const firmware::FirmwareConfig& config, const firmware::Contr
       clock_(clock),
       odom_period_ns_(config.ros2.odom_period_ms * kNsPerMs),
       diagnostics_period_ns_(config.ros2.diagnostics_period_ms * kNsPerMs),
-      certified_(config.safety.region == firmware::RegionMode::certified) {
+      certified_(config.safety.region == firmware::RegionMode::certified),
+      pose_variance_(planar_diagonal(config.ros2.odom_pose_variance)),
+      twist_variance_(planar_diagonal(config.ros2.odom_twist_variance)) {
   // Start-up: the texts that do not change while the loop runs.
   copy_text(diagnostics_.certificate, firmware::to_string(config.safety.region));
   char detail[kTextCapacity];
@@ -108,6 +119,8 @@ void LoopFeed::post_odometry(const firmware::CycleReport& r) {
   sample.heading_rad = odometry.pose().theta_rad;
   sample.v_mps = odometry.linear_mps();
   sample.omega_radps = odometry.angular_radps();
+  sample.pose_variance = pose_variance_;
+  sample.twist_variance = twist_variance_;
   outbox_->post_odometry(sample);
 }
 

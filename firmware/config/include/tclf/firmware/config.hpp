@@ -228,6 +228,10 @@ struct Ros2Config {
   Ros2Name odom_topic = ros2_name("odom");
   Ros2Switch publish_odom_tf = Ros2Switch::on;  // odom → base_link on tf_topic
   std::int32_t odom_period_ms = 20;
+  // The odometry's covariance diagonal: pose x, y [m²], yaw [rad²]; twist vx, vy [(m/s)²],
+  // wz [(rad/s)²] (diff_drive_controller's usual starting values; tune them to the chair).
+  std::array<double, 3> odom_pose_variance{0.001, 0.001, 0.03};
+  std::array<double, 3> odom_twist_variance{0.001, 0.001, 0.03};
   Ros2Name diagnostics_topic = ros2_name("/diagnostics");
   std::int32_t diagnostics_period_ms = 1000;
   Ros2Name results_topic = ros2_name("tclf/request_results");

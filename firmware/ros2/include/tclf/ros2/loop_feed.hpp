@@ -9,6 +9,7 @@
 // wait-free copies into fixed buffers: no DDS call, no allocation, no system call, no lock. Then
 // it hands the cycle to the next observer (the systemd heartbeat). The loop's cycle is not
 // touched: it reads what ControlLoop already reports.
+#include <array>
 #include <cstdint>
 
 #include "tclf/firmware/config.hpp"
@@ -45,6 +46,8 @@ class LoopFeed final : public firmware::CycleObserver {
   std::int64_t next_diagnostics_ns_ = 0;
   bool started_ = false;
   bool certified_ = false;
+  std::array<double, 6> pose_variance_{};  // ros2.odom_pose_variance, and 1e6 for z, roll, pitch
+  std::array<double, 6> twist_variance_{};
   std::int64_t latency_max_ns_ = 0;  // since the last diagnostics
   std::int64_t compute_max_ns_ = 0;
   ControllerDiagnostics diagnostics_{};  // the constant texts filled at construction

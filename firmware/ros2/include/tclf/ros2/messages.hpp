@@ -92,11 +92,10 @@ struct OdometrySample {
   double heading_rad = 0.0;
   double v_mps = 0.0;
   double omega_radps = 0.0;
-  // Variances on the diagonals of pose.covariance (x, y, yaw) and twist.covariance (vx, wz).
-  double var_xy_m2 = 0.0;
-  double var_heading_rad2 = 0.0;
-  double var_v_m2ps2 = 0.0;
-  double var_omega_rad2ps2 = 0.0;
+  // The diagonals of pose.covariance (x, y, z [m²], roll, pitch, yaw [rad²]) and of
+  // twist.covariance (vx, vy, vz [(m/s)²], wx, wy, wz [(rad/s)²]).
+  std::array<double, 6> pose_variance{};
+  std::array<double, 6> twist_variance{};
 };
 
 // diagnostic_msgs/msg/DiagnosticStatus levels.
