@@ -59,4 +59,4 @@ target_link_libraries(tclf_ros2_node PUBLIC tclf_ros2 tclf_loop tclf_reference t
 # tclf-ros2-doc --markdown: docs/ros2.md's topic table from kEndpoints (test ros2_topic_table).
 tclf_add_executable(tclf_ros2_doc_tool src/ros2_doc_main.cpp)
 set_target_properties(tclf_ros2_doc_tool PROPERTIES OUTPUT_NAME tclf-ros2-doc)
-target_link_libraries(tclf_ros2_doc_tool PRIVATE tclf_ros2)
+target_link_libraries(tclf_ros2_doc_tool PRIVATE tclf_ros2 tclf_version)

@@ -25,6 +25,7 @@ if(NOT CMAKE_CROSSCOMPILING)
       tclf_config_doc_tool tclf-config-doc
       tclf_protocol_doc_tool tclf-protocol-doc
       tclf_cia402_doc_tool tclf-cia402-doc
+      tclf_ros2_doc_tool tclf-ros2-doc
       tclf_odrive_setup_tool tclf-odrive-setup
       tclf-reproduce-paper tclf-reproduce-paper
       tclf-bench tclf-bench

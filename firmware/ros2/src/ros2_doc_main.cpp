@@ -1,8 +1,11 @@
 // tclf-ros2-doc --markdown: the topic table of docs/ros2.md, printed from the transport's endpoint
 // table (endpoints.hpp) and the [ros2] defaults, so the document cannot drift from the code.
-#include <cstdio>
-#include <cstring>
+#include <getopt.h>
 
+#include <cstdio>
+#include <string>
+
+#include "tclf/cli.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/ros2/endpoints.hpp"
 
@@ -30,12 +33,39 @@ int print_markdown() {
   return 0;
 }
 
+constexpr const char* kUsage =
+    "usage: tclf-ros2-doc --markdown\n"
+    "Prints the topic table of docs/ros2.md from the transport's endpoint table\n"
+    "(firmware/ros2/include/tclf/ros2/endpoints.hpp) and the [ros2] defaults.\n"
+    "\n"
+    "  -m, --markdown  the topic table of docs/ros2.md\n"
+    "  -h, --help      this text\n"
+    "  -V, --version   print the version and exit\n";
+
+constexpr tclf::cli::ExitStatus kExitStatuses[] = {
+    {0, "printed"},
+    {1, "a default topic or type name does not fit (endpoints.hpp)"},
+    {tclf::cli::kUsageStatus, "usage error"},
+};
+static_assert(tclf::cli::valid_exit_table(kExitStatuses));
+constexpr tclf::cli::Program kProgram{"tclf-ros2-doc", kUsage, kExitStatuses};
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 2 && std::strcmp(argv[1], "--markdown") == 0) return print_markdown();
-  std::fprintf(
-      stderr,
-      "usage: tclf-ros2-doc --markdown   the topic table of docs/ros2.md (endpoints.hpp)\n");
-  return 2;
+  static const option kOptions[] = {{"markdown", no_argument, nullptr, 'm'},
+                                    {"help", no_argument, nullptr, 'h'},
+                                    {"version", no_argument, nullptr, 'V'},
+                                    {nullptr, 0, nullptr, 0}};
+  opterr = 0;
+  bool markdown = false;
+  for (int opt; (opt = getopt_long(argc, argv, ":mhV", kOptions, nullptr)) != -1;) {
+    if (opt != 'm') return tclf::cli::common_option(opt, kProgram, argv, 0);
+    markdown = true;
+  }
+  if (optind < argc) {
+    return tclf::cli::usage_error(kProgram, std::string("unexpected argument ") + argv[optind]);
+  }
+  if (!markdown) return tclf::cli::usage_error(kProgram, "give --markdown");
+  return print_markdown();
 }
