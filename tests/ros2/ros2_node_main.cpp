@@ -27,14 +27,7 @@ using namespace tclf::ros2;
 class AnsweringSink : public ReferenceSink {
  public:
   explicit AnsweringSink(Outbox& outbox) : outbox_(outbox) {}
-  void on_timed_path(const PathRequest& p) override { answer(p); }
-  void on_untimed_path(const PathRequest& p) override { answer(p); }
-  void on_correction(const PoseCorrection&) override { ++corrections; }
-  std::atomic<std::uint64_t> paths{0};
-  std::atomic<std::uint64_t> corrections{0};
-
- private:
-  void answer(const PathRequest& p) {
+  void on_path(const PathRequest& p) override {
     ++paths;
     RequestResult r;
     r.request_stamp = p.stamp;
@@ -46,6 +39,11 @@ class AnsweringSink : public ReferenceSink {
     std::snprintf(r.message.data(), r.message.size(), "%zu poses", p.count);
     outbox_.post_result(r);
   }
+  void on_correction(const PoseCorrection&) override { ++corrections; }
+  std::atomic<std::uint64_t> paths{0};
+  std::atomic<std::uint64_t> corrections{0};
+
+ private:
   Outbox& outbox_;
   std::uint32_t next_id_ = 0;
 };
@@ -145,10 +143,13 @@ int main(int argc, char** argv) {
        next += std::chrono::milliseconds(loop_period_ms)) {
     std::this_thread::sleep_until(next);
     if (quiet_loop) continue;
-    OdometrySample o;
-    o.stamp = ros_now();
-    o.x_m = 0.001 * static_cast<double>(cycle++);
-    outbox.post_odometry(o);
+    // At ros2.odom_period_ms, as LoopFeed posts (the one schedule the participant follows).
+    if (static_cast<std::int64_t>(cycle++) * loop_period_ms % config.odom_period_ms == 0) {
+      OdometrySample o;
+      o.stamp = ros_now();
+      o.x_m = 0.001 * static_cast<double>(cycle);
+      outbox.post_odometry(o);
+    }
     if (cycle % static_cast<std::uint64_t>(1000 / loop_period_ms) == 1) {
       ControllerDiagnostics d;
       copy_text(d.state, "IDLE");

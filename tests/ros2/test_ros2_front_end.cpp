@@ -49,13 +49,15 @@ std::unique_ptr<PathRequest> straight(std::uint32_t seq, double x, double y, dou
 
 // What a front end needs around a harness loop.
 struct Rig {
-  explicit Rig(const fw::FirmwareConfig& config)
+  explicit Rig(const fw::FirmwareConfig& config,
+               RosClock::RealtimeSource realtime = &realtime_now_ns)
       : config_(config),
         h(config),
         service(fw::ReferenceService::create(config, h.loop().reference_channel())),
         corrections(fw::LocalizationParams{}, *h.loop().correction_channel()),
-        front(*service, &corrections, outbox, odometry, 0, 1'000'000'000'000'000),
-        feed(config_, h.loop(), outbox, odometry, 0, nullptr) {}
+        front(*service, &corrections, outbox, odometry, RosClock(h.clock(), realtime),
+              config.localization.max_age_ms * 1'000'000),
+        feed(config_, h.loop(), outbox, odometry, RosClock(h.clock(), realtime), nullptr) {}
 
   fw::CycleReport tick() {
     const fw::CycleReport r = h.tick();
@@ -113,12 +115,12 @@ TEST(Ros2FrontEnd, PathsCorrectionsAndTheFeedAllocateNothing) {
   fw::CycleReport r;
   {
     tclf::test::AllocationCounter counter;
-    rig->front.on_untimed_path(*near);
+    rig->front.on_path(*near);
     got_accepted = rig->outbox.take_result(accepted);
     for (int i = 0; i < 2000; ++i) {
       r = rig->tick();
       if (i == 500) rig->front.on_correction(tf);
-      if (i == 1000) rig->front.on_untimed_path(*far);
+      if (i == 1000) rig->front.on_path(*far);
       if (rig->outbox.take_odometry(odom)) {
         ++odometry_posts;
         max_v_mps = std::max(max_v_mps, odom.v_mps);
@@ -164,6 +166,14 @@ TEST(Ros2FrontEnd, PathsCorrectionsAndTheFeedAllocateNothing) {
   // Odometry is the odom frame's: the wheel odometry, not the corrected map pose.
   EXPECT_NEAR(odom.x_m, rig->h.loop().odometry().pose().x_m, 0.05);
   EXPECT_GT(max_v_mps, 0.3);
+  // The covariance diagonals of [ros2] odom_pose_variance and odom_twist_variance; what planar
+  // odometry does not measure (z, roll, pitch) as unknown.
+  const auto& pose = rig->config_.ros2.odom_pose_variance;
+  const auto& twist = rig->config_.ros2.odom_twist_variance;
+  EXPECT_EQ(odom.pose_variance, (std::array<double, 6>{pose[0], pose[1], 1e6, 1e6, 1e6, pose[2]}));
+  EXPECT_EQ(odom.twist_variance,
+            (std::array<double, 6>{twist[0], twist[1], 1e6, 1e6, 1e6, twist[2]}));
+  EXPECT_GT(pose[0], 0.0);
 }
 
 TEST(Ros2FrontEnd, APathDoesNotEnableTheChair) {
@@ -173,7 +183,7 @@ TEST(Ros2FrontEnd, APathDoesNotEnableTheChair) {
   const fw::CycleReport start = rig->h.loop().last_report();
   ASSERT_EQ(start.state, fw::ControllerState::idle);
   const auto path = straight(3, start.pose[0], start.pose[1], start.pose[2], 6);
-  rig->front.on_untimed_path(*path);
+  rig->front.on_path(*path);
   RequestResult result;
   ASSERT_TRUE(rig->outbox.take_result(result));
   EXPECT_TRUE(result.accepted) << result.message.data();
@@ -205,6 +215,60 @@ TEST(Ros2FrontEnd, FaultsAreReportedByTheirTableNames) {
     estop = estop || std::string_view(diag.faults[i].data()) == "estop";
   }
   EXPECT_TRUE(estop);
+}
+
+// ROS time of the next test, moved by the test: a chair without an RTC boots near 1970 and
+// NTP steps its CLOCK_REALTIME once the network is up.
+std::atomic<std::int64_t> front_end_ros_now_ns{0};
+std::int64_t front_end_realtime() { return front_end_ros_now_ns.load(); }
+
+TEST(Ros2FrontEnd, AnNtpStepAfterStartUpMovesNoStampAndNoCorrection) {
+  constexpr std::int64_t kMs = 1'000'000;
+  front_end_ros_now_ns = 12'000 * kMs;
+  auto rig = std::make_unique<Rig>(front_end_config(), &front_end_realtime);
+  ASSERT_TRUE(rig->service.has_value());
+  const std::int64_t period_ns = rig->h.loop().period_ns();
+  const auto tick = [&] {
+    const fw::CycleReport r = rig->tick();
+    front_end_ros_now_ns += period_ns;
+    return r;
+  };
+  for (int i = 0; i < 50; ++i) tick();
+  front_end_ros_now_ns += 1'798'000'000'000 * kMs;  // the step: 1970 + 12 s to 2026
+  OdometrySample odom;
+  ControllerDiagnostics diag;
+  bool got_odom = false, got_diag = false;
+  for (int i = 0; i < 120; ++i) {
+    tick();
+    if (rig->outbox.take_odometry(odom)) got_odom = true;
+    if (rig->outbox.take_diagnostics(diag)) got_diag = true;
+  }
+  // Stamped in the stepped ROS time (within the period the rig's feed lags its clock).
+  ASSERT_TRUE(got_odom && got_diag);
+  const std::int64_t now_ns = front_end_ros_now_ns.load();
+  EXPECT_LE(std::abs(to_ns(odom.stamp) - now_ns), 3 * period_ns);
+  EXPECT_LE(std::abs(to_ns(diag.stamp) - now_ns), 3'000 * kMs);  // posted once a second
+  // An amcl_pose of 50 ms ago, where the idle chair is: on the loop clock 50 ms back, so the
+  // loop's corrector takes it (a start-up offset would put it 57 years in the future).
+  const tclf::firmware::Pose2d at = rig->h.loop().odometry().pose();
+  PoseCorrection amcl;
+  amcl.kind = CorrectionKind::base_in_map;
+  amcl.stamp = from_ns(front_end_ros_now_ns.load() - 50 * kMs);
+  amcl.x_m = at.x_m;
+  amcl.y_m = at.y_m;
+  amcl.heading_rad = at.theta_rad;
+  amcl.covariance = {0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.001};
+  {
+    tclf::test::AllocationCounter counter;
+    rig->front.on_correction(amcl);
+    EXPECT_EQ(counter.count(), 0u);
+  }
+  fw::CycleReport r;
+  for (int i = 0; i < 5; ++i) r = tick();
+  EXPECT_EQ(rig->front.stats().corrections_submitted, 1u);
+  EXPECT_EQ(r.localization.counters.accepted, 1u);
+  EXPECT_EQ(r.localization.counters.refused_total(), 0u)
+      << tclf::firmware::to_string(r.localization.counters.last_refusal);
 }
 
 // A nav_msgs/msg/Path in "map" of n poses 1 m apart from (x, y) along heading h.

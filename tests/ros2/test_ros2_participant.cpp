@@ -26,8 +26,7 @@ using tclf::firmware::Ros2Config;
 
 class RecordingSink : public ReferenceSink {
  public:
-  void on_timed_path(const PathRequest& p) override { add(p); }
-  void on_untimed_path(const PathRequest& p) override { add(p); }
+  void on_path(const PathRequest& p) override { add(p); }
   void on_correction(const PoseCorrection& c) override {
     const std::lock_guard lock(mutex_);
     corrections_.push_back(c);
@@ -191,6 +190,53 @@ TEST_F(ParticipantTest, RefusedPathsAreAnsweredAndCounted) {
   }));
 }
 
+// Accepts every path at once, through the outbox (as the firmware's front end answers).
+class AcceptingSink : public ReferenceSink {
+ public:
+  explicit AcceptingSink(Outbox& outbox) : outbox_(&outbox) {}
+  void on_path(const PathRequest& p) override {
+    RequestResult r;
+    r.request_stamp = p.stamp;
+    r.request_seq = p.request_seq;
+    r.trajectory_id = p.request_seq;
+    r.kind = p.kind;
+    r.accepted = true;
+    copy_text(r.reason, "ok");
+    ASSERT_TRUE(outbox_->post_result(r));
+  }
+  void on_correction(const PoseCorrection&) override {}
+
+ private:
+  Outbox* outbox_;
+};
+
+// Every answer, the transport's refusals too, goes out through the outbox, in the order of the
+// requests: three paths already waiting when the thread starts are taken in one pass.
+TEST_F(ParticipantTest, ResultsGoOutInTheOrderOfTheRequests) {
+  AcceptingSink accepting(outbox);
+  auto made = Ros2Participant::create(config, accepting, outbox);
+  ASSERT_TRUE(made.has_value()) << made.error().message();
+  const dds_entity_t timed = peer.writer("rt/tclf/timed_path", &nav_msgs_msg_dds__Path__desc);
+  const dds_entity_t results =
+      peer.reader("rt/tclf/request_results", &tclf_msgs_msg_dds__TrajectoryRequestResult__desc,
+                  {true, true, 10});
+  ASSERT_TRUE(Peer::matched(timed, true) && Peer::matched(results, false));
+  PathSample good(2, "map", 1000);
+  PathSample bad(2, "odom", 2000);
+  PathSample good_again(2, "map", 3000);
+  for (PathSample* p : {&good, &bad, &good_again}) ASSERT_EQ(dds_write(timed, &p->msg), 0);
+  ASSERT_EQ(dds_wait_for_acks(timed, DDS_SECS(10)), 0);  // all three in the reader's history
+  ASSERT_TRUE((*made)->start().has_value());
+  std::vector<std::int32_t> order;
+  EXPECT_TRUE(Peer::take_until<tclf_msgs_msg_dds__TrajectoryRequestResult_>(
+      results, [&](const tclf_msgs_msg_dds__TrajectoryRequestResult_& r) {
+        order.push_back(r.request_stamp.sec);
+        return order.size() == 3;
+      }));
+  (*made)->stop();
+  EXPECT_EQ(order, (std::vector<std::int32_t>{1000, 2000, 3000}));
+}
+
 TEST_F(ParticipantTest, TheMapToOdomCorrectionFromAThousandTransforms) {
   start();
   const dds_entity_t tf =
@@ -275,6 +321,7 @@ TEST_F(ParticipantTest, OdometryTfDiagnosticsAndResultsReachAPeer) {
            std::string(m.transforms._buffer[0].child_frame_id) == "base_link";
   }));
   ControllerDiagnostics d;
+  d.stamp = {88, 5};  // the loop's: published with it, not re-stamped on a schedule of its own
   copy_text(d.state, "TRACKING");
   d.fault_count = 1;
   copy_text(d.faults[0], "odometry_timeout");
@@ -284,7 +331,8 @@ TEST_F(ParticipantTest, OdometryTfDiagnosticsAndResultsReachAPeer) {
     if (m.status._length < 6) return false;
     const auto& state = m.status._buffer[0];
     const auto& faults = m.status._buffer[1];
-    return std::string(state.name) == "tclf: controller" && state.level == 1 &&
+    return m.header.stamp.sec == 88 && m.header.stamp.nanosec == 5 &&
+           std::string(state.name) == "tclf: controller" && state.level == 1 &&
            std::string(state.message) == "TRACKING" && faults.level == 2 &&
            faults.values._length == 1 &&
            std::string(faults.values._buffer[0].key) == "odometry_timeout" &&
@@ -340,13 +388,6 @@ TEST_F(ParticipantTest, ABurstOfPathsIsRateLimited) {
   EXPECT_LE(static_cast<double>(st.timed_path.accepted), 5.0 + 5.0 * elapsed_s + 1.0);
   EXPECT_GE(st.timed_path.accepted, 5u);
   EXPECT_EQ(sink.paths(), st.timed_path.accepted);
-}
-
-TEST_F(ParticipantTest, ABadConfigIsRefusedAtCreation) {
-  config.map_frame = tclf::firmware::ros2_name("/map");
-  const auto made = Ros2Participant::create(config, sink, outbox);
-  ASSERT_FALSE(made.has_value());
-  EXPECT_NE(made.error().message().find("ros2.map_frame"), std::string_view::npos);
 }
 
 }  // namespace

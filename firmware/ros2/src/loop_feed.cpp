@@ -35,6 +35,15 @@ DiagLevel level_of(firmware::ControllerState state) {
   return DiagLevel::error;
 }
 
+// What planar wheel odometry does not measure (z, roll, pitch and their rates): a variance that
+// tells a 3-D fuser to ignore it.
+constexpr double kNotMeasured = 1e6;
+
+// A 6 × 6 diagonal (x, y, z, roll, pitch, yaw) from a planar one (x, y, yaw).
+std::array<double, 6> planar_diagonal(const std::array<double, 3>& d) {
+  return {d[0], d[1], kNotMeasured, kNotMeasured, kNotMeasured, d[2]};
+}
+
 // text + " 0x" + 8 hex digits + " node " + decimal, without printf (loop thread).
 void drive_detail(Text& out, const char* fault, std::uint32_t code, std::uint8_t node) {
   std::size_t n = 0;
@@ -54,16 +63,18 @@ void drive_detail(Text& out, const char* fault, std::uint32_t code, std::uint8_t
 }  // namespace
 
 LoopFeed::LoopFeed(const firmware::FirmwareConfig& config, const firmware::ControlLoop& loop,
-                   Outbox& outbox, LatestValue<LoopOdometry>& odometry, std::int64_t ros_offset_ns,
+                   Outbox& outbox, LatestValue<LoopOdometry>& odometry, RosClock clock,
                    firmware::CycleObserver* next)
     : loop_(&loop),
       outbox_(&outbox),
       odometry_(&odometry),
       next_(next),
-      ros_offset_ns_(ros_offset_ns),
+      clock_(clock),
       odom_period_ns_(hal::ms_to_ns(config.ros2.odom_period_ms)),
       diagnostics_period_ns_(hal::ms_to_ns(config.ros2.diagnostics_period_ms)),
-      certified_(config.safety.region == firmware::RegionMode::certified) {
+      certified_(config.safety.region == firmware::RegionMode::certified),
+      pose_variance_(planar_diagonal(config.ros2.odom_pose_variance)),
+      twist_variance_(planar_diagonal(config.ros2.odom_twist_variance)) {
   // Start-up: the texts that do not change while the loop runs.
   copy_text(diagnostics_.certificate, firmware::to_string(config.safety.region));
   char detail[kTextCapacity];
@@ -101,18 +112,20 @@ void LoopFeed::on_cycle(const firmware::CycleTiming& timing) {
 void LoopFeed::post_odometry(const firmware::CycleReport& r) {
   const firmware::DiffDriveOdometry& odometry = loop_->odometry();
   OdometrySample sample;
-  sample.stamp = from_ns(r.now_ns - ros_offset_ns_);
+  sample.stamp = clock_.to_ros(r.now_ns);
   sample.x_m = odometry.pose().x_m;
   sample.y_m = odometry.pose().y_m;
   sample.heading_rad = odometry.pose().theta_rad;
   sample.v_mps = odometry.linear_mps();
   sample.omega_radps = odometry.angular_radps();
+  sample.pose_variance = pose_variance_;
+  sample.twist_variance = twist_variance_;
   outbox_->post_odometry(sample);
 }
 
 void LoopFeed::post_diagnostics(const firmware::CycleReport& r) {
   ControllerDiagnostics& d = diagnostics_;
-  d.stamp = from_ns(r.now_ns - ros_offset_ns_);
+  d.stamp = clock_.to_ros(r.now_ns);
   copy_text(d.state, firmware::to_string(r.state));
   d.state_level = level_of(r.state);
   d.fault_count = 0;
