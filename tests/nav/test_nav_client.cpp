@@ -24,8 +24,7 @@ using tclf::ros2::test::wait_until;
 class ControllerSink : public ros2::ReferenceSink {
  public:
   explicit ControllerSink(ros2::Outbox& outbox) : outbox_(outbox) {}
-  void on_timed_path(const ros2::PathRequest& p) override { answer(p); }
-  void on_untimed_path(const ros2::PathRequest& p) override { answer(p); }
+  void on_path(const ros2::PathRequest& p) override { answer(p); }
   void on_correction(const ros2::PoseCorrection& c) override {
     const std::lock_guard lock(mutex);
     corrections.push_back(c);
