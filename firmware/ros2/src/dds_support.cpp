@@ -8,6 +8,13 @@
 #include <mutex>
 #include <string>
 
+#include "diagnostic_msgs/msg/DiagnosticArray.h"
+#include "geometry_msgs/msg/PoseWithCovarianceStamped.h"
+#include "nav_msgs/msg/Odometry.h"
+#include "nav_msgs/msg/Path.h"
+#include "tclf_msgs/msg/TrajectoryRequestResult.h"
+#include "tf2_msgs/msg/TFMessage.h"
+
 namespace tclf::ros2::detail {
 
 namespace {
@@ -184,6 +191,48 @@ void DomainRef::release() {
       dds_delete(slot.handle);
     }
   }
+}
+
+const dds_topic_descriptor_t* topic_descriptor(Endpoint endpoint) {
+  switch (endpoint) {
+    case Endpoint::timed_path:
+    case Endpoint::untimed_path:
+      return &nav_msgs_msg_dds__Path__desc;
+    case Endpoint::tf_in:
+    case Endpoint::tf_out:
+      return &tf2_msgs_msg_dds__TFMessage__desc;
+    case Endpoint::pose_in:
+      return &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc;
+    case Endpoint::odom:
+      return &nav_msgs_msg_dds__Odometry__desc;
+    case Endpoint::diagnostics:
+      return &diagnostic_msgs_msg_dds__DiagnosticArray__desc;
+    case Endpoint::results:
+      return &tclf_msgs_msg_dds__TrajectoryRequestResult__desc;
+  }
+  return nullptr;
+}
+
+dds_qos_t* make_qos(const Qos& q, bool writer, bool ignore_local) {
+  constexpr dds_duration_t kMaxBlocking = DDS_MSECS(100);
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_writer_data_lifecycle(qos, false);  // autodispose off
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
+  if (q.reliability == Reliability::reliable) {
+    dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, writer ? kMaxBlocking : DDS_INFINITY);
+  } else {
+    dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
+  }
+  if (q.durability == Durability::transient_local) {
+    dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
+    dds_qset_durability_service(qos, 0, DDS_HISTORY_KEEP_LAST, q.depth, DDS_LENGTH_UNLIMITED,
+                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+  } else {
+    dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+  }
+  dds_qset_liveliness(qos, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
+  if (ignore_local) dds_qset_ignorelocal(qos, DDS_IGNORELOCAL_PARTICIPANT);
+  return qos;
 }
 
 }  // namespace tclf::ros2::detail

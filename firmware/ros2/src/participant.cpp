@@ -22,52 +22,7 @@ namespace {
 using Unexpected = std::unexpected<tclf::Error>;
 using Clock = std::chrono::steady_clock;
 
-// A reliable write waits at most this long for room in the writer's history (rmw waits
-// forever): the participant's thread never hangs on a reader that stopped acknowledging.
-constexpr dds_duration_t kMaxBlocking = DDS_MSECS(100);
 constexpr std::uint32_t kTakeBatch = 16;
-
-const dds_topic_descriptor_t* descriptor_of(Endpoint endpoint) {
-  switch (endpoint) {
-    case Endpoint::timed_path:
-    case Endpoint::untimed_path:
-      return &nav_msgs_msg_dds__Path__desc;
-    case Endpoint::tf_in:
-    case Endpoint::tf_out:
-      return &tf2_msgs_msg_dds__TFMessage__desc;
-    case Endpoint::pose_in:
-      return &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc;
-    case Endpoint::odom:
-      return &nav_msgs_msg_dds__Odometry__desc;
-    case Endpoint::diagnostics:
-      return &diagnostic_msgs_msg_dds__DiagnosticArray__desc;
-    case Endpoint::results:
-      return &tclf_msgs_msg_dds__TrajectoryRequestResult__desc;
-  }
-  return nullptr;
-}
-
-// rmw_cyclonedds_cpp create_readwrite_qos (rmw_node.cpp) for a KEEP_LAST profile.
-dds_qos_t* make_qos(const Qos& q, bool writer, bool ignore_local) {
-  dds_qos_t* qos = dds_create_qos();
-  dds_qset_writer_data_lifecycle(qos, false);  // autodispose off
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
-  if (q.reliability == Reliability::reliable) {
-    dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, writer ? kMaxBlocking : DDS_INFINITY);
-  } else {
-    dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
-  }
-  if (q.durability == Durability::transient_local) {
-    dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
-    dds_qset_durability_service(qos, 0, DDS_HISTORY_KEEP_LAST, q.depth, DDS_LENGTH_UNLIMITED,
-                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
-  } else {
-    dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
-  }
-  dds_qset_liveliness(qos, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
-  if (ignore_local) dds_qset_ignorelocal(qos, DDS_IGNORELOCAL_PARTICIPANT);
-  return qos;
-}
 
 }  // namespace
 
@@ -209,13 +164,13 @@ std::expected<void, Error> Ros2Participant::Impl::create_endpoint(Endpoint endpo
     return Unexpected(
         Error::make(ErrorCode::invalid_argument, "ros2.%s does not fit", info.topic_key));
   }
-  const dds_entity_t topic =
-      dds_create_topic(participant, descriptor_of(endpoint), name.data(), nullptr, nullptr);
+  const dds_entity_t topic = dds_create_topic(participant, detail::topic_descriptor(endpoint),
+                                              name.data(), nullptr, nullptr);
   if (topic < 0) {
     return Unexpected(Error::make(ErrorCode::io, "cannot create DDS topic %s (%s): %s", name.data(),
                                   info.ros_type, dds_strretcode(topic)));
   }
-  dds_qos_t* qos = make_qos(info.qos, info.writer, endpoint == Endpoint::tf_in);
+  dds_qos_t* qos = detail::make_qos(info.qos, info.writer, endpoint == Endpoint::tf_in);
   const dds_entity_t entity = info.writer ? dds_create_writer(participant, topic, qos, nullptr)
                                           : dds_create_reader(participant, topic, qos, nullptr);
   dds_delete_qos(qos);

@@ -19,47 +19,6 @@ namespace {
 using ros2::Endpoint;
 using Clock = std::chrono::steady_clock;
 
-const dds_topic_descriptor_t* descriptor(Endpoint endpoint) {
-  switch (endpoint) {
-    case Endpoint::timed_path:
-    case Endpoint::untimed_path:
-      return &nav_msgs_msg_dds__Path__desc;
-    case Endpoint::tf_in:
-    case Endpoint::tf_out:
-      return &tf2_msgs_msg_dds__TFMessage__desc;
-    case Endpoint::pose_in:
-      return &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc;
-    case Endpoint::odom:
-      return &nav_msgs_msg_dds__Odometry__desc;
-    case Endpoint::diagnostics:
-      return &diagnostic_msgs_msg_dds__DiagnosticArray__desc;
-    case Endpoint::results:
-      return &tclf_msgs_msg_dds__TrajectoryRequestResult__desc;
-  }
-  return nullptr;
-}
-
-// The endpoint table's QoS as rmw_cyclonedds_cpp makes it of a KEEP_LAST profile (the other side
-// of each of the controller's endpoints).
-dds_qos_t* make_qos(const ros2::Qos& q) {
-  dds_qos_t* qos = dds_create_qos();
-  dds_qset_writer_data_lifecycle(qos, false);
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
-  dds_qset_reliability(qos,
-                       q.reliability == ros2::Reliability::reliable ? DDS_RELIABILITY_RELIABLE
-                                                                    : DDS_RELIABILITY_BEST_EFFORT,
-                       DDS_SECS(1));
-  if (q.durability == ros2::Durability::transient_local) {
-    dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
-    dds_qset_durability_service(qos, 0, DDS_HISTORY_KEEP_LAST, q.depth, DDS_LENGTH_UNLIMITED,
-                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
-  } else {
-    dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
-  }
-  dds_qset_liveliness(qos, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
-  return qos;
-}
-
 char* text(std::string& s) { return s.data(); }
 
 geometry_msgs_msg_dds__Quaternion_ yaw_quaternion(double theta) {
@@ -202,11 +161,11 @@ std::expected<dds_entity_t, std::string> Client::endpoint(Endpoint endpoint, boo
   if (name.empty())
     return std::unexpected("the topic of " + std::string(to_string(endpoint)) +
                            " does not fit a DDS topic name");
-  const dds_entity_t topic =
-      dds_create_topic(participant_, descriptor(endpoint), name.c_str(), nullptr, nullptr);
+  const dds_entity_t topic = dds_create_topic(
+      participant_, ros2::detail::topic_descriptor(endpoint), name.c_str(), nullptr, nullptr);
   if (topic < 0)
     return std::unexpected("cannot create topic " + name + ": " + dds_strretcode(topic));
-  dds_qos_t* qos = make_qos(ros2::endpoint_info(endpoint).qos);
+  dds_qos_t* qos = ros2::detail::make_qos(ros2::endpoint_info(endpoint).qos, writer);
   const dds_entity_t e = writer ? dds_create_writer(participant_, topic, qos, nullptr)
                                 : dds_create_reader(participant_, topic, qos, nullptr);
   dds_delete_qos(qos);

@@ -3,6 +3,8 @@
 //   - DomainRef: the DDS domain of a domain id, created once per process the way
 //     rmw_cyclonedds_cpp does (check_create_domain: a configuration fragment of its own, then
 //     CYCLONEDDS_URI), here with Internal/MaxSampleSize; the last reference deletes it.
+//   - An endpoint's topic type and QoS, the way rmw_cyclonedds_cpp makes them: the controller's
+//     participant and tclf-nav (its other side) build their endpoints with the same two.
 //   - The log sink: Cyclone DDS reports what it drops on receipt (a sample that does not
 //     deserialize as its type, a sample above MaxSampleSize) only as a warning naming the topic.
 //     The sink counts those per DDS topic and passes every message on to stderr, at most one a
@@ -15,6 +17,7 @@
 #include <string_view>
 
 #include "tclf/core/error.hpp"
+#include "tclf/ros2/endpoints.hpp"
 
 namespace tclf::ros2::detail {
 
@@ -36,6 +39,15 @@ class DomainRef {
   dds_domainid_t id_ = 0;
   bool held_ = false;
 };
+
+// The idlc-generated type of an endpoint's topic.
+const dds_topic_descriptor_t* topic_descriptor(Endpoint endpoint);
+
+// rmw_cyclonedds_cpp create_readwrite_qos (rmw_node.cpp) for a KEEP_LAST profile. A reliable
+// writer waits at most 100 ms for room in its history (rmw waits forever), so that no thread
+// hangs on a reader that stopped acknowledging; ignore_local: a reader that does not see the
+// participant's own writers (the controller's /tf). The caller deletes it (dds_delete_qos).
+dds_qos_t* make_qos(const Qos& q, bool writer, bool ignore_local = false);
 
 struct TopicLogCounters {
   std::atomic<std::uint64_t> malformed{0};  // "deserialization ... failed"
