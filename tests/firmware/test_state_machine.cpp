@@ -360,6 +360,38 @@ TEST_F(StateMachineTest, EveryFaultReactsAsItsRowSays) {
   }
 }
 
+// A reset never clears a FAULT raised in its own cycle, whatever the row's reset policy: raised
+// with the reset while TRACKING, or raised again while FAULT is held, it stays FAULT; the next
+// reset without the condition clears it, and the condition coming back faults again.
+TEST_F(StateMachineTest, AResetNeverClearsAFaultRaisedInItsOwnCycle) {
+  for (const FaultReactionInfo& r : kFaultReactions) {
+    if (r.reaction != FaultReaction::fault_now) continue;
+    const char* name = protocol::row_of(r.id).name;
+    StateMachine m{StateMachineConfig{}};
+    StateMachineInputs in = healthy(now);
+    in.enable_request = true;
+    ASSERT_EQ(m.step(in).state, ControllerState::tracking) << name;
+    in = raised(now, r.id);
+    in.fault_reset_request = true;
+    in.fault_reset_challenge = m.challenge();
+    StateMachineOutput out = m.step(in);
+    EXPECT_EQ(out.state, ControllerState::fault) << name;
+    EXPECT_FALSE(out.fault_cleared) << name;
+    EXPECT_NE(out.reasons & FaultSet{r.id}.bits(), 0U) << name;
+    in.fault_reset_challenge = m.challenge();  // held, the condition still there
+    out = m.step(in);
+    EXPECT_EQ(out.state, ControllerState::fault) << name;
+    EXPECT_FALSE(out.fault_cleared) << name;
+    in = healthy(now);
+    in.fault_reset_request = true;
+    in.fault_reset_challenge = m.challenge();
+    out = m.step(in);
+    EXPECT_EQ(out.state, ControllerState::idle) << name;
+    EXPECT_TRUE(out.fault_cleared) << name;
+    EXPECT_EQ(m.step(raised(now, r.id)).state, ControllerState::fault) << name;
+  }
+}
+
 // STOPPING: odometry_lost (fault_when_stopping) is FAULT at once, before the chair is at rest.
 TEST_F(StateMachineTest, FaultWhenStoppingFaultsBeforeRest) {
   for (const FaultReactionInfo& r : kFaultReactions) {

@@ -55,6 +55,11 @@ StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
   const ControllerState entry_state = state_;
 
   const FaultSet present = in.raised;
+  // A reset clears only what was latched before this cycle: never a FAULT entered in this cycle
+  // nor a FAULT-at-once fault raised in it (its condition holds: it stays, and latches again).
+  const bool reset = entry_state == ControllerState::fault && in.fault_reset_request &&
+                     challenge_.accepts(in.fault_reset_challenge) &&
+                     (present & (kBlocksReset | kFaultNow)).none();
   const FaultSet immediate = present & kFaultNow;
   if (immediate.any()) {
     if (state_ != ControllerState::fault) {
@@ -75,7 +80,7 @@ StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
       step_stopping(in, present);
       break;
     case ControllerState::fault:
-      step_fault(in, present, out);
+      step_fault(present, reset, out);
       break;
   }
 
@@ -131,14 +136,12 @@ void StateMachine::step_stopping(const StateMachineInputs& in, FaultSet present)
   }
 }
 
-// Only a valid reset leaves FAULT, and only in a cycle in which the causes that must be gone are
-// gone (e.g. the bus is back); a fresh enable follows. A stream that trips in the reset's own
-// cycle keeps FAULT.
-void StateMachine::step_fault(const StateMachineInputs& in, FaultSet present,
-                              StateMachineOutput& out) {
+// Only a valid reset leaves FAULT (step: the current challenge, and none of the causes that must
+// be gone, e.g. the bus is back, nor a FAULT raised in the reset's own cycle); a fresh enable
+// follows. A latched cause that still holds after the reset latches FAULT again from IDLE.
+void StateMachine::step_fault(FaultSet present, bool reset, StateMachineOutput& out) {
   reasons_ |= present & kLatch;
-  if ((present & kBlocksReset).none() && in.fault_reset_request &&
-      challenge_.accepts(in.fault_reset_challenge)) {
+  if (reset) {
     state_ = ControllerState::idle;
     reasons_ = FaultSet{};
     out.fault_cleared = true;

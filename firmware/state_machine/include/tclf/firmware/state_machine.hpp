@@ -121,7 +121,7 @@ class StateMachine {
   void step_idle(const StateMachineInputs& in, FaultSet present, StateMachineOutput& out);
   void step_tracking(FaultSet present);
   void step_stopping(const StateMachineInputs& in, FaultSet present);
-  void step_fault(const StateMachineInputs& in, FaultSet present, StateMachineOutput& out);
+  void step_fault(FaultSet present, bool reset, StateMachineOutput& out);
 
   ControllerState state_ = ControllerState::idle;
   FaultSet reasons_;
