@@ -32,17 +32,21 @@ class StateMachineTest : public ::testing::Test {
   StateMachineOutput enable() {
     StateMachineInputs in = healthy(now);
     in.enable_request = true;
+    in.enable_challenge = sm.challenge();
     return sm.step(in);
   }
   StateMachineOutput tick(StateMachineInputs in) {
     now += 10 * kMsNs;
     in.now_ns = now;
+    if (in.enable_request) in.enable_challenge = sm.challenge();
     if (in.fault_reset_request) in.fault_reset_challenge = sm.challenge();
     return sm.step(in);
   }
   StateMachineOutput tick() { return tick(healthy(now + 10 * kMsNs)); }
 };
 
+// The state machine owns the challenge and checks enable and fault_reset by one rule: a request
+// acts only with the current value, and every attempt, accepted or not, moves it on.
 TEST_F(StateMachineTest, EnableAndResetNeedTheCurrentChallengeWhichEveryAttemptChanges) {
   StateMachineConfig config;
   config.challenge_seed = 0xC0DE;
@@ -50,23 +54,47 @@ TEST_F(StateMachineTest, EnableAndResetNeedTheCurrentChallengeWhichEveryAttemptC
   StateMachineInputs in = healthy(now);
   in.enable_request = true;
   const std::uint16_t first = m.challenge();
-  EXPECT_TRUE(m.accepts(first));
-  EXPECT_FALSE(m.accepts(static_cast<std::uint16_t>(first + 1U)));
-  in.raised.set(FaultId::stale_challenge);  // the loop found the enable's challenge stale
-  EXPECT_EQ(m.step(in).enable_reject & fault_bit::stale_challenge, fault_bit::stale_challenge);
+  in.enable_challenge = static_cast<std::uint16_t>(first + 1U);
+  StateMachineOutput out = m.step(in);
+  EXPECT_EQ(out.state, ControllerState::idle);
+  EXPECT_EQ(out.enable_reject, fault_bit::stale_challenge);
   EXPECT_NE(m.challenge(), first);  // a refused attempt moves it on ...
-  EXPECT_FALSE(m.accepts(first));   // ... so the old value is no good either
-  in.raised = FaultSet{};
-  EXPECT_EQ(m.step(in).state, ControllerState::tracking);
-  in = healthy(now);
-  in.raised.set(FaultId::estop);
+  in.enable_challenge = first;      // ... so the old value is no good either
+  EXPECT_EQ(m.step(in).enable_reject, fault_bit::stale_challenge);
+  in.enable_challenge = m.challenge();
+  out = m.step(in);
+  EXPECT_EQ(out.state, ControllerState::tracking);
+  EXPECT_EQ(out.enable_reject, fault_bit::none);
+  in = raised(now, FaultId::estop);
   ASSERT_EQ(m.step(in).state, ControllerState::fault);
   in = healthy(now);
   in.fault_reset_request = true;
-  in.fault_reset_challenge = static_cast<std::uint16_t>(m.challenge() ^ 1U);
+  const std::uint16_t before_reset = m.challenge();
+  in.fault_reset_challenge = static_cast<std::uint16_t>(before_reset ^ 1U);
+  EXPECT_EQ(m.step(in).state, ControllerState::fault);
+  EXPECT_NE(m.challenge(), before_reset);
+  in.fault_reset_challenge = before_reset;  // used up by the refused attempt
   EXPECT_EQ(m.step(in).state, ControllerState::fault);
   in.fault_reset_challenge = m.challenge();
-  EXPECT_EQ(m.step(in).state, ControllerState::idle);
+  EXPECT_TRUE(m.step(in).fault_cleared);
+}
+
+// Once the sequence is used up, neither an enable nor a reset is accepted, even with the value
+// published last.
+TEST_F(StateMachineTest, AUsedUpChallengeRefusesEnableAndReset) {
+  StateMachine m{StateMachineConfig{}};
+  StateMachineInputs used = healthy(now);
+  used.challenge_used = true;  // an attempt the loop dropped: the challenge moves on
+  for (std::uint32_t i = 0; i < FreshnessChallenge::kValues; ++i) (void)m.step(used);
+  StateMachineInputs in = healthy(now);
+  in.enable_request = true;
+  in.enable_challenge = m.challenge();
+  EXPECT_EQ(m.step(in).enable_reject, fault_bit::stale_challenge);
+  m.fault_now(FaultSet{FaultId::command_check});
+  in = healthy(now);
+  in.fault_reset_request = true;
+  in.fault_reset_challenge = m.challenge();
+  EXPECT_EQ(m.step(in).state, ControllerState::fault);
 }
 
 TEST_F(StateMachineTest, PowersUpIdleAndCommandsZero) {

@@ -154,8 +154,9 @@ void UpdateStage::localization_inputs(StateMachineInputs& m, const UpdateOutput&
 }
 
 // Where the loop raises the faults of kFaultTable (tclf/protocol/faults.hpp) from this cycle's
-// inputs (the rest: step_machine, localization_inputs, Cycle::loop_faults); the state machine
-// applies the reactions (fault_reactions.hpp).
+// inputs (the rest: step_machine, localization_inputs, Cycle::loop_faults; stale_challenge is the
+// state machine's, which owns the challenge); the state machine applies the reactions
+// (fault_reactions.hpp).
 StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in) const {
   const drive::DriveInputs& d = in.drive;
   const SupervisorRequests& rq = in.supervisor;
@@ -163,6 +164,7 @@ StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in) const {
   StateMachineInputs m;
   m.now_ns = in.now_ns;
   m.enable_request = rq.enable;
+  m.enable_challenge = rq.enable_challenge;
   m.fault_reset_request = rq.fault_reset;
   m.fault_reset_challenge = rq.fault_reset_challenge;
   m.challenge_used = rq.challenge_used;
@@ -171,7 +173,6 @@ StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in) const {
   f.set(FaultId::estop, rq.estop);
   f.set(FaultId::supervisor_e2e, in.supervisor_stream.tripped);
   f.set(FaultId::trajectory, rq.trajectory_invalid);
-  f.set(FaultId::stale_challenge, rq.enable && !sm_.accepts(rq.enable_challenge));
   f.set(FaultId::odometry_timeout, !d.position.fresh);
   f.set(FaultId::odometry_lost, d.position.age_ns > odometry_fault_ns_);
   f.set(FaultId::odometry_e2e, d.position.tripped);  // a bad-frame rule fired this cycle

@@ -54,11 +54,14 @@ StateMachineOutput StateMachine::step(const StateMachineInputs& in) {
   StateMachineOutput out;
   const ControllerState entry_state = state_;
 
-  const FaultSet present = in.raised;
+  FaultSet present = in.raised;
+  if (in.enable_request && !fresh(in.enable_request, in.enable_challenge)) {
+    present.set(FaultId::stale_challenge);
+  }
   // A reset clears only what was latched before this cycle: never a FAULT entered in this cycle
   // nor a FAULT-at-once fault raised in it (its condition holds: it stays, and latches again).
-  const bool reset = entry_state == ControllerState::fault && in.fault_reset_request &&
-                     challenge_.accepts(in.fault_reset_challenge) &&
+  const bool reset = entry_state == ControllerState::fault &&
+                     fresh(in.fault_reset_request, in.fault_reset_challenge) &&
                      (present & (kBlocksReset | kFaultNow)).none();
   const FaultSet immediate = present & kFaultNow;
   if (immediate.any()) {

@@ -61,17 +61,20 @@ struct StateMachineInputs {
   TimeNs now_ns = 0;
   // The faults whose condition holds this cycle, each reacting as kFaultReactions says
   // (fault_reactions.hpp). The loop raises every one where its data is (UpdateStage::
-  // machine_inputs, the loop's own overruns and send errors); those found after step() in the
-  // same cycle (a non-finite output, the write stage's command check) come through fault_now().
+  // machine_inputs, the loop's own overruns and send errors), but stale_challenge, which step()
+  // raises from the enable's challenge; those found after step() in the same cycle (a
+  // non-finite output, the write stage's command check) come through fault_now().
   FaultSet raised;
   // Faults held against an enable only: a stream fresh again whose E2E check has not cleared
   // its hysteresis (e2e.hpp) refuses an enable without latching anew.
   FaultSet blocks_enable;
-  // Supervisor requests received valid this cycle (estop and disable are faults in `raised`; an
-  // enable without the current challenge raises stale_challenge).
+  // Supervisor requests received valid this cycle (estop and disable are faults in `raised`),
+  // each with the challenge it carried (SupervisorCommand.challenge). step() checks both against
+  // the current challenge: an enable without it raises stale_challenge, a reset without it is
+  // ignored.
   bool enable_request = false;
+  std::uint16_t enable_challenge = 0;
   bool fault_reset_request = false;
-  // The challenge the reset carried (SupervisorCommand.challenge).
   std::uint16_t fault_reset_challenge = 0;
   // An enable or fault_reset frame arrived this cycle, even one the loop dropped (bad counter,
   // no trajectory): the challenge moves on, so that frame cannot be sent again later.
@@ -110,13 +113,13 @@ class StateMachine {
   [[nodiscard]] std::uint32_t reasons() const { return reasons_.bits(); }
   // What the next enable / fault_reset must carry; publish it in ControllerStatus.
   [[nodiscard]] std::uint16_t challenge() const { return challenge_.value(); }
-  // Whether a request carrying `challenge` is fresh (an enable that is not raises
-  // stale_challenge).
-  [[nodiscard]] bool accepts(std::uint16_t challenge) const {
-    return challenge_.accepts(challenge);
-  }
 
  private:
+  // Whether a request of this cycle is there and carries the current challenge (the one rule for
+  // enable and fault_reset, docs/protocol.md "Fresh enable and reset").
+  [[nodiscard]] bool fresh(bool request, std::uint16_t challenge) const {
+    return request && challenge_.accepts(challenge);
+  }
   // One state each; `present` is the cycle's raised faults.
   void step_idle(const StateMachineInputs& in, FaultSet present, StateMachineOutput& out);
   void step_tracking(FaultSet present);
