@@ -239,12 +239,20 @@ struct ScriptedProfile {
   void on_fault_reset(hal::TimeNs /*t*/) { calls += "R"; }
 };
 
-// Enable held from the first cycle: configure at once, activate only once inactive (never from
-// configuring), quick stop every cycle it is asked, and a released stop goes through inactive.
+// Enable held from the first cycle: nothing before the configuration (the read stage's
+// configure_if_unconfigured, once), activate only once inactive (never from configuring), quick
+// stop every cycle it is asked, and a released stop goes through inactive.
 TEST(DriveLifecycle, TheSetpointAsksOnlyTransitionsFromTheStateTheyLeave) {
   ScriptedProfile p;
   DriveSetpoint enable;
   enable.enable = true;
+  DriveSetpoint any;
+  any.quick_stop = true;
+  any.fault_reset = true;
+  drive_lifecycle(p, any, 0);
+  EXPECT_EQ(p.calls, "") << "no transition before the configuration";
+  configure_if_unconfigured(p, 0);
+  configure_if_unconfigured(p, 0);
   drive_lifecycle(p, enable, 0);
   drive_lifecycle(p, enable, 1);
   EXPECT_EQ(p.calls, "C") << "no activate while configuring";

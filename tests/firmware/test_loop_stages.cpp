@@ -257,6 +257,9 @@ TEST_F(BusStageTest, WriteChecksTheDecodedFrameAgainstU) {
   UpdateOutput cmd;
   cmd.state = ControllerState::tracking;
   cmd.drive.enable = true;
+  // The read stage configures the profile in the first cycle; the write stage follows it.
+  std::visit([&](drive::DriveProfile auto& p) { configure_if_unconfigured(p, clock_.now_ns()); },
+             profile_);
   // Full forward speed: G = 0 up to rounding, so quantisation can land outside.
   for (const double scale : {1.0, 0.99999, 1.00001}) {
     cmd.u_cmd = Vec<2>(config_.limits.forward_speed_mps * scale, 0.3);

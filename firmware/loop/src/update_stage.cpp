@@ -110,7 +110,7 @@ void UpdateStage::publish_snapshot(const UpdateOutput& out, hal::TimeNs now_ns) 
   const Pose2d& pose = pose_;
   LoopSnapshot s;
   s.now_ns = now_ns;
-  s.state = out.state;
+  s.state = sm_.state();  // as this cycle's step left it (out.state is after_write's)
   s.pose = {pose.x_m, pose.y_m, pose.theta_rad};
   s.t_s = out.t_s;
   s.duration_s = duration_s_;
@@ -392,7 +392,6 @@ void UpdateStage::request_drives(const LoopInputs& in, const StateMachineOutput&
   out.drive_fault = in.drive.fault;
   out.drive_fault_code = in.drive.fault_code;
   out.drive_fault_node = in.drive.fault_node;
-  report_machine(out);
 }
 
 void UpdateStage::report_machine(UpdateOutput& out) const {

@@ -241,8 +241,9 @@ concept DriveProfile = std::constructible_from<P, const typename P::Params&> &&
   { cp.stream_health() } -> std::same_as<const DriveStreamHealth&>;
 };
 
-// The read stage, before poll(): a profile not configured yet starts its configuration (its
-// boot and configuration timeouts run from here).
+// The read stage, before the cycle's first frame: a profile not configured yet starts its
+// configuration (its boot and configuration timeouts run from here). The one place that asks
+// for on_configure.
 template <class P>
 void configure_if_unconfigured(P& profile, hal::TimeNs now_ns) {
   if (profile.state() == LifecycleState::unconfigured) profile.on_configure(now_ns);
@@ -251,10 +252,11 @@ void configure_if_unconfigured(P& profile, hal::TimeNs now_ns) {
 // The write stage, before write_cycle(): the lifecycle transitions this cycle's setpoint asks
 // for. The setpoint is a level, not an edge: quick_stop / estop hold the profile in error, enable
 // asks for active and activates once the profile is inactive (configured), no enable asks for
-// inactive. Each transition is asked only from the state it leaves, so no state is skipped.
+// inactive. Each transition is asked only from the state it leaves, so no state is skipped; a
+// profile not configured yet (configure_if_unconfigured) takes none.
 template <class P>
 void drive_lifecycle(P& profile, const DriveSetpoint& setpoint, hal::TimeNs now_ns) {
-  configure_if_unconfigured(profile, now_ns);
+  if (profile.state() == LifecycleState::unconfigured) return;
   if (setpoint.fault_reset) profile.on_fault_reset(now_ns);
   if (setpoint.quick_stop || setpoint.estop) {
     profile.on_error(now_ns, setpoint.estop);
@@ -276,6 +278,7 @@ void drive_lifecycle(P& profile, const DriveSetpoint& setpoint, hal::TimeNs now_
 // drive_lifecycle, then the cycle's frames: what a profile's write(setpoint) does.
 template <class P>
 void write_setpoint(P& profile, const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
+  configure_if_unconfigured(profile, now_ns);
   drive_lifecycle(profile, setpoint, now_ns);
   profile.write_cycle(setpoint.wheel_radps, now_ns, out);
 }

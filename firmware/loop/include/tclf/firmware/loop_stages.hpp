@@ -117,7 +117,7 @@ class ReadStage {
 
 // What the update stage decided this cycle.
 struct UpdateOutput {
-  ControllerState state = ControllerState::idle;
+  ControllerState state = ControllerState::idle;  // after the whole cycle (after_write(), below)
   bool entered_tracking = false;
   bool enable_requested = false;  // an enable arrived (for the refused-enable count)
   double t_s = 0.0;               // trajectory time
@@ -132,9 +132,9 @@ struct UpdateOutput {
   drive::DriveFault drive_fault = drive::DriveFault::none;  // as the profile reported it
   std::uint32_t drive_fault_code = 0;
   std::uint8_t drive_fault_node = 0;
-  // The state machine after the whole cycle (a failed command check is FAULT): reasons
-  // (fault_bit) and the challenge the next enable / fault_reset must carry; the status word
-  // (status_bit), this cycle's write included. Final once after_write() ran.
+  // The state machine after the whole cycle (a failed command check is FAULT): `state` above,
+  // reasons (fault_bit) and the challenge the next enable / fault_reset must carry; the status
+  // word (status_bit), this cycle's write included. after_write() sets these four.
   std::uint32_t reasons = fault_bit::none;
   std::uint16_t challenge = 0;
   std::uint32_t status = 0;
