@@ -6,18 +6,12 @@
 namespace tclf::firmware {
 namespace {
 
-constexpr TimeNs kMsNs = 1'000'000;
-
-// A healthy cycle at time now: no fault raised (fresh odometry and drive status, neutral drive,
+// A healthy cycle: no fault raised (fresh odometry and drive status, neutral drive,
 // bus up).
-StateMachineInputs healthy(TimeNs now_ns) {
-  StateMachineInputs in;
-  in.now_ns = now_ns;
-  return in;
-}
+StateMachineInputs healthy() { return {}; }
 
-StateMachineInputs raised(TimeNs now_ns, FaultId id) {
-  StateMachineInputs in = healthy(now_ns);
+StateMachineInputs raised(FaultId id) {
+  StateMachineInputs in = healthy();
   in.raised.set(id);
   return in;
 }
@@ -25,24 +19,21 @@ StateMachineInputs raised(TimeNs now_ns, FaultId id) {
 class StateMachineTest : public ::testing::Test {
  protected:
   StateMachine sm{StateMachineConfig{}};
-  TimeNs now = 1000 * kMsNs;
 
   // Requests carry the current challenge, as after the supervisor's handshake (an enable
   // without it raises stale_challenge).
   StateMachineOutput enable() {
-    StateMachineInputs in = healthy(now);
+    StateMachineInputs in = healthy();
     in.enable_request = true;
     in.enable_challenge = sm.challenge();
     return sm.step(in);
   }
   StateMachineOutput tick(StateMachineInputs in) {
-    now += 10 * kMsNs;
-    in.now_ns = now;
     if (in.enable_request) in.enable_challenge = sm.challenge();
     if (in.fault_reset_request) in.fault_reset_challenge = sm.challenge();
     return sm.step(in);
   }
-  StateMachineOutput tick() { return tick(healthy(now + 10 * kMsNs)); }
+  StateMachineOutput tick() { return tick(healthy()); }
 };
 
 // The state machine owns the challenge and checks enable and fault_reset by one rule: a request
@@ -51,7 +42,7 @@ TEST_F(StateMachineTest, EnableAndResetNeedTheCurrentChallengeWhichEveryAttemptC
   StateMachineConfig config;
   config.challenge_seed = 0xC0DE;
   StateMachine m{config};
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.enable_request = true;
   const std::uint16_t first = m.challenge();
   in.enable_challenge = static_cast<std::uint16_t>(first + 1U);
@@ -65,9 +56,9 @@ TEST_F(StateMachineTest, EnableAndResetNeedTheCurrentChallengeWhichEveryAttemptC
   out = m.step(in);
   EXPECT_EQ(out.state, ControllerState::tracking);
   EXPECT_EQ(out.enable_reject, fault_bit::none);
-  in = raised(now, FaultId::estop);
+  in = raised(FaultId::estop);
   ASSERT_EQ(m.step(in).state, ControllerState::fault);
-  in = healthy(now);
+  in = healthy();
   in.fault_reset_request = true;
   const std::uint16_t before_reset = m.challenge();
   in.fault_reset_challenge = static_cast<std::uint16_t>(before_reset ^ 1U);
@@ -83,22 +74,22 @@ TEST_F(StateMachineTest, EnableAndResetNeedTheCurrentChallengeWhichEveryAttemptC
 // published last.
 TEST_F(StateMachineTest, AUsedUpChallengeRefusesEnableAndReset) {
   StateMachine m{StateMachineConfig{}};
-  StateMachineInputs used = healthy(now);
+  StateMachineInputs used = healthy();
   used.challenge_used = true;  // an attempt the loop dropped: the challenge moves on
   for (std::uint32_t i = 0; i < FreshnessChallenge::kValues; ++i) (void)m.step(used);
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.enable_request = true;
   in.enable_challenge = m.challenge();
   EXPECT_EQ(m.step(in).enable_reject, fault_bit::stale_challenge);
   m.fault_now(FaultSet{FaultId::command_check});
-  in = healthy(now);
+  in = healthy();
   in.fault_reset_request = true;
   in.fault_reset_challenge = m.challenge();
   EXPECT_EQ(m.step(in).state, ControllerState::fault);
 }
 
 TEST_F(StateMachineTest, PowersUpIdleAndCommandsZero) {
-  const auto out = sm.step(healthy(now));
+  const auto out = sm.step(healthy());
   EXPECT_EQ(out.state, ControllerState::idle);
 }
 
@@ -110,7 +101,7 @@ TEST_F(StateMachineTest, ValidEnableWithFreshInputsStartsTracking) {
 }
 
 TEST_F(StateMachineTest, EnableRefusedWithoutFreshOdometry) {
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.enable_request = true;
   in.raised.set(FaultId::odometry_timeout);
   const auto out = sm.step(in);
@@ -121,14 +112,14 @@ TEST_F(StateMachineTest, EnableRefusedWithoutFreshOdometry) {
 // A drive that reports a fault latches FAULT even from IDLE (an SDO abort at start-up, say): the
 // supervisor sees it, and only a reset leaves it. A silent drive only refuses the enable.
 TEST_F(StateMachineTest, DriveFaultLatchesFromIdleAndSilenceRefusesTheEnable) {
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.enable_request = true;
   in.raised.set(FaultId::drive_fault);
   const auto faulted = sm.step(in);
   EXPECT_EQ(faulted.state, ControllerState::fault);
   EXPECT_NE(faulted.reasons & fault_bit::drive_fault, 0u);
   StateMachine fresh{StateMachineConfig{}};
-  in = healthy(now);
+  in = healthy();
   in.enable_request = true;
   in.raised.set(FaultId::drive_status_timeout);
   const auto out = fresh.step(in);
@@ -137,7 +128,7 @@ TEST_F(StateMachineTest, DriveFaultLatchesFromIdleAndSilenceRefusesTheEnable) {
 }
 
 TEST_F(StateMachineTest, EnableRefusedWhenTheDriveIsNotNeutral) {
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.enable_request = true;
   in.raised.set(FaultId::drive_not_neutral);
   const auto out = sm.step(in);
@@ -147,20 +138,20 @@ TEST_F(StateMachineTest, EnableRefusedWhenTheDriveIsNotNeutral) {
 
 TEST_F(StateMachineTest, OdometryTimeoutStopsThenReturnsToIdleIfItComesBack) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::odometry_timeout);  // older than odometry_ms
   auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::stopping);
   EXPECT_NE(out.reasons & fault_bit::odometry_timeout, 0u);
   // Odometry back, chair at rest: IDLE, not FAULT.
-  in = healthy(now + 10 * kMsNs);
+  in = healthy();
   in.stopped = true;
   EXPECT_EQ(tick(in).state, ControllerState::idle);
 }
 
 TEST_F(StateMachineTest, OdometryLostWhileStoppingLatchesFault) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::odometry_timeout);
   tick(in);
   EXPECT_EQ(sm.state(), ControllerState::stopping);
@@ -172,7 +163,7 @@ TEST_F(StateMachineTest, OdometryLostWhileStoppingLatchesFault) {
 
 TEST_F(StateMachineTest, DriveStatusMissingStopsThenFaults) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::drive_status_timeout);
   EXPECT_EQ(tick(in).state, ControllerState::stopping);
   in.stopped = true;
@@ -183,10 +174,10 @@ TEST_F(StateMachineTest, DriveStatusMissingStopsThenFaults) {
 
 TEST_F(StateMachineTest, DriveFaultStopsThenFaults) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::drive_fault);
   EXPECT_EQ(tick(in).state, ControllerState::stopping);
-  in = healthy(now);
+  in = healthy();
   in.raised.set(FaultId::drive_fault);
   in.stopped = true;
   EXPECT_EQ(tick(in).state, ControllerState::fault);
@@ -194,25 +185,25 @@ TEST_F(StateMachineTest, DriveFaultStopsThenFaults) {
 
 TEST_F(StateMachineTest, OdometryE2ETripRampsDownThenLatchesFaultUntilReset) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::odometry_e2e);  // raised once, in the cycle the rule fired
   const auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::stopping);
   EXPECT_NE(out.reasons & fault_bit::odometry_e2e, 0u);
-  in = healthy(now);
+  in = healthy();
   EXPECT_EQ(tick(in).state, ControllerState::stopping);  // still ramping
   in.stopped = true;
   EXPECT_EQ(tick(in).state, ControllerState::fault);  // at rest: FAULT, not IDLE
-  in = healthy(now);
+  in = healthy();
   in.enable_request = true;
   EXPECT_EQ(tick(in).state, ControllerState::fault);  // enable without reset: refused
   EXPECT_NE(sm.reasons() & fault_bit::odometry_e2e, 0u);
-  in = healthy(now);
+  in = healthy();
   in.fault_reset_request = true;
   in.fault_reset_challenge = sm.challenge();
   in.raised.set(FaultId::odometry_e2e);  // the garbage goes on: no reset in a cycle that trips
   EXPECT_EQ(tick(in).state, ControllerState::fault);
-  in = healthy(now);
+  in = healthy();
   in.fault_reset_request = true;
   in.fault_reset_challenge = sm.challenge();
   const auto cleared = tick(in);
@@ -224,7 +215,7 @@ TEST_F(StateMachineTest, EveryStreamTripAndAnUnknownTrajectoryLatchFaultFromIdle
   for (const FaultId id : {FaultId::odometry_e2e, FaultId::drive_status_e2e,
                            FaultId::supervisor_e2e, FaultId::trajectory}) {
     StateMachine machine{StateMachineConfig{}};
-    StateMachineInputs in = raised(now, id);
+    StateMachineInputs in = raised(id);
     in.enable_request = true;  // in the same cycle: refused
     const auto out = machine.step(in);
     EXPECT_EQ(out.state, ControllerState::fault) << protocol::row_of(id).name;
@@ -235,13 +226,13 @@ TEST_F(StateMachineTest, EveryStreamTripAndAnUnknownTrajectoryLatchFaultFromIdle
 TEST_F(StateMachineTest, DriveStatusAndSupervisorTripsAlsoRampThenFault) {
   for (const bool drive : {true, false}) {
     StateMachine machine{StateMachineConfig{}};
-    StateMachineInputs in = healthy(now);
+    StateMachineInputs in = healthy();
     in.enable_request = true;
     ASSERT_EQ(machine.step(in).state, ControllerState::tracking);
-    in = healthy(now + 10 * kMsNs);
+    in = healthy();
     in.raised.set(drive ? FaultId::drive_status_e2e : FaultId::supervisor_e2e);
     EXPECT_EQ(machine.step(in).state, ControllerState::stopping);
-    in = healthy(now + 20 * kMsNs);
+    in = healthy();
     in.stopped = true;
     const auto out = machine.step(in);
     EXPECT_EQ(out.state, ControllerState::fault);
@@ -250,7 +241,7 @@ TEST_F(StateMachineTest, DriveStatusAndSupervisorTripsAlsoRampThenFault) {
 }
 
 TEST_F(StateMachineTest, EnableRefusedWhileAStreamIsFreshButNotHealthy) {
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.enable_request = true;
   // Fresh, but the checker's hysteresis has not cleared yet.
   in.blocks_enable.set(FaultId::odometry_e2e).set(FaultId::drive_status_e2e);
@@ -262,7 +253,7 @@ TEST_F(StateMachineTest, EnableRefusedWhileAStreamIsFreshButNotHealthy) {
 
 TEST_F(StateMachineTest, EstopZeroesAtOnceAndFaults) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::estop);
   const auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::fault);
@@ -271,14 +262,14 @@ TEST_F(StateMachineTest, EstopZeroesAtOnceAndFaults) {
 
 TEST_F(StateMachineTest, FaultHoldsUntilResetThenNeedsAFreshEnable) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::estop);
   tick(in);
   EXPECT_EQ(tick().state, ControllerState::fault);  // no reset: stays
-  in = healthy(now);
+  in = healthy();
   in.enable_request = true;  // enable alone does nothing in FAULT
   EXPECT_EQ(tick(in).state, ControllerState::fault);
-  in = healthy(now);
+  in = healthy();
   in.fault_reset_request = true;
   const auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::idle);
@@ -287,19 +278,19 @@ TEST_F(StateMachineTest, FaultHoldsUntilResetThenNeedsAFreshEnable) {
 
 TEST_F(StateMachineTest, BusOffFaultsAndResetNeedsTheBusBack) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::bus_off);
   EXPECT_EQ(tick(in).state, ControllerState::fault);
   in.fault_reset_request = true;
   EXPECT_EQ(tick(in).state, ControllerState::fault);  // bus still down: reset refused
-  in = healthy(now);
+  in = healthy();
   in.fault_reset_request = true;
   EXPECT_EQ(tick(in).state, ControllerState::idle);
 }
 
 TEST_F(StateMachineTest, NonFiniteZeroesAndFaults) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::non_finite);
   const auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::fault);
@@ -308,17 +299,17 @@ TEST_F(StateMachineTest, NonFiniteZeroesAndFaults) {
 
 TEST_F(StateMachineTest, EndOfTrajectoryStopsThenIdle) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::trajectory_end);
   EXPECT_EQ(tick(in).state, ControllerState::stopping);
-  in = healthy(now);
+  in = healthy();
   in.stopped = true;
   EXPECT_EQ(tick(in).state, ControllerState::idle);
 }
 
 TEST_F(StateMachineTest, DisableStopsThenIdle) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::disabled);
   const auto out = tick(in);
   EXPECT_EQ(out.state, ControllerState::stopping);
@@ -340,10 +331,10 @@ TEST_F(StateMachineTest, AFaultFoundAfterTheStepIsFaultAtOnce) {
 
 TEST_F(StateMachineTest, ImplausibleOdometryStopsThenFaults) {
   enable();
-  StateMachineInputs in = healthy(now);
+  StateMachineInputs in = healthy();
   in.raised.set(FaultId::odometry_implausible);
   EXPECT_EQ(tick(in).state, ControllerState::stopping);
-  in = healthy(now);
+  in = healthy();
   in.stopped = true;
   EXPECT_EQ(tick(in).state, ControllerState::fault);
 }
@@ -354,11 +345,11 @@ TEST_F(StateMachineTest, EveryFaultReactsAsItsRowSays) {
   for (const FaultReactionInfo& r : kFaultReactions) {
     const char* name = protocol::row_of(r.id).name;
     StateMachine m{StateMachineConfig{}};
-    StateMachineInputs in = healthy(now);
+    StateMachineInputs in = healthy();
     in.enable_request = true;
     ASSERT_EQ(m.step(in).state, ControllerState::tracking) << name;
-    const StateMachineOutput hit = m.step(raised(now, r.id));
-    in = healthy(now);
+    const StateMachineOutput hit = m.step(raised(r.id));
+    in = healthy();
     in.stopped = true;
     const StateMachineOutput after = m.step(in);
     using enum FaultReaction;
@@ -375,7 +366,7 @@ TEST_F(StateMachineTest, EveryFaultReactsAsItsRowSays) {
         << name;
 
     StateMachine idle{StateMachineConfig{}};
-    in = raised(now, r.id);
+    in = raised(r.id);
     in.enable_request = true;
     const StateMachineOutput out = idle.step(in);
     const bool faults_at_once = r.reaction == latch || r.reaction == fault_now;
@@ -396,10 +387,10 @@ TEST_F(StateMachineTest, AResetNeverClearsAFaultRaisedInItsOwnCycle) {
     if (r.reaction != FaultReaction::fault_now) continue;
     const char* name = protocol::row_of(r.id).name;
     StateMachine m{StateMachineConfig{}};
-    StateMachineInputs in = healthy(now);
+    StateMachineInputs in = healthy();
     in.enable_request = true;
     ASSERT_EQ(m.step(in).state, ControllerState::tracking) << name;
-    in = raised(now, r.id);
+    in = raised(r.id);
     in.fault_reset_request = true;
     in.fault_reset_challenge = m.challenge();
     StateMachineOutput out = m.step(in);
@@ -410,13 +401,13 @@ TEST_F(StateMachineTest, AResetNeverClearsAFaultRaisedInItsOwnCycle) {
     out = m.step(in);
     EXPECT_EQ(out.state, ControllerState::fault) << name;
     EXPECT_FALSE(out.fault_cleared) << name;
-    in = healthy(now);
+    in = healthy();
     in.fault_reset_request = true;
     in.fault_reset_challenge = m.challenge();
     out = m.step(in);
     EXPECT_EQ(out.state, ControllerState::idle) << name;
     EXPECT_TRUE(out.fault_cleared) << name;
-    EXPECT_EQ(m.step(raised(now, r.id)).state, ControllerState::fault) << name;
+    EXPECT_EQ(m.step(raised(r.id)).state, ControllerState::fault) << name;
   }
 }
 
@@ -425,13 +416,12 @@ TEST_F(StateMachineTest, FaultWhenStoppingFaultsBeforeRest) {
   for (const FaultReactionInfo& r : kFaultReactions) {
     if (r.reaction != FaultReaction::fault_when_stopping) continue;
     StateMachine m{StateMachineConfig{}};
-    StateMachineInputs in = healthy(now);
+    StateMachineInputs in = healthy();
     in.enable_request = true;
     m.step(in);
-    m.step(raised(now, FaultId::disabled));
+    m.step(raised(FaultId::disabled));
     ASSERT_EQ(m.state(), ControllerState::stopping);
-    EXPECT_EQ(m.step(raised(now, r.id)).state, ControllerState::fault)
-        << protocol::row_of(r.id).name;
+    EXPECT_EQ(m.step(raised(r.id)).state, ControllerState::fault) << protocol::row_of(r.id).name;
   }
 }
 

@@ -162,7 +162,6 @@ StateMachineInputs UpdateStage::machine_inputs(const LoopInputs& in) const {
   const SupervisorRequests& rq = in.supervisor;
   const ControllerState before = sm_.state();
   StateMachineInputs m;
-  m.now_ns = in.now_ns;
   m.enable_request = rq.enable;
   m.enable_challenge = rq.enable_challenge;
   m.fault_reset_request = rq.fault_reset;

@@ -55,10 +55,9 @@ struct StateMachineConfig {
   std::uint16_t challenge_seed = 0;  // random at start-up (see FreshnessChallenge)
 };
 
-// The facts of one cycle. Times are on the loop's monotonic clock. Freshness and E2E health come
-// from each received stream's one owner (protocol::StreamHealth); the state machine decides.
+// The facts of one cycle (no time: every timeout is judged where its data is, e.g. a stream's
+// freshness and E2E health by its one owner, protocol::StreamHealth); the state machine decides.
 struct StateMachineInputs {
-  TimeNs now_ns = 0;
   // The faults whose condition holds this cycle, each reacting as kFaultReactions says
   // (fault_reactions.hpp). The loop raises every one where its data is (UpdateStage::
   // machine_inputs, the loop's own overruns and send errors), but stale_challenge, which step()
