@@ -185,6 +185,14 @@ TEST(DriveProfileFacts, EachProfileRunsOnItsOwnParams) {
   EXPECT_EQ(Cia402Profile(cia402).position_sample_period_ns(), 50 * kMs);
   cia402.odometry_timeout_ms = 400;
   EXPECT_EQ(Cia402Profile(cia402).stream_health().position.timeout_ns, 400 * kMs);
+  // T is the monitoring's (one fact): a SYNC of S = 25 ms on writes every T is sampled at the
+  // shortest multiple of T it takes, 20 ms at T = 10 ms, 25 ms at T = 5 ms.
+  config.loop.period_ms = 10;
+  config.drive.sync_period_ms = 25;
+  cia402 = Cia402Profile::params_from(config);
+  EXPECT_EQ(Cia402Profile(cia402).position_sample_period_ns(), 20 * kMs);
+  cia402.values.monitoring.loop_period_ms = 5;
+  EXPECT_EQ(Cia402Profile(cia402).position_sample_period_ns(), 25 * kMs);
 
   // The ODrive bad-frame rule is the profile's parameter, taken from [safety] once.
   OdriveParams odrive = OdriveProfile::params_from(with_profile(DriveProfileType::odrive, 1, 2));
@@ -193,6 +201,12 @@ TEST(DriveProfileFacts, EachProfileRunsOnItsOwnParams) {
   const OdriveProfile made(odrive);
   EXPECT_EQ(made.stream_health().status.bad_in_row, 7);
   EXPECT_EQ(made.position_sample_period_ns(), 5 * kMs);
+  // Set_Limits sends the velocity limit the enable check reads back (one fact): without one the
+  // profile refuses to configure.
+  odrive.check_limits.vel_limit_turns_per_s = 0.0F;
+  OdriveProfile unlimited(odrive);
+  unlimited.on_configure(0);
+  EXPECT_EQ(unlimited.state(), LifecycleState::unconfigured);
 }
 
 // Native streams: the [safety] E2E rules, with the [timeouts] of each stream.

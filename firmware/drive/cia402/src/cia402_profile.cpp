@@ -52,15 +52,15 @@ FaultRecord configuration_fault(const cia402::SequencerFailure& f, const cia402:
 Cia402Params Cia402Profile::params_from(const FirmwareConfig& config) {
   return {.drive = config.drive,
           .values = cia402::config_values(config),
-          .loop_period_ms = config.loop.period_ms,
           .odometry_timeout_ms = config.timeouts.odometry_ms,
           .drive_status_timeout_ms = config.timeouts.drive_status_ms};
 }
 
 Cia402Profile::Cia402Profile(const Params& params)
     : drive_(params.drive), units_(params.drive), values_(params.values) {
+  const std::int32_t t_ms = values_.monitoring.loop_period_ms;  // T, [loop] period_ms
   const std::int32_t sync_ms = drive_.sync_period_ms;
-  sync_period_ns_ = sync_ms == 0 || sync_ms == params.loop_period_ms ? 0 : hal::ms_to_ns(sync_ms);
+  sync_period_ns_ = sync_ms == 0 || sync_ms == t_ms ? 0 : hal::ms_to_ns(sync_ms);
   // A TPDO is expected after every SYNC: stale after the odometry timeout, but never sooner than
   // two SYNC periods.
   const std::int32_t s_ms = values_.monitoring.sync_period_ms;
@@ -69,7 +69,6 @@ Cia402Profile::Cia402Profile(const Params& params)
   streams_.status.timeout_ns = std::max(hal::ms_to_ns(params.drive_status_timeout_ms), 2 * s_ns);
   // A SYNC goes out with a write(), on a loop period: an S that is no multiple of T alternates
   // the multiples of T around it, and the shortest is the period the positions are sampled at.
-  const std::int32_t t_ms = params.loop_period_ms;
   sync_sample_ns_ = t_ms > 0 && s_ms >= t_ms ? hal::ms_to_ns(s_ms / t_ms * t_ms) : s_ns;
   producer_.setup(values_.master_node_id, hal::ms_to_ns(values_.monitoring.producer_period_ms));
 

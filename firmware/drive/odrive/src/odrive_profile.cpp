@@ -55,7 +55,6 @@ DriveStreamHealth stream_rules(const FirmwareConfig& config) {
 
 OdriveParams OdriveProfile::params_from(const FirmwareConfig& config) {
   return {.drive = config.drive,
-          .vel_limit_turns_per_s = odrive::vel_limit_turns_per_s(config),
           .current_limit_a = odrive::current_limit_a(config),
           .check_limits = odrive::check_limits(config),
           .encoder_rate_ms =
@@ -70,7 +69,7 @@ OdriveProfile::OdriveProfile(const Params& params)
                       ? odrive::kInputModeVelRamp
                       : odrive::kInputModePassthrough),
       gear_ratio_(params.drive.gear_ratio),
-      vel_limit_turns_per_s_(params.vel_limit_turns_per_s),
+      vel_limit_turns_per_s_(params.check_limits.vel_limit_turns_per_s),
       current_limit_a_(params.current_limit_a),
       check_limits_(params.check_limits),
       endpoint_ids_{endpoint_id(params.drive.odrive_endpoint_enable_watchdog),

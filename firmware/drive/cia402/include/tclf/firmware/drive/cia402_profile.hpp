@@ -73,9 +73,8 @@ namespace tclf::firmware::drive {
 
 // What the CiA 402 profile reads from the config, taken once at start-up (params_from).
 struct Cia402Params {
-  DriveConfig drive;                // [drive]: node IDs, signs, units, timeouts, SYNC, monitoring
-  cia402::ConfigValues values;      // the SDO configuration (cia402::config_values)
-  std::int32_t loop_period_ms = 0;  // [loop] period_ms (T): the SYNC / write period
+  DriveConfig drive;            // [drive]: node IDs, signs, units, timeouts, SYNC, monitoring
+  cia402::ConfigValues values;  // the SDO configuration (cia402::config_values)
   std::int32_t odometry_timeout_ms = 0;      // [timeouts]: TPDO (position) stream
   std::int32_t drive_status_timeout_ms = 0;  // [timeouts]: statusword stream
 };

@@ -54,12 +54,12 @@ struct OdriveNotes {
 
 // What the ODrive profile reads from the config, taken once at start-up (params_from).
 struct OdriveParams {
-  DriveConfig drive;  // [drive]: node IDs, signs, gear ratio, odrive_* rows, timeouts
-  float vel_limit_turns_per_s = 0.0F;  // Set_Limits (odrive::vel_limit_turns_per_s)
-  float current_limit_a = 0.0F;        // Set_Limits (odrive::current_limit_a)
-  odrive::CheckLimits check_limits;    // the 0.6 enable check (odrive::check_limits)
-  std::int32_t encoder_rate_ms = 0;    // odrive::encoder_rate_ms of [loop] and [timeouts]
-  DriveStreamHealth streams;           // encoder estimates within timeouts.odometry_ms, heartbeats
+  DriveConfig drive;             // [drive]: node IDs, signs, gear ratio, odrive_* rows, timeouts
+  float current_limit_a = 0.0F;  // Set_Limits (odrive::current_limit_a)
+  // The 0.6 enable check (odrive::check_limits); its vel_limit is also Set_Limits' velocity.
+  odrive::CheckLimits check_limits;
+  std::int32_t encoder_rate_ms = 0;  // odrive::encoder_rate_ms of [loop] and [timeouts]
+  DriveStreamHealth streams;         // encoder estimates within timeouts.odometry_ms, heartbeats
 };
 
 class OdriveProfile {
