@@ -22,12 +22,12 @@ class Bench {
     nodes[1].id = static_cast<std::uint8_t>(config.drive.right_node_id);
   }
 
-  // One write(); returns its frames as text.
+  // One cycle of the write stage (drive_lifecycle, write_cycle); returns its frames as text.
   std::vector<std::string> write(const DriveSetpoint& sp = {}) {
     write_frames(sp);
     return sent();
   }
-  // The frames of the last write().
+  // The frames of the last write.
   std::vector<std::string> sent() const {
     std::vector<std::string> out;
     for (std::size_t i = 0; i < sink.count; ++i) out.push_back(text(sink.frames[i]));
@@ -35,7 +35,10 @@ class Bench {
   }
   void write_frames(const DriveSetpoint& sp) {
     sink.count = 0;
-    profile.write(sp, now, sink);
+    // As the loop: the read stage configures, the write stage drives the lifecycle and writes.
+    configure_if_unconfigured(profile, now);
+    drive_lifecycle(profile, sp, now);
+    profile.write_cycle(sp.wheel_radps, now, sink);
   }
   bool rx(std::string_view frame) { return profile.on_frame(parse(frame), now); }
   bool rx(const hal::CanFrame& frame) { return profile.on_frame(frame, now); }

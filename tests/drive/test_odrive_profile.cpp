@@ -1265,7 +1265,9 @@ TEST_P(OdriveProfileTest, PollWriteOnFrameAllocateNothing) {
     s.estop = s.quick_stop;
     s.fault_reset = phase == 1900;
     sink.count = 0;
-    p.write(s, now, sink);
+    configure_if_unconfigured(p, now);  // as the loop's read and write stages
+    drive_lifecycle(p, s, now);
+    p.write_cycle(s.wheel_radps, now, sink);
     (void)p.as_applied(s.wheel_radps);
   }
   EXPECT_EQ(counter.count(), 0U) << "OdriveProfile allocated on the heap";

@@ -55,7 +55,10 @@ class Cia402Interop : public ::testing::Test {
   // takes every frame of the drives and polls.
   DriveInputs cycle(const DriveSetpoint& setpoint) {
     Sink sink;
-    profile_.write(setpoint, now_, sink);
+    // As the loop: the read stage configures, the write stage drives the lifecycle and writes.
+    firmware::drive::configure_if_unconfigured(profile_, now_);
+    firmware::drive::drive_lifecycle(profile_, setpoint, now_);
+    profile_.write_cycle(setpoint.wheel_radps, now_, sink);
     for (const hal::CanFrame& frame : sink.frames) {
       left_.on_frame(frame, now_);
       right_.on_frame(frame, now_);

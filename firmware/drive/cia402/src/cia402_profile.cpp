@@ -67,8 +67,9 @@ Cia402Profile::Cia402Profile(const Params& params)
   const hal::TimeNs s_ns = hal::ms_to_ns(s_ms);
   streams_.position.timeout_ns = std::max(hal::ms_to_ns(params.odometry_timeout_ms), 2 * s_ns);
   streams_.status.timeout_ns = std::max(hal::ms_to_ns(params.drive_status_timeout_ms), 2 * s_ns);
-  // A SYNC goes out with a write(), on a loop period: an S that is no multiple of T alternates
-  // the multiples of T around it, and the shortest is the period the positions are sampled at.
+  // A SYNC goes out with a write_cycle(), on a loop period: an S that is no multiple of T
+  // alternates the multiples of T around it, and the shortest is the period the positions are
+  // sampled at.
   sync_sample_ns_ = t_ms > 0 && s_ms >= t_ms ? hal::ms_to_ns(s_ms / t_ms * t_ms) : s_ns;
   producer_.setup(values_.master_node_id, hal::ms_to_ns(values_.monitoring.producer_period_ms));
 

@@ -96,7 +96,7 @@ struct DriveSetpoint {
 // Where a profile is in its lifecycle (ros2_control's hardware-interface lifecycle, whose
 // primary states are unconfigured, inactive, active and finalized, and whose transition states
 // are configuring, activating, deactivating and error processing). A transition state here lasts
-// as many cycles as the drives take, each cycle a bounded, non-blocking step of write():
+// as many cycles as the drives take, each cycle a bounded, non-blocking step of write_cycle():
 //   unconfigured  constructed; nothing sent
 //   configuring   bringing the drives up: boot-up, SDO / parameter configuration, NMT start
 //   inactive      configured, not following setpoints (drives powered down or idle)
@@ -118,8 +118,8 @@ inline constexpr std::size_t kLifecycleStateCount = 7;
 const char* to_string(LifecycleState state);
 
 // The transitions a profile's state() may take from one observation to the next (the edges of
-// the lifecycle above; a transition the drives finish within one write() may skip its transition
-// state, e.g. ODrive's deactivating: Set_Axis_State IDLE is obeyed at once).
+// the lifecycle above; a transition the drives finish within one write_cycle() may skip its
+// transition state, e.g. ODrive's deactivating: Set_Axis_State IDLE is obeyed at once).
 [[nodiscard]] bool lifecycle_edge_allowed(LifecycleState from, LifecycleState to);
 
 // Received-frame counts of a profile, cumulative and saturating only by width (for LoopStats and
@@ -191,8 +191,8 @@ concept DriveProfile = std::constructible_from<P, const typename P::Params&> &&
     requires(const FirmwareConfig& config) {
   { P::params_from(config) } -> std::same_as<typename P::Params>;
 } && requires(P& p, const P& cp, const hal::CanFrame& frame, hal::TimeNs now_ns,
-              const std::array<double, kWheelCount>& radps, const DriveSetpoint& setpoint,
-              FrameSink& out, std::span<std::uint32_t> ids, std::FILE* file, bool estop) {
+              const std::array<double, kWheelCount>& radps, FrameSink& out,
+              std::span<std::uint32_t> ids, std::FILE* file, bool estop) {
   // Lifecycle: the state, and the transitions drive_lifecycle() requests. A transition only
   // records the request and its time; its frames go out with the following write_cycle() calls
   // (bounded work each, no allocation), so the order of frames on the bus is write_cycle()'s.
@@ -224,8 +224,6 @@ concept DriveProfile = std::constructible_from<P, const typename P::Params&> &&
   // Write: this cycle's frames for the lifecycle state (setpoints, and any NMT/SDO/SYNC/
   // controlword traffic due); radps is followed only while active.
   { p.write_cycle(radps, now_ns, out) } -> std::same_as<void>;
-  // drive_lifecycle(setpoint), then write_cycle (for a profile used without the loop's stages).
-  { p.write(setpoint, now_ns, out) } -> std::same_as<void>;
   // The IDs the profile receives, for the bus filter; how many it wrote into ids.
   { cp.receive_ids(ids) } -> std::same_as<std::size_t>;
   // Received-frame counts (all 0 for a profile without E2E).
@@ -273,14 +271,6 @@ void drive_lifecycle(P& profile, const DriveSetpoint& setpoint, hal::TimeNs now_
              state == LifecycleState::error) {
     profile.on_deactivate(now_ns);
   }
-}
-
-// drive_lifecycle, then the cycle's frames: what a profile's write(setpoint) does.
-template <class P>
-void write_setpoint(P& profile, const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
-  configure_if_unconfigured(profile, now_ns);
-  drive_lifecycle(profile, setpoint, now_ns);
-  profile.write_cycle(setpoint.wheel_radps, now_ns, out);
 }
 
 }  // namespace tclf::firmware::drive

@@ -83,7 +83,7 @@ class Cia402Profile {
  public:
   // Where a node is in its life cycle.
   enum class NodePhase : std::uint8_t {
-    reset_due,    // NMT reset communication goes out with the next write()
+    reset_due,    // NMT reset communication goes out with the next write_cycle()
     wait_boot,    // waiting for its boot-up or a heartbeat
     configuring,  // SDO configuration step config_step()
     operational,  // NMT start sent; PDOs and the controlword walk
@@ -129,9 +129,6 @@ class Cia402Profile {
       const std::array<double, kWheelCount>& radps) const;
   void write_cycle(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns,
                    FrameSink& out);
-  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
-    write_setpoint(*this, setpoint, now_ns, out);
-  }
   std::size_t receive_ids(std::span<std::uint32_t> out) const;
   [[nodiscard]] const RxCounters& rx_counters() const { return kNoRxCounters; }  // no E2E
   void print_notes(std::FILE* /*out*/) const {}  // a fault says it all (fault_message)
@@ -215,7 +212,7 @@ class Cia402Profile {
   std::array<Node, kWheelCount> nodes_{};
   canopen::HeartbeatProducer producer_;
   cia402::SyncPairing pairing_;
-  hal::TimeNs sync_period_ns_;  // 0: every write()
+  hal::TimeNs sync_period_ns_;  // 0: every write_cycle()
   hal::TimeNs sync_sample_ns_;  // the shortest SYNC interval: S, or the multiple of T below it
   DriveStreamHealth streams_;
   // The lifecycle state the loop last asked for: unconfigured (not yet configured), inactive,

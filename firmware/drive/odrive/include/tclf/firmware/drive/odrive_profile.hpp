@@ -91,9 +91,6 @@ class OdriveProfile {
       const std::array<double, kWheelCount>& radps) const;
   void write_cycle(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns,
                    FrameSink& out);
-  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
-    write_setpoint(*this, setpoint, now_ns, out);
-  }
   std::size_t receive_ids(std::span<std::uint32_t> out) const;
   [[nodiscard]] const RxCounters& rx_counters() const { return kNoRxCounters; }  // no E2E
   // The cyclic Get_Encoder_Estimates period the axes are set up with (odrive::encoder_rate_ms,

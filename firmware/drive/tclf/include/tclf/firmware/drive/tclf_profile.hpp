@@ -49,9 +49,6 @@ class TclfProfile {
       const std::array<double, kWheelCount>& wheel_radps) const;
   void write_cycle(const std::array<double, kWheelCount>& wheel_radps, hal::TimeNs now_ns,
                    FrameSink& out);
-  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
-    write_setpoint(*this, setpoint, now_ns, out);
-  }
   std::size_t receive_ids(std::span<std::uint32_t> out) const;
   [[nodiscard]] const RxCounters& rx_counters() const { return counters_; }
   void print_notes(std::FILE* /*out*/) const {}  // nothing to tell
