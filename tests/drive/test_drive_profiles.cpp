@@ -185,6 +185,14 @@ TEST(DriveProfileFacts, EachProfileRunsOnItsOwnParams) {
   EXPECT_EQ(Cia402Profile(cia402).position_sample_period_ns(), 50 * kMs);
   cia402.odometry_timeout_ms = 400;
   EXPECT_EQ(Cia402Profile(cia402).stream_health().position.timeout_ns, 400 * kMs);
+  // T is the monitoring's (one fact): a SYNC of S = 25 ms on writes every T is sampled at the
+  // shortest multiple of T it takes, 20 ms at T = 10 ms, 25 ms at T = 5 ms.
+  config.loop.period_ms = 10;
+  config.drive.sync_period_ms = 25;
+  cia402 = Cia402Profile::params_from(config);
+  EXPECT_EQ(Cia402Profile(cia402).position_sample_period_ns(), 20 * kMs);
+  cia402.values.monitoring.loop_period_ms = 5;
+  EXPECT_EQ(Cia402Profile(cia402).position_sample_period_ns(), 25 * kMs);
 
   // The ODrive bad-frame rule is the profile's parameter, taken from [safety] once.
   OdriveParams odrive = OdriveProfile::params_from(with_profile(DriveProfileType::odrive, 1, 2));
@@ -193,6 +201,12 @@ TEST(DriveProfileFacts, EachProfileRunsOnItsOwnParams) {
   const OdriveProfile made(odrive);
   EXPECT_EQ(made.stream_health().status.bad_in_row, 7);
   EXPECT_EQ(made.position_sample_period_ns(), 5 * kMs);
+  // Set_Limits sends the velocity limit the enable check reads back (one fact): without one the
+  // profile refuses to configure.
+  odrive.check_limits.vel_limit_turns_per_s = 0.0F;
+  OdriveProfile unlimited(odrive);
+  unlimited.on_configure(0);
+  EXPECT_EQ(unlimited.state(), LifecycleState::unconfigured);
 }
 
 // Native streams: the [safety] E2E rules, with the [timeouts] of each stream.
@@ -239,12 +253,20 @@ struct ScriptedProfile {
   void on_fault_reset(hal::TimeNs /*t*/) { calls += "R"; }
 };
 
-// Enable held from the first cycle: configure at once, activate only once inactive (never from
-// configuring), quick stop every cycle it is asked, and a released stop goes through inactive.
+// Enable held from the first cycle: nothing before the configuration (the read stage's
+// configure_if_unconfigured, once), activate only once inactive (never from configuring), quick
+// stop every cycle it is asked, and a released stop goes through inactive.
 TEST(DriveLifecycle, TheSetpointAsksOnlyTransitionsFromTheStateTheyLeave) {
   ScriptedProfile p;
   DriveSetpoint enable;
   enable.enable = true;
+  DriveSetpoint any;
+  any.quick_stop = true;
+  any.fault_reset = true;
+  drive_lifecycle(p, any, 0);
+  EXPECT_EQ(p.calls, "") << "no transition before the configuration";
+  configure_if_unconfigured(p, 0);
+  configure_if_unconfigured(p, 0);
   drive_lifecycle(p, enable, 0);
   drive_lifecycle(p, enable, 1);
   EXPECT_EQ(p.calls, "C") << "no activate while configuring";

@@ -73,9 +73,8 @@ namespace tclf::firmware::drive {
 
 // What the CiA 402 profile reads from the config, taken once at start-up (params_from).
 struct Cia402Params {
-  DriveConfig drive;                // [drive]: node IDs, signs, units, timeouts, SYNC, monitoring
-  cia402::ConfigValues values;      // the SDO configuration (cia402::config_values)
-  std::int32_t loop_period_ms = 0;  // [loop] period_ms (T): the SYNC / write period
+  DriveConfig drive;            // [drive]: node IDs, signs, units, timeouts, SYNC, monitoring
+  cia402::ConfigValues values;  // the SDO configuration (cia402::config_values)
   std::int32_t odometry_timeout_ms = 0;      // [timeouts]: TPDO (position) stream
   std::int32_t drive_status_timeout_ms = 0;  // [timeouts]: statusword stream
 };
@@ -84,7 +83,7 @@ class Cia402Profile {
  public:
   // Where a node is in its life cycle.
   enum class NodePhase : std::uint8_t {
-    reset_due,    // NMT reset communication goes out with the next write()
+    reset_due,    // NMT reset communication goes out with the next write_cycle()
     wait_boot,    // waiting for its boot-up or a heartbeat
     configuring,  // SDO configuration step config_step()
     operational,  // NMT start sent; PDOs and the controlword walk
@@ -130,9 +129,6 @@ class Cia402Profile {
       const std::array<double, kWheelCount>& radps) const;
   void write_cycle(const std::array<double, kWheelCount>& radps, hal::TimeNs now_ns,
                    FrameSink& out);
-  void write(const DriveSetpoint& setpoint, hal::TimeNs now_ns, FrameSink& out) {
-    write_setpoint(*this, setpoint, now_ns, out);
-  }
   std::size_t receive_ids(std::span<std::uint32_t> out) const;
   [[nodiscard]] const RxCounters& rx_counters() const { return kNoRxCounters; }  // no E2E
   void print_notes(std::FILE* /*out*/) const {}  // a fault says it all (fault_message)
@@ -216,7 +212,7 @@ class Cia402Profile {
   std::array<Node, kWheelCount> nodes_{};
   canopen::HeartbeatProducer producer_;
   cia402::SyncPairing pairing_;
-  hal::TimeNs sync_period_ns_;  // 0: every write()
+  hal::TimeNs sync_period_ns_;  // 0: every write_cycle()
   hal::TimeNs sync_sample_ns_;  // the shortest SYNC interval: S, or the multiple of T below it
   DriveStreamHealth streams_;
   // The lifecycle state the loop last asked for: unconfigured (not yet configured), inactive,
