@@ -180,6 +180,11 @@ class OdriveProfileTest : public ::testing::TestWithParam<OdriveFirmware> {
     return p;
   }
   void feed(const CanFrame& f) { EXPECT_TRUE(profile->on_frame(f, now)); }
+  // One write stage of the loop: the lifecycle transitions the setpoint asks, then its frames.
+  void write(const DriveSetpoint& s) {
+    drive_lifecycle(*profile, s, now);
+    profile->write_cycle(s.wheel_radps, now, out);
+  }
   void beat(std::uint8_t state, std::uint32_t error = 0) {
     feed(heartbeat(1, error, state));
     feed(heartbeat(2, error, state));
@@ -201,14 +206,14 @@ class OdriveProfileTest : public ::testing::TestWithParam<OdriveFirmware> {
   // From the enable edge (axes in IDLE) to Set_Axis_State CLOSED_LOOP_CONTROL sent to both: on
   // 0.6 the read-back cycle and the answers in between.
   void enable_through_checks(const AxisAnswers& left = {}, const AxisAnswers& right = {}) {
-    profile->write(enabled(), now, out);
+    write(enabled());
     if (is_v06(GetParam())) {
       advance(10);
-      profile->write(enabled(), now, out);  // the RxSdo reads
+      write(enabled());  // the RxSdo reads
       answer(1, left);
       answer(2, right);
       advance(10);
-      profile->write(enabled(), now, out);  // Set_Axis_State 8
+      write(enabled());  // Set_Axis_State 8
     }
   }
   // Boot, enable, both axes report CLOSED_LOOP_CONTROL: ready.
@@ -431,7 +436,7 @@ TEST_P(OdriveProfileTest, EnableSequenceInOrderThenReadyOnClosedLoop) {
   make();
   beat(1);
   EXPECT_FALSE(advance(10).ready);
-  profile->write(enabled(1.0, 1.0), now, out);
+  write(enabled(1.0, 1.0));
   if (is_v06(GetParam())) {
     // Limits first; the read-back follows in the next cycle, after the axis applied them.
     EXPECT_EQ(out.take(), (std::vector<std::string>{
@@ -441,7 +446,7 @@ TEST_P(OdriveProfileTest, EnableSequenceInOrderThenReadyOnClosedLoop) {
                               "020#R", "040#R",  // Get_Version, once at start-up
                           }));
     advance(10);
-    profile->write(enabled(1.0, 1.0), now, out);
+    write(enabled(1.0, 1.0));
     EXPECT_EQ(out.take(),
               (std::vector<std::string>{"024#00C9000000000000", "024#00C8000000000000",
                                         "024#0079010000000000", "024#0084010000000000",
@@ -451,7 +456,7 @@ TEST_P(OdriveProfileTest, EnableSequenceInOrderThenReadyOnClosedLoop) {
     answer(1);
     answer(2);
     advance(10);
-    profile->write(enabled(1.0, 1.0), now, out);
+    write(enabled(1.0, 1.0));
     EXPECT_EQ(out.take(),
               (std::vector<std::string>{"027#08000000", "047#08000000", "02D#0000000000000000",
                                         "04D#0000000000000000"}));
@@ -468,17 +473,17 @@ TEST_P(OdriveProfileTest, EnableSequenceInOrderThenReadyOnClosedLoop) {
   feed(heartbeat(1, 0, 8));
   feed(heartbeat(2, 0, 1));
   EXPECT_FALSE(advance(10).ready);
-  profile->write(enabled(1.0, 1.0), now, out);
+  write(enabled(1.0, 1.0));
   EXPECT_EQ(out.take(), (std::vector<std::string>{"02D#0000000000000000", "04D#0000000000000000"}));
   feed(heartbeat(2, 0, 8));
   const DriveInputs in = advance(10);
   EXPECT_TRUE(in.ready);
   EXPECT_EQ(in.fault, DriveFault::none);
   // 2.0 turn/s at gear 1 = 4 pi rad/s; the right drive is mirrored (sign -1).
-  profile->write(enabled(2.0 * kTwoPi, -2.0 * kTwoPi), now, out);
+  write(enabled(2.0 * kTwoPi, -2.0 * kTwoPi));
   EXPECT_EQ(out.take(), (std::vector<std::string>{"02D#0000004000000000", "04D#0000004000000000"}));
   // Disable: IDLE to both, zero.
-  profile->write(DriveSetpoint{}, now, out);
+  write(DriveSetpoint{});
   EXPECT_EQ(out.take(), (std::vector<std::string>{"027#01000000", "047#01000000",
                                                   "02D#0000000000000000", "04D#0000000000000000"}));
   EXPECT_FALSE(advance(10).ready);
@@ -550,7 +555,7 @@ TEST_P(OdriveProfileTest, VelRampInputMode) {
   make();
   beat(1);
   advance(10);
-  profile->write(enabled(), now, out);
+  write(enabled());
   const auto sent = out.take();
   ASSERT_GE(sent.size(), 2U);
   EXPECT_EQ(sent[1], "02B#0200000002000000");
@@ -569,7 +574,7 @@ TEST_P(OdriveProfileTest, SignsAndGearRatio) {
   beat(8);
   ASSERT_TRUE(advance(10).ready);
   out.frames.clear();
-  profile->write(enabled(1.0, 1.0), now, out);
+  write(enabled(1.0, 1.0));
   ASSERT_EQ(out.frames.size(), 2U);
   const float expected = static_cast<float>(10.0 / kTwoPi);  // 1 rad/s * 10 / 2 pi
   EXPECT_EQ(out.frames[0].id, 0x02DU);
@@ -605,7 +610,7 @@ TEST_P(OdriveProfileTest, TheLargestSetpointIsTheVelLimit) {
 
 TEST_P(OdriveProfileTest, NonFiniteSetpointSendsZero) {
   bring_up();
-  profile->write(enabled(std::nan(""), 1e300), now, out);
+  write(enabled(std::nan(""), 1e300));
   EXPECT_EQ(out.take(), (std::vector<std::string>{"02D#0000000000000000", "04D#0000000000000000"}));
   const auto applied = profile->as_applied({std::nan(""), 1e300});
   EXPECT_EQ(applied[0], 0.0);
@@ -651,7 +656,7 @@ TEST_P(OdriveProfileTest, OdometryPairsOneSamplePerBothAxes) {
   EXPECT_TRUE(advance(0).position.tripped);
   DriveSetpoint reset;
   reset.fault_reset = true;
-  profile->write(reset, now, out);
+  write(reset);
   EXPECT_FALSE(advance(0).position.tripped);
 }
 
@@ -663,9 +668,9 @@ TEST_P(OdriveProfileTest, MovingFromCommandOrVelocityEstimate) {
   feed(estimates(2, 0.0F, -0.5F));  // 0.5 turn/s = pi rad/s at the wheel
   EXPECT_TRUE(advance(0).moving);
   feed(estimates(2, 0.0F, 0.0F));
-  profile->write(enabled(0.5, 0.0), now, out);  // commanded
+  write(enabled(0.5, 0.0));  // commanded
   EXPECT_TRUE(advance(0).moving);
-  profile->write(enabled(0.0, 0.0), now, out);
+  write(enabled(0.0, 0.0));
   EXPECT_FALSE(advance(0).moving);
 }
 
@@ -691,7 +696,7 @@ TEST_P(OdriveProfileTest, HeartbeatStopsIsHeartbeatTimeout) {
   EXPECT_EQ(in.fault, DriveFault::heartbeat_timeout);
   EXPECT_EQ(in.fault_node, 2);
   // The write stage stops both axes and sends zero.
-  profile->write(enabled(1.0, 1.0), now, out);
+  write(enabled(1.0, 1.0));
   EXPECT_EQ(out.take(), (std::vector<std::string>{"027#01000000", "047#01000000",
                                                   "02D#0000000000000000", "04D#0000000000000000"}));
   // Latched: a heartbeat back does not clear it; the reset does, once the heartbeats are back.
@@ -699,7 +704,7 @@ TEST_P(OdriveProfileTest, HeartbeatStopsIsHeartbeatTimeout) {
   EXPECT_EQ(advance(10).fault, DriveFault::heartbeat_timeout);
   DriveSetpoint reset;
   reset.fault_reset = true;
-  profile->write(reset, now, out);
+  write(reset);
   beat(1);
   EXPECT_EQ(advance(10).fault, DriveFault::none);
 }
@@ -753,7 +758,7 @@ TEST_P(OdriveProfileTest, FaultResetRestartsTheEnableSequence) {
   // Reset accepted while enable is still asked for: no setpoint until both report closed loop.
   DriveSetpoint s = enabled(1.0, 1.0);
   s.fault_reset = true;
-  profile->write(s, now, out);
+  write(s);
   std::vector<std::string> expected{clear(1), clear(2), "027#01000000", "047#01000000"};  // reset
   for (const std::uint32_t node : {1U, 2U}) {  // enable; on 0.5 closed loop at once
     expected.push_back(clear(node));
@@ -803,16 +808,16 @@ TEST_P(OdriveProfileTest, ErrorReportedBeforeClearErrorsTookEffectDoesNotFault) 
   make();
   beat(1);
   advance(10);
-  profile->write(enabled(), now, out);
+  write(enabled());
   // A heartbeat sent before the axis handled Clear_Errors still carries the old error.
   beat(1, watchdog);
   EXPECT_EQ(advance(10).fault, DriveFault::none);
   if (is_v06(GetParam())) {
-    profile->write(enabled(), now, out);
+    write(enabled());
     answer(1);
     answer(2);
     advance(10);
-    profile->write(enabled(), now, out);
+    write(enabled());
   }
   beat(8);
   EXPECT_TRUE(advance(10).ready);
@@ -825,7 +830,7 @@ TEST_P(OdriveProfileTest, ErrorThatSurvivesClearErrorsFaults) {
   make();
   beat(1);
   advance(10);
-  profile->write(enabled(), now, out);
+  write(enabled());
   for (int i = 0; i < 3; ++i) {
     beat(1, 0x40U);
     EXPECT_EQ(advance(100).fault, DriveFault::none);
@@ -842,11 +847,11 @@ TEST_P(OdriveProfileTest, EstopSendsEstopAndIdleThenResetClears) {
   DriveSetpoint stop = enabled(1.0, 1.0);
   stop.quick_stop = true;
   stop.estop = true;
-  profile->write(stop, now, out);
+  write(stop);
   EXPECT_EQ(out.take(), (std::vector<std::string>{"022#", "042#", "027#01000000", "047#01000000",
                                                   "02D#0000000000000000", "04D#0000000000000000"}));
   // Held: sent once, then only the zero setpoints.
-  profile->write(stop, now, out);
+  write(stop);
   EXPECT_EQ(out.take(), (std::vector<std::string>{"02D#0000000000000000", "04D#0000000000000000"}));
   // The axes report our own ESTOP_REQUESTED: expected, not a drive fault.
   beat(1, estop);
@@ -856,7 +861,7 @@ TEST_P(OdriveProfileTest, EstopSendsEstopAndIdleThenResetClears) {
   // fault_reset: Clear_Errors to both.
   DriveSetpoint reset;
   reset.fault_reset = true;
-  profile->write(reset, now, out);
+  write(reset);
   EXPECT_EQ(out.take(), (std::vector<std::string>{clear(1), clear(2), "02D#0000000000000000",
                                                   "04D#0000000000000000"}));
   beat(1);
@@ -872,7 +877,7 @@ TEST_P(OdriveProfileTest, QuickStopWithoutEstopOnlyIdles) {
   bring_up();
   DriveSetpoint stop = enabled(1.0, 1.0);
   stop.quick_stop = true;
-  profile->write(stop, now, out);
+  write(stop);
   EXPECT_EQ(out.take(), (std::vector<std::string>{"027#01000000", "047#01000000",
                                                   "02D#0000000000000000", "04D#0000000000000000"}));
 }
@@ -882,7 +887,7 @@ TEST_P(OdriveProfileTest, NotReadyNeverSendsTheSetpoint) {
   beat(1);
   advance(10);
   for (int i = 0; i < 5; ++i) {
-    profile->write(enabled(3.0, 3.0), now, out);
+    write(enabled(3.0, 3.0));
     for (const CanFrame& f : out.frames) {
       if ((f.id & 0x1FU) == 0x0DU) {
         EXPECT_EQ(input_vel(f), 0.0F);
@@ -901,7 +906,7 @@ class OdriveStartupWatchdogTest : public OdriveProfileTest {
   std::uint32_t watchdog() const { return is_v06(GetParam()) ? 0x01000000U : 0x800U; }
   // Frames of a write in IDLE, without the start-up Get_Version requests.
   std::vector<std::string> idle_write() {
-    profile->write(DriveSetpoint{}, now, out);
+    write(DriveSetpoint{});
     std::vector<std::string> sent;
     for (const std::string& f : out.take()) {
       if (f.back() != 'R') sent.push_back(f);
@@ -1010,7 +1015,7 @@ TEST_P(OdriveStartupWatchdogTest, AnExpiryThatClearErrorsDoesNotEndLatches) {
 // After this profile drove the axis, an expiry is never a start-up one, also back in IDLE.
 TEST_P(OdriveStartupWatchdogTest, AfterTheEnableItLatchesAlsoInIdle) {
   bring_up();
-  profile->write(DriveSetpoint{}, now, out);  // disable: IDLE
+  write(DriveSetpoint{});  // disable: IDLE
   beat(1);
   EXPECT_EQ(advance(10).fault, DriveFault::none);
   feed(heartbeat(2, watchdog(), 1));
@@ -1067,7 +1072,7 @@ TEST_P(OdriveProfile06Test, WatchdogOffIsRefused) {
   EXPECT_NE(profile->notes().refusal, nullptr);
   EXPECT_EQ(profile->notes().refusal_endpoint, 201);
   EXPECT_FALSE(closed_loop_requested(out.take()));
-  profile->write(enabled(), now, out);
+  write(enabled());
   EXPECT_FALSE(closed_loop_requested(out.take()));
 }
 
@@ -1131,10 +1136,10 @@ TEST_P(OdriveProfile06Test, EndpointIdsAreConfigKeys) {
   make();
   beat(1);
   advance(10);
-  profile->write(enabled(), now, out);
+  write(enabled());
   advance(10);
   out.frames.clear();
-  profile->write(enabled(), now, out);
+  write(enabled());
   const auto sent = out.take();
   ASSERT_GE(sent.size(), 1U);
   EXPECT_EQ(sent[0], "024#00E8030000000000");
@@ -1144,9 +1149,9 @@ TEST_P(OdriveProfile06Test, NoReplyIsSdoTimeoutAndTheReadsAreRepeated) {
   make();
   beat(1);
   advance(10);
-  profile->write(enabled(), now, out);
+  write(enabled());
   advance(10);
-  profile->write(enabled(), now, out);  // the reads
+  write(enabled());  // the reads
   feed(frame("020#0206020000060A00"));
   feed(frame("040#0206020000060A00"));
   answer(1);
@@ -1158,7 +1163,7 @@ TEST_P(OdriveProfile06Test, NoReplyIsSdoTimeoutAndTheReadsAreRepeated) {
   for (int i = 0; i < 19; ++i) {
     beat(1);
     EXPECT_EQ(advance(100).fault, DriveFault::none);
-    profile->write(enabled(), now, out);
+    write(enabled());
     for (const std::string& f : out.take()) {
       if (f == "044#0084010000000000") ++repeats;
     }
@@ -1175,11 +1180,11 @@ TEST_P(OdriveProfile06Test, GetVersionIsLoggedAndAnotherVersionIsRefused) {
   make();
   beat(1);
   advance(10);
-  profile->write(DriveSetpoint{}, now, out);
+  write(DriveSetpoint{});
   const auto sent = out.take();
   EXPECT_EQ(std::count(sent.begin(), sent.end(), "020#R"), 1);
   EXPECT_EQ(std::count(sent.begin(), sent.end(), "040#R"), 1);
-  profile->write(DriveSetpoint{}, now, out);
+  write(DriveSetpoint{});
   EXPECT_EQ(out.take().size(), 2U);  // requested once
   feed(frame("020#0206020000060A00"));
   feed(frame("040#0206020000060B00"));  // firmware 0.6.11: the IDs may name other values
@@ -1206,9 +1211,9 @@ TEST_P(OdriveProfile06Test, AnAxisInClosedLoopByItselfIsNotEnabledWithoutTheChec
   make();
   beat(8);  // e.g. startup_closed_loop_control = True
   advance(10);
-  profile->write(enabled(), now, out);
+  write(enabled());
   advance(10);
-  profile->write(enabled(), now, out);  // reads, no answers
+  write(enabled());  // reads, no answers
   beat(8);
   EXPECT_FALSE(advance(10).ready);
 }
