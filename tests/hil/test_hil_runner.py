@@ -391,6 +391,35 @@ label = "add"''').replace("duration_s = 0.6\n[config]", "duration_s = 1.2\n[conf
         flood = [f for f in h.world["frames"] if f[0] == 0x050]
         self.assertEqual(len(flood), sent["n"])
 
+    def test_a_flood_the_sender_cannot_keep_up_with_ends_at_its_duration(self):
+        spec = SPEC.replace('''[[timeline]]
+after = "enable"
+delay_s = 0.1
+action = "mark"
+label = "later"''', '''[[timeline]]
+after = "enable"
+action = "flood"
+id = "0x050"
+rate_hz = 1000
+duration_s = 0.3
+data = "FF"
+label = "flood"''').replace("duration_s = 0.6\n[config]", "duration_s = 1.0\n[config]")
+        h = Harness(self, spec)
+        sc = h.scenario()
+        inject = sc.inject
+
+        def slow_inject(*args, **kw):  # a guest that sends 500 frames/s, not 1000
+            time.sleep(0.002)
+            return inject(*args, **kw)
+        sc.inject = slow_inject
+        run, results, error, why = sc.run()
+        self.assertIsNone(error, error)
+        ev = sc.events["flood"]
+        self.assertEqual(ev["count"], 300)
+        # About 0.3 s at 500/s, not all 300 frames over 0.6 s and beyond the window.
+        self.assertLess(ev["sent"]["n"], 250)
+        self.assertGreater(ev["sent"]["n"], 50)
+
     def test_a_fault_after_a_measured_stall_is_inconclusive(self):
         spec = SPEC.replace("duration_s = 0.6", "duration_s = 1.6") + """
 [config.set.timeouts]

@@ -126,9 +126,9 @@ def do_link(sc, step):
 
 
 def traffic(sc, step):
-    """garbage, malformed and flood: frames on an ID at a rate for a duration, in the
-    background (background = false: wait for it). Sends that fail (the link is down) are
-    counted, not raised."""
+    """garbage, malformed and flood: frames on an ID at a rate for a duration (or `count` of
+    them), in the background (background = false: wait for it). Sends that fail (the link is
+    down) are counted, not raised."""
     kind = step["action"]
     can_id = sc.decoder.id_of(step["id"])
     rate = float(step.get("rate_hz", 1000 if kind == "flood" else 20))
@@ -164,8 +164,11 @@ def traffic(sc, step):
         thread_priority(0)
         period = 1.0 / rate if rate > 0 else 0.0
         t_next = sc.clock.now()
+        # For its duration, not until `count` frames are out: a guest that cannot send at the
+        # rate sent a 3 s flood for 7.5 s, past the window its checks judge.
+        t_end = t_next + duration if "count" not in step else float("inf")
         for i in range(count):
-            if sc.halt.is_set():
+            if sc.halt.is_set() or sc.clock.now() >= t_end:
                 break
             data, rtr, dlc = frame(i)
             if sc.inject(can_id, data, rtr=rtr, dlc=dlc):
