@@ -771,6 +771,17 @@ std::string requests_json(const RequestOutcome& r) {
          ", \"superseded\": " + std::to_string(r.corrections_superseded) + "}}";
 }
 
+// The second run of each block (flooded, or with DDS traffic): its work per cycle and its p99
+// against the first run's.
+void print_second_run(const RateResult& r, const char* rate, const char* label,
+                      const char* ratio_text) {
+  std::printf("%-7s %-10s %9.1f %9.1f %9s %9.1f   work of each cycle, final state %s\n", rate,
+              label, r.flood_compute.p50_us, r.flood_compute.p99_us, "-", r.flood_compute.max_us,
+              r.flood_total.final_state.c_str());
+  std::printf("%-7s %-10s p99 %s %.2f pooled, per block %.2f–%.2f (median %.2f)\n", rate, "ratio",
+              ratio_text, flood_ratio(r.flood_wake.p99_us, r.wake.p99_us), r.flood_p99_ratio.min,
+              r.flood_p99_ratio.max, r.flood_p99_ratio.median);
+}
 void print_flood(const RateResult& r, const char* rate, double requests_per_s) {
   const OurBlock& f = r.flood_total;
   const RequestOutcome& q = f.requests;
@@ -780,12 +791,7 @@ void print_flood(const RateResult& r, const char* rate, double requests_per_s) {
       rate, "flooded", r.flood_wake.p50_us, r.flood_wake.p99_us, r.flood_wake.p999_us,
       r.flood_wake.max_us, requests_per_s, static_cast<unsigned long long>(f.cycles),
       static_cast<unsigned long long>(f.late_cycles));
-  std::printf("%-7s %-10s %9.1f %9.1f %9s %9.1f   work of each cycle, final state %s\n", rate,
-              "flooded", r.flood_compute.p50_us, r.flood_compute.p99_us, "-",
-              r.flood_compute.max_us, f.final_state.c_str());
-  std::printf("%-7s %-10s p99 flooded / none %.2f pooled, per block %.2f–%.2f (median %.2f)\n",
-              rate, "ratio", flood_ratio(r.flood_wake.p99_us, r.wake.p99_us), r.flood_p99_ratio.min,
-              r.flood_p99_ratio.max, r.flood_p99_ratio.median);
+  print_second_run(r, rate, "flooded", "flooded / none");
   std::printf(
       "%-7s %-10s submitted %llu (%.0f/s), accepted %llu, refused %llu, dropped %llu, swaps "
       "%llu; corrections %llu, accepted by the loop %llu\n",
@@ -810,12 +816,7 @@ void print_dds(const RateResult& r, const char* rate, double paths_per_s) {
       "%llu late\n",
       rate, "traffic", r.flood_wake.p50_us, r.flood_wake.p99_us, r.flood_wake.p999_us,
       r.flood_wake.max_us, paths_per_s, u(f.cycles), u(f.late_cycles));
-  std::printf("%-7s %-10s %9.1f %9.1f %9s %9.1f   work of each cycle, final state %s\n", rate,
-              "traffic", r.flood_compute.p50_us, r.flood_compute.p99_us, "-",
-              r.flood_compute.max_us, f.final_state.c_str());
-  std::printf("%-7s %-10s p99 traffic / idle %.2f pooled, per block %.2f–%.2f (median %.2f)\n",
-              rate, "ratio", flood_ratio(r.flood_wake.p99_us, r.wake.p99_us), r.flood_p99_ratio.min,
-              r.flood_p99_ratio.max, r.flood_p99_ratio.median);
+  print_second_run(r, rate, "traffic", "traffic / idle");
   std::printf(
       "%-7s %-10s peer sent %llu timed + %llu untimed paths, %llu tf (%.1f/s) in %.1f s; node "
       "received %llu paths (%llu rate-limited), %llu corrections (%.1f/s)\n",
