@@ -196,6 +196,54 @@ TEST(Ros2FrontEnd, APathDoesNotEnableTheChair) {
   EXPECT_EQ(rig->h.drive().max_v_mps, 0.0);
 }
 
+// A planner streams legs: the second comes in on an append topic while the first runs and starts
+// where the first ends (5 m from the chair: a replace would be replace_too_far); an empty path
+// then cancels: the chair slows along the path to a stop (STOPPING, IDLE, zero commands).
+TEST(Ros2FrontEnd, AnAppendContinuesTheLegAndAnEmptyPathCancels) {
+  auto rig = std::make_unique<Rig>(front_end_config());
+  ASSERT_TRUE(rig->service.has_value());
+  ASSERT_TRUE(rig->h.start_tracking());
+  for (int i = 0; i < 100; ++i) rig->tick();
+  const fw::CycleReport start = rig->h.loop().last_report();
+  const double x = start.pose[0], y = start.pose[1], th = start.pose[2];
+  const auto leg1 = straight(11, x, y, th, 6);
+  auto leg2 = straight(12, x + 5.0 * std::cos(th), y + 5.0 * std::sin(th), th, 6);
+  leg2->mode = PathMode::append;
+  auto cancel = straight(13, 0.0, 0.0, 0.0, 0);
+  cancel->mode = PathMode::append;
+  RequestResult first, second, cancelled;
+  rig->front.on_path(*leg1);
+  ASSERT_TRUE(rig->outbox.take_result(first));
+  ASSERT_TRUE(first.accepted) << first.message.data();
+  for (int i = 0; i < 200; ++i) rig->tick();
+  rig->front.on_path(*leg2);
+  ASSERT_TRUE(rig->outbox.take_result(second));
+  EXPECT_TRUE(second.accepted) << second.reason.data() << ": " << second.message.data();
+  EXPECT_EQ(second.trajectory_id, 12u);
+  fw::CycleReport r;
+  bool ran_leg2 = false;
+  for (int i = 0; i < 1200 && !ran_leg2; ++i) {
+    r = rig->tick();
+    ran_leg2 = r.reference.active_id == 12u && r.state == fw::ControllerState::tracking;
+  }
+  ASSERT_TRUE(ran_leg2) << "the appended leg did not follow the first";
+  rig->front.on_path(*cancel);
+  ASSERT_TRUE(rig->outbox.take_result(cancelled));
+  EXPECT_TRUE(cancelled.accepted) << cancelled.reason.data() << ": " << cancelled.message.data();
+  EXPECT_EQ(cancelled.trajectory_id, 0u);  // the slowed reference keeps its id, 12
+  bool stopping = false;
+  for (int i = 0; i < 1500 && r.state != fw::ControllerState::idle; ++i) {
+    r = rig->tick();
+    stopping = stopping || r.state == fw::ControllerState::stopping;
+  }
+  EXPECT_TRUE(stopping);
+  EXPECT_EQ(r.state, fw::ControllerState::idle);
+  EXPECT_EQ(r.command[0], 0.0);
+  EXPECT_EQ(r.command[1], 0.0);
+  const fw::Pose2d at = rig->h.loop().odometry().pose();
+  EXPECT_LT(std::hypot(at.x_m - x, at.y_m - y), 9.0) << "it did not stop before leg 2's end";
+}
+
 TEST(Ros2FrontEnd, FaultsAreReportedByTheirTableNames) {
   auto rig = std::make_unique<Rig>(front_end_config());
   ASSERT_TRUE(rig->h.start_tracking());

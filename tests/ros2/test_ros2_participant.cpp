@@ -112,6 +112,9 @@ TEST_F(ParticipantTest, TheTopicsAreRos2s) {
   start();
   EXPECT_STREQ(participant->dds_topic(Endpoint::timed_path), "rt/chair1/tclf/timed_path");
   EXPECT_STREQ(participant->dds_topic(Endpoint::untimed_path), "rt/chair1/tclf/path");
+  EXPECT_STREQ(participant->dds_topic(Endpoint::timed_path_append),
+               "rt/chair1/tclf/timed_path_append");
+  EXPECT_STREQ(participant->dds_topic(Endpoint::untimed_path_append), "rt/chair1/tclf/path_append");
   EXPECT_STREQ(participant->dds_topic(Endpoint::tf_in), "rt/tf");
   EXPECT_STREQ(participant->dds_topic(Endpoint::pose_in), "");  // correction_source = tf
   EXPECT_STREQ(participant->dds_topic(Endpoint::odom), "rt/chair1/odom");
@@ -144,6 +147,37 @@ TEST_F(ParticipantTest, PathsReachTheSinkOnTheParticipantsThread) {
   EXPECT_EQ(p.cruise_mps, config.cruise_speed_mps);
   EXPECT_TRUE(wait_stats([](const Ros2Stats& st) {
     return st.timed_path.accepted == 1 && st.untimed_path.accepted == 1;
+  }));
+}
+
+// The append variants carry their kind and mode append; an empty Path reaches the sink (the front
+// end makes it a cancel), on any path topic.
+TEST_F(ParticipantTest, AppendTopicsAppendAndAnEmptyPathIsPassedOn) {
+  start();
+  const dds_entity_t timed =
+      peer.writer("rt/tclf/timed_path_append", &nav_msgs_msg_dds__Path__desc);
+  const dds_entity_t untimed = peer.writer("rt/tclf/path_append", &nav_msgs_msg_dds__Path__desc);
+  const dds_entity_t replace = peer.writer("rt/tclf/path", &nav_msgs_msg_dds__Path__desc);
+  ASSERT_TRUE(Peer::matched(timed, true) && Peer::matched(untimed, true) &&
+              Peer::matched(replace, true));
+  PathSample three(3), none(0);
+  ASSERT_EQ(dds_write(timed, &three.msg), 0);
+  ASSERT_TRUE(wait_until([&] { return sink.paths() == 1; }));
+  ASSERT_EQ(dds_write(untimed, &three.msg), 0);
+  ASSERT_TRUE(wait_until([&] { return sink.paths() == 2; }));
+  ASSERT_EQ(dds_write(replace, &none.msg), 0);
+  ASSERT_TRUE(wait_until([&] { return sink.paths() == 3; }));
+  const PathRequest t = sink.path(0), u = sink.path(1), c = sink.path(2);
+  EXPECT_EQ(t.kind, RequestKind::timed);
+  EXPECT_EQ(t.mode, PathMode::append);
+  EXPECT_EQ(t.count, 3u);
+  EXPECT_EQ(u.kind, RequestKind::untimed);
+  EXPECT_EQ(u.mode, PathMode::append);
+  EXPECT_EQ(c.mode, PathMode::replace);
+  EXPECT_EQ(c.count, 0u);
+  EXPECT_EQ(c.stamp, (RosTime{1000, 123}));
+  EXPECT_TRUE(wait_stats([](const Ros2Stats& st) {
+    return st.timed_path.accepted == 1 && st.untimed_path.accepted == 2;
   }));
 }
 

@@ -41,6 +41,8 @@ def expected(ns, correction):
     e = {
         ("reader", f"rt{ns}/tclf/timed_path"): (PATH,) + DEFAULT_10,
         ("reader", f"rt{ns}/tclf/path"): (PATH,) + DEFAULT_10,
+        ("reader", f"rt{ns}/tclf/timed_path_append"): (PATH,) + DEFAULT_10,
+        ("reader", f"rt{ns}/tclf/path_append"): (PATH,) + DEFAULT_10,
         # tf2_ros::DynamicBroadcasterQoS: QoS(100), reliable, volatile.
         ("writer", "rt/tf"): (TF, "RELIABLE", "VOLATILE", 100),
         ("writer", f"rt{ns}/odom"): (ODOM,) + DEFAULT_10,

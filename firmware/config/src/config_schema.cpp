@@ -432,6 +432,12 @@ constexpr std::array kSchema{
     ros2_name_row<&C::ros2, &Ros2Config::untimed_path_topic>(
         "ros2", "untimed_path_topic", 1,
         "nav_msgs/msg/Path in: an untimed path, followed at cruise_speed_mps (Nav2: \"plan\")"),
+    ros2_name_row<&C::ros2, &Ros2Config::timed_path_append_topic>(
+        "ros2", "timed_path_append_topic", 1,
+        "nav_msgs/msg/Path in: timed waypoints that continue the running reference (append)"),
+    ros2_name_row<&C::ros2, &Ros2Config::untimed_path_append_topic>(
+        "ros2", "untimed_path_append_topic", 1,
+        "nav_msgs/msg/Path in: an untimed path that continues the running reference (append)"),
     choice<&C::ros2, &Ros2Config::correction_source>(
         "ros2", "correction_source", kRos2CorrectionSourceNames, kNoW,
         "map → odom correction: tf = map_frame → odom_frame on tf_topic; pose = the chair's "

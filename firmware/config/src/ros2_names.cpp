@@ -158,6 +158,8 @@ std::expected<void, Error> check_forms(const Ros2Config& r) {
       {"node_name", &r.node_name, K::node},
       {"timed_path_topic", &r.timed_path_topic, K::topic},
       {"untimed_path_topic", &r.untimed_path_topic, K::topic},
+      {"timed_path_append_topic", &r.timed_path_append_topic, K::topic},
+      {"untimed_path_append_topic", &r.untimed_path_append_topic, K::topic},
       {"tf_topic", &r.tf_topic, K::topic},
       {"pose_topic", &r.pose_topic, K::topic},
       {"odom_topic", &r.odom_topic, K::topic},
@@ -193,6 +195,8 @@ std::expected<void, Error> check_topics_distinct(const Ros2Config& r) {
   const NamedRow rows[] = {
       {"timed_path_topic", &r.timed_path_topic, Ros2NameKind::topic},
       {"untimed_path_topic", &r.untimed_path_topic, Ros2NameKind::topic},
+      {"timed_path_append_topic", &r.timed_path_append_topic, Ros2NameKind::topic},
+      {"untimed_path_append_topic", &r.untimed_path_append_topic, Ros2NameKind::topic},
       {"tf_topic", tf_used ? &r.tf_topic : nullptr, Ros2NameKind::topic},
       {"pose_topic", pose_in ? &r.pose_topic : nullptr, Ros2NameKind::topic},
       {"odom_topic", &r.odom_topic, Ros2NameKind::topic},

@@ -197,6 +197,8 @@ const dds_topic_descriptor_t* topic_descriptor(Endpoint endpoint) {
   switch (endpoint) {
     case Endpoint::timed_path:
     case Endpoint::untimed_path:
+    case Endpoint::timed_path_append:
+    case Endpoint::untimed_path_append:
       return &nav_msgs_msg_dds__Path__desc;
     case Endpoint::tf_in:
     case Endpoint::tf_out:

@@ -19,6 +19,10 @@ const char* to_string(Endpoint endpoint) {
       return "timed_path";
     case Endpoint::untimed_path:
       return "untimed_path";
+    case Endpoint::timed_path_append:
+      return "timed_path_append";
+    case Endpoint::untimed_path_append:
+      return "untimed_path_append";
     case Endpoint::tf_in:
       return "tf_in";
     case Endpoint::pose_in:
@@ -49,6 +53,10 @@ const firmware::Ros2Name& endpoint_topic(const firmware::Ros2Config& config, End
       return config.timed_path_topic;
     case Endpoint::untimed_path:
       return config.untimed_path_topic;
+    case Endpoint::timed_path_append:
+      return config.timed_path_append_topic;
+    case Endpoint::untimed_path_append:
+      return config.untimed_path_append_topic;
     case Endpoint::tf_in:
     case Endpoint::tf_out:
       return config.tf_topic;

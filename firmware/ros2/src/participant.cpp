@@ -84,8 +84,8 @@ struct Ros2Participant::Impl {
       : config(c),
         sink(s),
         outbox(o),
-        timed_rate(c.max_requests_per_s),
-        untimed_rate(c.max_requests_per_s) {}
+        rates{detail::RateLimit(c.max_requests_per_s), detail::RateLimit(c.max_requests_per_s),
+              detail::RateLimit(c.max_requests_per_s), detail::RateLimit(c.max_requests_per_s)} {}
   ~Impl();
 
   std::expected<void, Error> create_entities();
@@ -124,7 +124,8 @@ struct Ros2Participant::Impl {
   // Only the participant's thread touches these.
   Ros2Stats local{};
   std::uint32_t request_seq = 0;
-  detail::RateLimit timed_rate, untimed_rate;
+  // One per path topic, in Endpoint order (timed, untimed, and their append variants).
+  std::array<detail::RateLimit, 4> rates;
   PathRequest path{};
   RosTime last_correction{};
   bool have_correction = false;
@@ -145,11 +146,14 @@ Ros2Participant::Impl::~Impl() {
   if (participant > 0) dds_delete(participant);
 }
 
+// The append variants count with their kind's topic (Ros2Stats).
 InputStats& Ros2Participant::Impl::stats_of(Endpoint endpoint) {
   switch (endpoint) {
     case Endpoint::timed_path:
+    case Endpoint::timed_path_append:
       return local.timed_path;
     case Endpoint::untimed_path:
+    case Endpoint::untimed_path_append:
       return local.untimed_path;
     default:
       return local.correction;
@@ -241,16 +245,21 @@ void Ros2Participant::Impl::take_each(Endpoint endpoint, F&& f) {
 }
 
 void Ros2Participant::Impl::handle_path(Endpoint endpoint, std::span<const unsigned char> bytes) {
-  const bool timed = endpoint == Endpoint::timed_path;
+  const bool timed = endpoint == Endpoint::timed_path || endpoint == Endpoint::timed_path_append;
+  const bool append =
+      endpoint == Endpoint::timed_path_append || endpoint == Endpoint::untimed_path_append;
   InputStats& stats = stats_of(endpoint);
   ++stats.received;
   // Before anything is read: a flood costs a token check per sample.
-  if (!(timed ? timed_rate : untimed_rate).allow(Clock::now())) {
+  const auto rate =
+      static_cast<std::size_t>(endpoint) - static_cast<std::size_t>(Endpoint::timed_path);
+  if (!rates[rate].allow(Clock::now())) {
     ++stats.rate_limited;
     return;
   }
   const RequestKind kind = timed ? RequestKind::timed : RequestKind::untimed;
   path.kind = kind;
+  path.mode = append ? PathMode::append : PathMode::replace;
   path.request_seq = ++request_seq;
   path.cruise_mps = timed ? 0.0 : config.cruise_speed_mps;
   const DecodeReport report = decode_path(bytes, kind, config.map_frame.data(), path);
@@ -371,7 +380,8 @@ void Ros2Participant::Impl::publish_odometry() {
 
 void Ros2Participant::Impl::poll_dds_status() {
   for (const Endpoint e :
-       {Endpoint::timed_path, Endpoint::untimed_path, Endpoint::tf_in, Endpoint::pose_in}) {
+       {Endpoint::timed_path, Endpoint::untimed_path, Endpoint::timed_path_append,
+        Endpoint::untimed_path_append, Endpoint::tf_in, Endpoint::pose_in}) {
     const auto i = static_cast<std::size_t>(e);
     if (entities[i] <= 0) continue;
     InputStats& stats = stats_of(e);
@@ -458,7 +468,10 @@ void Ros2Participant::Impl::run() {
   while (!stop_requested.load(std::memory_order_acquire)) {
     dds_waitset_wait(waitset, nullptr, 0, poll);
     ++local.wakeups;
-    for (const Endpoint e : {Endpoint::timed_path, Endpoint::untimed_path}) take_paths(e);
+    for (const Endpoint e : {Endpoint::timed_path, Endpoint::untimed_path,
+                             Endpoint::timed_path_append, Endpoint::untimed_path_append}) {
+      take_paths(e);
+    }
     if (entities[static_cast<std::size_t>(Endpoint::tf_in)] > 0) take_corrections(Endpoint::tf_in);
     if (entities[static_cast<std::size_t>(Endpoint::pose_in)] > 0) {
       take_corrections(Endpoint::pose_in);

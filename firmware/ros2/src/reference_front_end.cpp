@@ -10,13 +10,20 @@ static_assert(kMaxPathPoses == kMaxReferencePoints,
 
 namespace {
 
-// The firmware's request from a decoded path. Timed: t from the pose stamps (PathPose::t_s,
-// from 0), headings where the pose has one; untimed: the points at the cruise speed.
+// The firmware's request from a decoded path. Empty: a cancel (the running reference slows to
+// a stop along its path). Timed: t from the pose stamps (PathPose::t_s, from 0), headings where
+// the pose has one; untimed: the points at the cruise speed.
 void fill_request(const PathRequest& path, firmware::ReferenceRequest& out) {
-  out.mode = firmware::StartMode::replace;
   out.sequence = path.request_seq;
   out.trajectory_id = path.request_seq;
   out.count = path.count;
+  if (path.count == 0) {
+    out.kind = firmware::RequestKind::cancel;
+    out.mode = firmware::StartMode::cancel;
+    return;
+  }
+  out.mode =
+      path.mode == PathMode::append ? firmware::StartMode::append : firmware::StartMode::replace;
   if (path.kind == RequestKind::timed) {
     out.kind = firmware::RequestKind::timed;
     for (std::size_t i = 0; i < path.count; ++i) {
@@ -55,8 +62,11 @@ void ReferenceFrontEnd::on_path(const PathRequest& path) {
   result.kind = path.kind;
   result.accepted = answer.has_value();
   if (answer) {
-    result.trajectory_id = request_.trajectory_id;
+    // A cancel slows the running reference, which keeps its id (ReferenceStatus): none here.
+    const bool cancel = request_.mode == firmware::StartMode::cancel;
+    result.trajectory_id = cancel ? 0 : request_.trajectory_id;
     copy_text(result.reason, "ok");
+    if (cancel) copy_text(result.message, "cancel: the chair slows to a stop along its path");
     count(paths_accepted_);
   } else {
     result.reason_code = static_cast<std::uint8_t>(answer.error().reason);

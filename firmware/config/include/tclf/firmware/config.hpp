@@ -219,6 +219,8 @@ struct Ros2Config {
   Ros2Name node_name = ros2_name("tclf");
   Ros2Name timed_path_topic = ros2_name("tclf/timed_path");
   Ros2Name untimed_path_topic = ros2_name("tclf/path");
+  Ros2Name timed_path_append_topic = ros2_name("tclf/timed_path_append");
+  Ros2Name untimed_path_append_topic = ros2_name("tclf/path_append");
   Ros2CorrectionSource correction_source = Ros2CorrectionSource::tf;
   Ros2Name tf_topic = ros2_name("/tf");
   Ros2Name pose_topic = ros2_name("amcl_pose");

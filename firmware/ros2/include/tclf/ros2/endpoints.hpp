@@ -29,6 +29,8 @@ struct Qos {
 enum class Endpoint : std::uint8_t {
   timed_path,
   untimed_path,
+  timed_path_append,
+  untimed_path_append,
   tf_in,
   pose_in,
   odom,
@@ -36,7 +38,7 @@ enum class Endpoint : std::uint8_t {
   diagnostics,
   results,
 };
-inline constexpr std::size_t kEndpointCount = 8;
+inline constexpr std::size_t kEndpointCount = 10;
 
 struct EndpointInfo {
   Endpoint endpoint;
@@ -66,6 +68,22 @@ inline constexpr std::array<EndpointInfo, kEndpointCount> kEndpoints{{
      "map_frame (path and every pose)",
      "m",
      "rclcpp default QoS; takes Nav2 planner_server's plan (QoS depth 1, reliable, volatile)"},
+    {Endpoint::timed_path_append,
+     "nav_msgs/msg/Path",
+     false,
+     "timed_path_append_topic",
+     {Reliability::reliable, Durability::volatile_, 10},
+     "map_frame (path and every pose)",
+     "m; header.stamp of each pose: its time",
+     "as timed_path_topic"},
+    {Endpoint::untimed_path_append,
+     "nav_msgs/msg/Path",
+     false,
+     "untimed_path_append_topic",
+     {Reliability::reliable, Durability::volatile_, 10},
+     "map_frame (path and every pose)",
+     "m",
+     "as untimed_path_topic"},
     {Endpoint::tf_in,
      "tf2_msgs/msg/TFMessage",
      false,

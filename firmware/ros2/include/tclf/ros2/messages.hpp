@@ -55,10 +55,15 @@ struct PathPose {
 
 enum class RequestKind : std::uint8_t { timed = 1, untimed = 2 };  // TrajectoryRequestResult
 
-// A nav_msgs/msg/Path from the timed-path topic (each pose's header.stamp is its time) or from
-// the untimed-path topic (poses only, followed at cruise_mps).
+// How a path starts: the path topics replace the running reference, their append variants
+// continue it. An empty path on any of them is a cancel (docs/ros2.md).
+enum class PathMode : std::uint8_t { replace, append };
+
+// A nav_msgs/msg/Path from a timed-path topic (each pose's header.stamp is its time) or from an
+// untimed-path topic (poses only, followed at cruise_mps).
 struct PathRequest {
   RequestKind kind = RequestKind::timed;
+  PathMode mode = PathMode::replace;
   std::uint32_t request_seq = 0;  // requests received on either topic, this one included
   RosTime stamp;                  // the Path's header.stamp: how its sender knows the answer
   RosTime start;                  // timed: poses[0].header.stamp, the time of t_s = 0

@@ -4,8 +4,10 @@
 // (reference_service.hpp, correction_channel.hpp). Runs on the participant's thread; nothing
 // here allocates after construction.
 //
-//   timed path    -> ReferenceRequest kind timed, start mode replace (t from the pose stamps)
-//   untimed path  -> ReferenceRequest kind path at ros2.cruise_speed_mps, start mode replace
+//   timed path    -> ReferenceRequest kind timed (t from the pose stamps)
+//   untimed path  -> ReferenceRequest kind path at ros2.cruise_speed_mps
+//                    start mode replace from the path topics, append from their _append ones
+//   empty path    -> ReferenceRequest kind cancel, start mode cancel (on any path topic)
 //   correction    -> PoseCorrection (the chair's map pose, stamped on the loop clock)
 //
 // Each path is answered through Outbox::post_result: accepted with its trajectory id, or refused
