@@ -32,6 +32,7 @@ class ControllerSink : public ros2::ReferenceSink {
   std::mutex mutex;
   std::vector<ros2::PathPose> last_poses;
   ros2::RequestKind last_kind{};
+  ros2::PathMode last_mode{};
   std::vector<ros2::PoseCorrection> corrections;
 
  private:
@@ -40,7 +41,7 @@ class ControllerSink : public ros2::ReferenceSink {
     r.request_stamp = p.stamp;
     r.request_seq = p.request_seq;
     r.kind = p.kind;
-    r.accepted = p.poses[0].x_m < 100.0;
+    r.accepted = p.count == 0 || p.poses[0].x_m < 100.0;  // empty: a cancel
     r.trajectory_id = r.accepted ? 40 + p.request_seq : 0;
     r.reason_code = r.accepted ? 0 : 20;
     ros2::copy_text(r.reason, r.accepted ? "ok" : "outside_envelope");
@@ -49,6 +50,7 @@ class ControllerSink : public ros2::ReferenceSink {
       const std::lock_guard lock(mutex);
       last_poses.assign(p.poses.begin(), p.poses.begin() + static_cast<long>(p.count));
       last_kind = p.kind;
+      last_mode = p.mode;
     }
     outbox_.post_result(r);
   }
@@ -130,6 +132,36 @@ TEST_F(NavClientTest, APathIsAnsweredByTheResultWithItsStamp) {
   const std::lock_guard lock(sink.mutex);
   EXPECT_EQ(sink.last_kind, ros2::RequestKind::untimed);
   EXPECT_FALSE(sink.last_poses[0].has_heading);  // no theta: the zero quaternion
+}
+
+// send-path --append goes to the append variant of the path's topic; cancel is an empty Path,
+// answered as a path is.
+TEST_F(NavClientTest, AnAppendGoesToTheAppendTopicAndACancelIsAnEmptyPath) {
+  start();
+  EXPECT_EQ(client->dds_topic(
+                nav::Client::path_endpoint(path("x,y\n0,0\n1,0\n"), ros2::PathMode::append)),
+            "rt/chair/tclf/path_append");
+  const nav::PathFile timed = path("t,x,y\n0,1,0\n2,2,0\n");
+  const ros2::RosTime stamp{1'700'000'010, 0};
+  ASSERT_TRUE(
+      client->send_path(timed, stamp, std::chrono::seconds(5), ros2::PathMode::append).has_value());
+  const auto appended = client->wait_result(stamp, std::chrono::seconds(5));
+  ASSERT_TRUE(appended.has_value());
+  EXPECT_TRUE(appended->accepted);
+  {
+    const std::lock_guard lock(sink.mutex);
+    EXPECT_EQ(sink.last_kind, ros2::RequestKind::timed);
+    EXPECT_EQ(sink.last_mode, ros2::PathMode::append);
+    EXPECT_EQ(sink.last_poses.size(), 2U);
+  }
+  const ros2::RosTime stamp2{1'700'000'011, 0};
+  ASSERT_TRUE(client->send_cancel(stamp2, std::chrono::seconds(5)).has_value());
+  const auto cancelled = client->wait_result(stamp2, std::chrono::seconds(5));
+  ASSERT_TRUE(cancelled.has_value());
+  EXPECT_TRUE(cancelled->accepted);
+  EXPECT_EQ(cancelled->request_seq, appended->request_seq + 1);
+  const std::lock_guard lock(sink.mutex);
+  EXPECT_TRUE(sink.last_poses.empty());
 }
 
 TEST_F(NavClientTest, APoseGoesOnPoseTopicWithItsCovariance) {

@@ -190,9 +190,13 @@ std::expected<void, std::string> Client::wait_matched(dds_entity_t writer, Endpo
                          "domain_id and names (--config), and CYCLONEDDS_URI reaching it?");
 }
 
+std::expected<void, std::string> Client::send_cancel(ros2::RosTime stamp, Millis match_timeout) {
+  return send_path(PathFile{}, stamp, match_timeout, ros2::PathMode::append);
+}
+
 std::expected<void, std::string> Client::send_path(const PathFile& path, ros2::RosTime stamp,
-                                                   Millis match_timeout) {
-  const Endpoint ep = path_endpoint(path);
+                                                   Millis match_timeout, ros2::PathMode mode) {
+  const Endpoint ep = path_endpoint(path, mode);
   if (auto r = endpoint(Endpoint::results, false); !r) return std::unexpected(r.error());
   auto writer = endpoint(ep, true);
   if (!writer) return std::unexpected(writer.error());

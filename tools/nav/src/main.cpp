@@ -21,7 +21,8 @@ namespace {
 using namespace tclf;
 
 constexpr const char* kUsage =
-    "usage: tclf-nav --config FILE [OPTIONS] send-path PATHFILE\n"
+    "usage: tclf-nav --config FILE [OPTIONS] send-path [--append] PATHFILE\n"
+    "       tclf-nav --config FILE [--timeout-s S] [--json] cancel\n"
     "       tclf-nav --config FILE [--cov-xy M2] [--cov-theta RAD2] pose X Y THETA\n"
     "       tclf-nav --config FILE [--count N] [--timeout-s S] watch\n"
     "       tclf-nav --config FILE topics\n"
@@ -37,7 +38,12 @@ constexpr const char* kUsage =
     "y\n"
     "                      only). Timed paths go to timed_path_topic, untimed ones to\n"
     "                      untimed_path_topic, which the controller times at\n"
-    "                      ros2.cruise_speed_mps. Either replaces the running reference\n"
+    "                      ros2.cruise_speed_mps. Either replaces the running reference;\n"
+    "                      with --append it goes to timed_path_append_topic or\n"
+    "                      untimed_path_append_topic and continues it (it must start where\n"
+    "                      the running one ends)\n"
+    "  cancel              an empty Path: the running reference slows to a stop along its\n"
+    "                      path (STOPPING, then IDLE); waits for and prints its answer\n"
     "  pose X Y THETA      the chair's pose in map_frame (m, m, rad) as a correction, in the form\n"
     "                      ros2.correction_source takes: \"pose\": a PoseWithCovarianceStamped on\n"
     "                      pose_topic; \"tf\": the map -> odom transform on tf_topic that puts\n"
@@ -53,7 +59,8 @@ constexpr const char* kUsage =
     "      --cruise-mps V     send-path, untimed: the speed the controller times it at; the\n"
     "                         Path message carries none, so V must be FILE's\n"
     "                         ros2.cruise_speed_mps (a check that both sides agree)\n"
-    "      --json             send-path: print the answer as one JSON object\n"
+    "      --append           send-path: continue the running reference, not replace it\n"
+    "      --json             send-path, cancel: print the answer as one JSON object\n"
     "      --cov-xy M2        pose: variance of x and of y (default 0.0025)\n"
     "      --cov-theta RAD2   pose: variance of the heading (default 0.0025)\n"
     "  -n, --count N          watch: stop after N lines (default 0: no limit)\n"
@@ -61,10 +68,11 @@ constexpr const char* kUsage =
     "  -V, --version          print the version and exit\n";
 
 constexpr cli::ExitStatus kExitStatuses[] = {
-    {0, "send-path: accepted; pose: sent; watch: --count lines printed, or --timeout-s ended"},
+    {0,
+     "send-path, cancel: accepted; pose: sent; watch: --count lines printed, or --timeout-s ended"},
     {1, "error (config file, path file, DDS)"},
     {cli::kUsageStatus, "usage error"},
-    {3, "send-path: the controller refused the path (the reason is printed)"},
+    {3, "send-path, cancel: the controller refused it (the reason is printed)"},
     {4,
      "no answer within --timeout-s (is tclf-controller running with [ros2] mode = \"on\"?); "
      "watch: fewer than --count lines"},
@@ -79,6 +87,7 @@ struct Options {
   double timeout_s = -1.0;
   double cruise_mps = -1.0;
   bool json = false;
+  bool append = false;
   double cov_xy = 0.0025;
   double cov_theta = 0.0025;
   long count = 0;
@@ -92,11 +101,12 @@ bool parse_double(const char* text, double lo, double hi, double& out) {
 }
 
 int parse_options(int argc, char** argv, Options& o) {
-  enum : int { kCruise = 1000, kJson, kCovXy, kCovTheta };
+  enum : int { kCruise = 1000, kJson, kAppend, kCovXy, kCovTheta };
   static const option kOptions[] = {{"config", required_argument, nullptr, 'c'},
                                     {"timeout-s", required_argument, nullptr, 't'},
                                     {"cruise-mps", required_argument, nullptr, kCruise},
                                     {"json", no_argument, nullptr, kJson},
+                                    {"append", no_argument, nullptr, kAppend},
                                     {"cov-xy", required_argument, nullptr, kCovXy},
                                     {"cov-theta", required_argument, nullptr, kCovTheta},
                                     {"count", required_argument, nullptr, 'n'},
@@ -137,6 +147,9 @@ int parse_options(int argc, char** argv, Options& o) {
       case kJson:
         o.json = true;
         break;
+      case kAppend:
+        o.append = true;
+        break;
       case kCovXy:
         if (!parse_double(optarg, 0.0, 1e6, o.cov_xy)) return usage_error("--cov-xy must be >= 0");
         break;
@@ -165,6 +178,9 @@ int error(const std::string& what) {
 
 nav::Millis millis(double s) { return nav::Millis(std::llround(s * 1000.0)); }
 
+int answer(nav::Client& client, const Options& o, ros2::RosTime stamp,
+           std::chrono::steady_clock::time_point start, ros2::Endpoint sent_on, std::size_t points);
+
 int send_path(nav::Client& client, const firmware::FirmwareConfig& config, const Options& o) {
   auto path = nav::read_path_file(o.args[1].c_str());
   if (!path) return error(path.error());
@@ -178,13 +194,33 @@ int send_path(nav::Client& client, const firmware::FirmwareConfig& config, const
                    " (nav_msgs/msg/Path carries no speed); change it there, or send a timed path");
     }
   }
+  const ros2::PathMode mode = o.append ? ros2::PathMode::append : ros2::PathMode::replace;
   const double timeout_s = o.timeout_s > 0 ? o.timeout_s : 5.0;
   const ros2::RosTime stamp = ros2::ros_now();
   const auto start = std::chrono::steady_clock::now();
-  if (auto sent = client.send_path(*path, stamp, millis(timeout_s)); !sent) {
+  if (auto sent = client.send_path(*path, stamp, millis(timeout_s), mode); !sent) {
     std::fprintf(stderr, "tclf-nav: %s\n", sent.error().c_str());
     return 4;
   }
+  return answer(client, o, stamp, start, nav::Client::path_endpoint(*path, mode),
+                path->points.size());
+}
+
+int cancel(nav::Client& client, const Options& o) {
+  const double timeout_s = o.timeout_s > 0 ? o.timeout_s : 5.0;
+  const ros2::RosTime stamp = ros2::ros_now();
+  const auto start = std::chrono::steady_clock::now();
+  if (auto sent = client.send_cancel(stamp, millis(timeout_s)); !sent) {
+    std::fprintf(stderr, "tclf-nav: %s\n", sent.error().c_str());
+    return 4;
+  }
+  return answer(client, o, stamp, start, nav::Client::kCancelEndpoint, 0);
+}
+
+int answer(nav::Client& client, const Options& o, ros2::RosTime stamp,
+           std::chrono::steady_clock::time_point start, ros2::Endpoint sent_on,
+           std::size_t points) {
+  const double timeout_s = o.timeout_s > 0 ? o.timeout_s : 5.0;
   const auto left = millis(timeout_s) - std::chrono::duration_cast<nav::Millis>(
                                             std::chrono::steady_clock::now() - start);
   const auto result = client.wait_result(stamp, std::max(left, nav::Millis(100)));
@@ -195,11 +231,14 @@ int send_path(nav::Client& client, const firmware::FirmwareConfig& config, const
   }
   if (o.json) {
     std::printf("%s\n", nav::result_json(*result).c_str());
+  } else if (result->accepted && points == 0) {
+    std::printf("accepted: cancel (request %u on %s): %s\n", result->request_seq,
+                client.dds_topic(sent_on).c_str(), result->message.c_str());
   } else if (result->accepted) {
     std::printf("accepted: trajectory %u (request %u, %zu points on %s)%s%s\n",
-                result->trajectory_id, result->request_seq, path->points.size(),
-                client.dds_topic(nav::Client::path_endpoint(*path)).c_str(),
-                result->message.empty() ? "" : ": ", result->message.c_str());
+                result->trajectory_id, result->request_seq, points,
+                client.dds_topic(sent_on).c_str(), result->message.empty() ? "" : ": ",
+                result->message.c_str());
   } else {
     std::printf("refused: %s (%u): %s\n", result->reason.c_str(), unsigned{result->reason_code},
                 result->message.c_str());
@@ -257,8 +296,9 @@ int topics(const firmware::FirmwareConfig& config) {
 int run(const Options& o) {
   const std::string& command = o.args[0];
   const std::size_t want = command == "send-path" ? 2 : command == "pose" ? 4 : 1;
-  if (command != "send-path" && command != "pose" && command != "watch" && command != "topics") {
-    return usage_error("unknown command " + command + ": send-path, pose, watch or topics");
+  if (command != "send-path" && command != "pose" && command != "watch" && command != "topics" &&
+      command != "cancel") {
+    return usage_error("unknown command " + command + ": send-path, cancel, pose, watch or topics");
   }
   if (o.args.size() != want) {
     return usage_error(command == "send-path" ? "send-path takes one PATHFILE"
@@ -266,6 +306,7 @@ int run(const Options& o) {
                                               : command + " takes no arguments");
   }
   if (o.count > 0 && command != "watch") return usage_error("--count goes with watch");
+  if (o.append && command != "send-path") return usage_error("--append goes with send-path");
   auto config = firmware::load_config(o.config);
   if (!config) return error(std::string(o.config) + ": " + std::string(config.error().message()));
   if (config->ros2.mode != firmware::Ros2Mode::on) {
@@ -278,6 +319,7 @@ int run(const Options& o) {
   auto client = nav::Client::open(config->ros2);
   if (!client) return error(client.error());
   if (command == "send-path") return send_path(**client, *config, o);
+  if (command == "cancel") return cancel(**client, o);
   if (command == "pose") return pose(**client, o);
   return watch(**client, o);
 }
@@ -288,6 +330,7 @@ int main(int argc, char** argv) {
   Options o;
   if (const int rc = parse_options(argc, argv, o); rc != 0) return rc < 0 ? 0 : rc;
   if (o.config == nullptr) return usage_error("--config FILE is needed (the controller's config)");
-  if (o.args.empty()) return usage_error("a command is needed: send-path, pose, watch or topics");
+  if (o.args.empty())
+    return usage_error("a command is needed: send-path, cancel, pose, watch or topics");
   return run(o);
 }

@@ -56,10 +56,18 @@ class Client {
   Client(const Client&) = delete;
   Client& operator=(const Client&) = delete;
 
-  // The endpoint a path goes to: the timed- or the untimed-path topic.
-  [[nodiscard]] static ros2::Endpoint path_endpoint(const PathFile& path) {
+  // The endpoint a path goes to: the timed- or the untimed-path topic (replace), or its append
+  // variant (append: the path continues the running reference).
+  [[nodiscard]] static ros2::Endpoint path_endpoint(const PathFile& path,
+                                                    ros2::PathMode mode = ros2::PathMode::replace) {
+    if (mode == ros2::PathMode::append) {
+      return path.timed ? ros2::Endpoint::timed_path_append : ros2::Endpoint::untimed_path_append;
+    }
     return path.timed ? ros2::Endpoint::timed_path : ros2::Endpoint::untimed_path;
   }
+  // A cancel is an empty Path; it goes to untimed_path_append_topic, tclf's own (a remapped
+  // untimed_path_topic may be Nav2's plan, which tclf-nav leaves to Nav2).
+  static constexpr ros2::Endpoint kCancelEndpoint = ros2::Endpoint::untimed_path_append;
   // "rt/tclf/timed_path", as the controller names it under its [ros2] keys.
   [[nodiscard]] std::string dds_topic(ros2::Endpoint endpoint) const;
 
@@ -67,7 +75,11 @@ class Client {
   // is matched (at most match_timeout); the reader for its answer is made first, so that the
   // answer cannot be missed.
   std::expected<void, std::string> send_path(const PathFile& path, ros2::RosTime stamp,
-                                             Millis match_timeout);
+                                             Millis match_timeout,
+                                             ros2::PathMode mode = ros2::PathMode::replace);
+  // A cancel (an empty Path on kCancelEndpoint): the running reference slows to a stop along
+  // its path. Its answer is found by `stamp` as a path's.
+  std::expected<void, std::string> send_cancel(ros2::RosTime stamp, Millis match_timeout);
   // The TrajectoryRequestResult whose request_stamp is `stamp`, within timeout.
   std::optional<Result> wait_result(ros2::RosTime stamp, Millis timeout);
 
