@@ -5,12 +5,14 @@
 #            Google Benchmark) and tools/estimate_region (needs bench), which are host-only, the
 #            tests of the drive simulators (tests/drive_sim: they run only on the test host), and
 #            the vcan0 tests (TCLF_VCAN_TESTS=OFF: they run in the native build's guest kernel);
-#            -O2 without debug info (the chair runs it stripped; the build time it saves:
-#            docs/results/ci-run-time.md);
-#            run the unit tests under qemu-aarch64 (ctest -LE vcan), check the firmware's size,
+#            with the ROS 2 DDS transport (TCLF_WITH_DDS: Debian's cyclonedds-dev:arm64 through
+#            multiarch, the host's idlc); -O2 without debug info (the chair runs it stripped; the
+#            build time it saves: docs/results/ci-run-time.md);
+#            run the unit tests under qemu-aarch64 (ctest -LE vcan; the ros2 ones on loopback,
+#            CYCLONEDDS_URI=tests/ros2/cyclonedds-loopback.xml), check the firmware's size,
 #            and make the Debian packages tclf (arm64) and tclf-tools (tests/package/).
 #   armhf:   configure + build the firmware and its libraries (preset armhf: no tests, no tools,
-#            -O2 without debug info: a 32-bit build and link check; -g made its compiles about 1.6 times
+#            no DDS transport, -O2 without debug info: a 32-bit build and link check; -g made its compiles about 1.6 times
 #            as long).
 # Exits non-zero on any failure. Run from anywhere; works on the repo it lives in.
 # Both presets build at -O2, the optimisation the native `ci` tests cover; GCC 12 at

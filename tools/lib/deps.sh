@@ -75,22 +75,27 @@ TCLF_BUILD_PACKAGES=(cmake g++ make lld libeigen3-dev libtomlplusplus-dev libboo
                      help2man dpkg-dev xz-utils lintian cyclonedds-dev cyclonedds-tools tshark)
 
 # Packages of tools/ci/cross.sh (aarch64 and armhf cross builds, the aarch64 unit tests under
-# qemu-user, the arm64 .deb and its lintian check). libsystemd is the one compiled library the
-# targets link besides the toolchain's: the target's own, through multiarch (the architectures of
+# qemu-user, the arm64 .deb and its lintian check). The compiled libraries the targets link
+# besides the toolchain's are the target's own, through multiarch (the architectures of
 # TCLF_CROSS_ARCHITECTURES; the cross compilers search /usr/include and /usr/lib/<triplet>, the
-# toolchains' PKG_CONFIG_LIBDIR holds its .pc file).
+# toolchains' PKG_CONFIG_LIBDIR holds the .pc files): libsystemd (both), and for the aarch64
+# preset's ROS 2 transport cyclonedds-dev:arm64 (libddsc and its CMake config, which in a cross
+# build runs the host's idlc from cyclonedds-tools: Multi-Arch foreign, the native one).
 TCLF_CROSS_ARCHITECTURES=(arm64 armhf)
 TCLF_CROSS_PACKAGES=(cmake make lld g++-aarch64-linux-gnu g++-arm-linux-gnueabihf
                      binutils-aarch64-linux-gnu qemu-user googletest libeigen3-dev
                      libtomlplusplus-dev libboost-dev pkg-config libsystemd-dev
-                     libsystemd-dev:arm64 libsystemd-dev:armhf help2man dpkg-dev xz-utils lintian)
+                     libsystemd-dev:arm64 libsystemd-dev:armhf cyclonedds-dev:arm64
+                     cyclonedds-tools help2man dpkg-dev xz-utils lintian)
 
 # Packages of tools/ci/vcan.sh (the vcan0 tests in a user-mode Linux guest; python3-can: the HIL
 # scenario library tools/tclf-hil), tools/ci/fuzz.sh (libFuzzer) and tools/ci/aarch64-system.sh
-# (the stripped aarch64 binaries in qemu-system-aarch64).
+# (the stripped aarch64 binaries in qemu-system-aarch64; it builds them with the aarch64 preset,
+# so it needs that preset's target libraries too).
 TCLF_VCAN_PACKAGES=(user-mode-linux kmod iproute2 can-utils python3-can)
 TCLF_FUZZ_PACKAGES=(clang libclang-rt-14-dev)
 TCLF_AARCH64_SYSTEM_PACKAGES=(cmake make g++-aarch64-linux-gnu binutils-aarch64-linux-gnu
                               libeigen3-dev libtomlplusplus-dev libboost-dev pkg-config
-                              libsystemd-dev libsystemd-dev:arm64 qemu-system-arm cpio
-                              kmod file python3 python3-numpy python3-matplotlib)
+                              libsystemd-dev libsystemd-dev:arm64 cyclonedds-dev:arm64
+                              cyclonedds-tools qemu-system-arm cpio kmod file python3
+                              python3-numpy python3-matplotlib)
