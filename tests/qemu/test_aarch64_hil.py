@@ -10,6 +10,7 @@ import os
 import shutil
 import sys
 import tempfile
+import tomllib
 import unittest
 
 TOP = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -169,6 +170,26 @@ class PlanTest(unittest.TestCase):
         with open(os.path.join(self.tmp, "plan.env")) as f:
             self.assertIn("duration_cs=2200", f.read())
         self.assertTrue(os.path.exists(os.path.join(self.tmp, "config.toml")))
+
+    def test_ros2_start_config_turns_the_transport_on(self):
+        self.assertEqual(aarch64_hil.main(["plan", SCENARIO, self.tmp, "--ros2-start-s", "3"]), 0)
+        with open(os.path.join(self.tmp, "config-ros2.toml"), "rb") as f:
+            ros2 = tomllib.load(f)
+        with open(os.path.join(self.tmp, "config.toml"), "rb") as f:
+            plain = tomllib.load(f)
+        self.assertEqual(ros2["ros2"]["mode"], "on")
+        self.assertNotEqual(plain.get("ros2", {}).get("mode"), "on")  # the scenario runs without
+        del ros2["ros2"]["mode"]
+        plain.setdefault("ros2", {}).pop("mode", None)
+        self.assertEqual(ros2, plain)  # and nothing else differs
+        with open(os.path.join(self.tmp, "plan.env")) as f:
+            self.assertIn("ros2_cs=300", f.read())
+
+    def test_no_ros2_start_without_the_option(self):
+        self.assertEqual(aarch64_hil.main(["plan", SCENARIO, self.tmp]), 0)
+        self.assertFalse(os.path.exists(os.path.join(self.tmp, "config-ros2.toml")))
+        with open(os.path.join(self.tmp, "plan.env")) as f:
+            self.assertIn("ros2_cs=0", f.read())
 
     def test_action_the_guest_cannot_play_is_refused(self):
         path = os.path.join(self.tmp, "bad.toml")

@@ -10,7 +10,11 @@
 #      userland from Debian's packages (tools/qemu/run-aarch64), vcan0 inside;
 #   3. there, play tools/qemu/aarch64_estop.toml: enable, track 10 s, e-stop, reset, enable
 #      again, with candump -L recording the bus (tools/qemu/hil-guest.sh);
-#   4. judge the log on the host with the HIL runner's checks (tools/qemu/aarch64_hil.py judge).
+#   4. judge the log on the host with the HIL runner's checks (tools/qemu/aarch64_hil.py judge);
+#   5. when the controller has the ROS 2 transport (it links libddsc: TCLF_WITH_DDS, on in the
+#      aarch64 preset), the guest then runs it TCLF_AARCH64_SYSTEM_ROS2_S (default 3) seconds
+#      more with [ros2] mode = "on" on its loopback, beside the sim: it must start its DDS
+#      participant, publish odometry and end its controlled stop with 0.
 # Fails (non-zero) when a step could not run, an action was left out, a binary is not the
 # stripped aarch64 one, or any assertion failed; the assertions that make the run evidence
 # (tracking frames, the e-stop's zero commands, FAULT until reset) must be among the verdicts.
@@ -54,9 +58,17 @@ for name in tclf-controller tclf-robot-sim tclf-supervisor tclf-config-doc; do
   printf '  %-16s %8d bytes (from %s)\n' "$name" "$(stat -c %s "$run/bin/$name")" "$binary"
 done
 
+ros2=()
+if aarch64-linux-gnu-readelf -d "$run/bin/tclf-controller" | grep -q 'NEEDED.*\[libddsc\.'; then
+  ros2=(--ros2-start-s "${TCLF_AARCH64_SYSTEM_ROS2_S:-3}")
+else
+  echo "  NOTE: tclf-controller has no ROS 2 transport (TCLF_WITH_DDS=OFF): no run with" \
+    "[ros2] mode = \"on\""
+fi
+
 scenario=${TCLF_AARCH64_SYSTEM_SCENARIO:-tools/qemu/aarch64_estop.toml}
-step "plan $scenario for the guest"
-/usr/bin/python3 tools/qemu/aarch64_hil.py plan "$scenario" "$run"
+step "plan $scenario for the guest${ros2:+, then [ros2] mode = \"on\" for ${ros2[1]} s}"
+/usr/bin/python3 tools/qemu/aarch64_hil.py plan "$scenario" "$run" "${ros2[@]}"
 cp tools/qemu/hil-guest.sh "$run/cmd.sh"
 
 step "boot the emulated aarch64 machine and play the scenario (tools/qemu/run-aarch64)"
@@ -96,6 +108,20 @@ if ! grep -qx 'tclf-controller exited with 0' "$run/run.txt" 2>/dev/null; then
   echo "tclf aarch64 system: tclf-controller did not end its controlled stop cleanly:" \
     "$(grep -s 'tclf-controller exited' "$run/run.txt" || echo 'no exit status')" >&2
   [ "$judge_rc" -ne 0 ] || judge_rc=1
+fi
+# The run with [ros2] mode = "on": started its participant (else exit 4, kExitRos2), published
+# odometry (the transport's statistics at its controlled stop), exited 0.
+if [ ${#ros2[@]} -gt 0 ]; then
+  sed 's/^/  ros2 on: /' "$run/dut-ros2.log" 2>/dev/null || true
+  if ! grep -qx 'tclf-controller (ros2 on) exited with 0' "$run/ros2.txt" 2>/dev/null; then
+    echo "tclf aarch64 system: tclf-controller with [ros2] mode = \"on\" did not run and stop" \
+      "cleanly: $(tr '\n' ' ' <"$run/ros2.txt" 2>/dev/null || echo 'no ros2.txt')" >&2
+    [ "$judge_rc" -ne 0 ] || judge_rc=1
+  elif ! grep -qE '^ros2: published odom [1-9]' "$run/dut-ros2.log"; then
+    echo "tclf aarch64 system: tclf-controller with [ros2] mode = \"on\" published no odometry" \
+      "($run/dut-ros2.log)" >&2
+    [ "$judge_rc" -ne 0 ] || judge_rc=1
+  fi
 fi
 [ "$judge_rc" -eq 0 ] || fail "the judge's verdict (exit $judge_rc; $out/hil/junit.xml, $out/hil)"
 [ "$guest_rc" -eq 0 ] || fail "qemu-system-aarch64 exited with $guest_rc"

@@ -2,8 +2,12 @@
 """A tclf-hil scenario whose bus is inside an emulated machine: plan it for the guest, judge
 the guest's log on the host with the HIL checks (tools/hil).
 
-  aarch64_hil.py plan SCENARIO.toml RUN_DIR     config.toml, plan.env, timeline.sh for
-                                                tools/qemu/hil-guest.sh (the guest's half)
+  aarch64_hil.py plan SCENARIO.toml RUN_DIR [--ros2-start-s S]
+                                                config.toml, plan.env, timeline.sh for
+                                                tools/qemu/hil-guest.sh (the guest's half);
+                                                with --ros2-start-s also config-ros2.toml, the
+                                                same config with [ros2] mode = "on", which the
+                                                guest runs for S s after the scenario
   aarch64_hil.py judge SCENARIO.toml RUN_DIR --out DIR
                                                 judge RUN_DIR/bus.log (candump -L) with the
                                                 scenario's assertions
@@ -46,8 +50,9 @@ class PlanError(Exception):
     pass
 
 
-def plan(spec, run_dir):
-    """Write the merged config and the guest's timeline (the runner's semantics)."""
+def plan(spec, run_dir, ros2_start_s=None):
+    """Write the merged config and the guest's timeline (the runner's semantics); with
+    ros2_start_s, also the config of the guest's run with the ROS 2 transport on."""
     index = {}
     lines = ["# written by tools/qemu/aarch64_hil.py plan from " + os.path.relpath(spec["path"], TOP)]
     for i, st in enumerate(spec["timeline"]):
@@ -85,9 +90,17 @@ def plan(spec, run_dir):
         f.write(scen.dump_toml(config))
     with open(os.path.join(run_dir, "timeline.sh"), "w", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")
+    ros2_cs = 0
+    if ros2_start_s is not None:
+        ros2_cs = round(float(ros2_start_s) * 100)
+        if ros2_cs <= 0:
+            raise PlanError(f"--ros2-start-s {ros2_start_s}: must be more than 0")
+        config.setdefault("ros2", {})["mode"] = "on"
+        with open(os.path.join(run_dir, "config-ros2.toml"), "w", encoding="utf-8") as f:
+            f.write(scen.dump_toml(config))
     with open(os.path.join(run_dir, "plan.env"), "w", encoding="utf-8") as f:
         f.write(f"iface={spec['interface']}\nduration_cs={round(float(spec['duration_s']) * 100)}"
-                f"\nsim_rt_priority={SIM_RT_PRIORITY}\n")
+                f"\nsim_rt_priority={SIM_RT_PRIORITY}\nros2_cs={ros2_cs}\n")
 
 
 def read_events(path):
@@ -208,6 +221,9 @@ def main(argv=None):
     q = sub.add_parser("plan", help="write config.toml, plan.env and timeline.sh into RUN_DIR")
     q.add_argument("scenario", metavar="SCENARIO.toml")
     q.add_argument("run_dir", metavar="RUN_DIR")
+    q.add_argument("--ros2-start-s", type=float, metavar="S",
+                   help="after the scenario, run tclf-controller with [ros2] mode = \"on\" "
+                        "for S s (config-ros2.toml)")
     q = sub.add_parser("judge", help="judge RUN_DIR/bus.log with the scenario's assertions")
     q.add_argument("scenario", metavar="SCENARIO.toml")
     q.add_argument("run_dir", metavar="RUN_DIR")
@@ -216,7 +232,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     if args.command == "plan":
         try:
-            plan(scen.load(args.scenario), args.run_dir)
+            plan(scen.load(args.scenario), args.run_dir, args.ros2_start_s)
         except (scen.ScenarioError, PlanError, profiles.ProfileError, OSError) as e:
             print(f"aarch64_hil plan: {e}", file=sys.stderr)
             return 2

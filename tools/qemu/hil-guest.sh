@@ -5,14 +5,16 @@
 # tclf-controller on the scenario's config, plays the timeline with tclf-supervisor, and writes
 # for the host's judge: bus.log, events.txt (one line per action: label action t t_done exit,
 # epoch seconds of the guest's clock, the clock of the bus.log timestamps), run.txt (t0, t_end)
-# and each program's log. Exit status 0: every step ran as planned and both programs lived to
-# the end; otherwise guest.error says why (never a pass: the judge then fails).
+# and each program's log; with plan.env ros2_cs > 0, it then runs tclf-controller briefly with
+# [ros2] mode = "on" (ros2.txt, dut-ros2.log). Exit status 0: every step of the scenario ran as
+# planned and both programs lived to its end; otherwise guest.error says why (never a pass: the
+# judge then fails).
 set -u
 # shellcheck source=/dev/null  # written by aarch64_hil.py plan
 . ./plan.env
 : "${iface:?plan.env}" "${duration_cs:?plan.env}" "${sim_rt_priority:?plan.env}"
 bin=./bin
-rm -f guest.error events.txt run.txt bus.log
+rm -f guest.error events.txt run.txt bus.log ros2.txt
 
 # Epoch time with sub-second digits: busybox date has no %N, stat shows a file's mtime in ns
 # (tmpfs: the coarse clock, one jiffy, 4 ms at HZ=250).
@@ -125,4 +127,29 @@ kill -INT "$rec"
 wait "$rec"
 cp /tmp/bus.log bus.log
 echo "tclf aarch64 guest: $(wc -l <bus.log) frames recorded, $(wc -l <events.txt 2>/dev/null || echo 0) actions"
+
+# plan.env ros2_cs > 0: tclf-controller once more, on config-ros2.toml ([ros2] mode = "on"), beside
+# a fresh tclf-robot-sim, for ros2_cs centiseconds, then its controlled stop. Its DDS participant
+# is on the guest's loopback (the transport's built-in Cyclone DDS configuration: no multicast,
+# no CYCLONEDDS_URI here). ros2.txt: how it ended; dut-ros2.log: what it printed (the host checks
+# the transport's statistics there).
+if [ "${ros2_cs:-0}" -gt 0 ]; then
+  "$bin/tclf-robot-sim" --config config-ros2.toml --can "$iface" \
+    --rt-priority "$sim_rt_priority" >sim-ros2.log 2>&1 &
+  sim=$!
+  "$bin/tclf-controller" --config config-ros2.toml --can "$iface" >dut-ros2.log 2>&1 &
+  dut=$!
+  uptime_cs
+  end_cs=$((cs + ros2_cs))
+  while uptime_cs && [ "$cs" -lt "$end_cs" ]; do
+    kill -0 "$dut" 2>/dev/null || { echo "tclf-controller (ros2 on) exited early" >>ros2.txt; break; }
+    sleep 0.1
+  done
+  kill -TERM "$dut" 2>/dev/null
+  wait "$dut"
+  echo "tclf-controller (ros2 on) exited with $?" >>ros2.txt
+  kill -TERM "$sim" 2>/dev/null
+  wait "$sim"
+  echo "tclf aarch64 guest: $(tail -n 1 ros2.txt) after $((cs - end_cs + ros2_cs)) cs"
+fi
 exit "$status"
