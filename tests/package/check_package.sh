@@ -4,9 +4,9 @@
 # firmware/deploy/debian/*.lintian-overrides) and hold what a chair needs: the programs and their
 # man pages (BUILD_DIR/package-files/programs.txt, written by cmake/TclfPackage.cmake), the unit,
 # the sysusers.d file, the udev rule, the networkd file, /etc/tclf/wheelchair.toml as a
-# conffile, libsystemd0 among the Depends, the DBCs and decoders, and no other program; the
-# sysusers.d file makes the user the unit runs as, and the installed decoder finds the installed
-# DBC.
+# conffile, libsystemd0 and the package of every library tclf-controller loads among the
+# Depends, the DBCs and decoders, and no other program; the sysusers.d file makes the user the
+# unit runs as, and the installed decoder finds the installed DBC.
 set -eu
 build=$1
 pkg=$build/package
@@ -58,6 +58,23 @@ case ", $depends," in
   *", libsystemd0"[,\ ]*) ;;
   *) bad "Depends of $(basename "$controller") lacks libsystemd0: '$depends'" ;;
 esac
+# Every shared library tclf-controller loads (its NEEDED entries, e.g. libddsc.so.0debian of the
+# ROS 2 transport) is in a package the Depends name: the installed package (of the .deb's
+# architecture, multiarch) that holds /lib/<triplet>/SONAME or /usr/lib/<triplet>/SONAME.
+arch=$(dpkg-deb -f "$controller" Architecture)
+triplet=$(dpkg-architecture -a "$arch" -qDEB_HOST_MULTIARCH 2>/dev/null)
+depends_names=" $(printf '%s\n' "$depends" | tr ',|' '\n' | sed -E 's/^ *([^ ]+).*/\1/' | tr '\n' ' ')"
+for soname in $(readelf -d "$root/usr/bin/tclf-controller" | sed -nE 's/.*\(NEEDED\).*\[(.*)\]/\1/p'); do
+  owners=$(dpkg -S "/lib/$triplet/$soname" "/usr/lib/$triplet/$soname" 2>/dev/null |
+           sed -E 's/: \/.*//; s/, /\n/g' | sed 's/:.*//' | sort -u | tr '\n' ' ')
+  named=no
+  for owner in $owners; do
+    case "$depends_names" in *" $owner "*) named=yes ;; esac
+  done
+  [ -n "$owners" ] || bad "tclf-controller needs $soname, which no installed $arch package holds"
+  [ -z "$owners" ] || [ $named = yes ] ||
+    bad "tclf-controller needs $soname (package $owners), which the Depends do not name: '$depends'"
+done
 
 conffiles=$(dpkg-deb --ctrl-tarfile "$controller" | tar -xOf - ./conffiles)
 want_conffiles=$(printf '%s\n' /etc/tclf/wheelchair.toml /etc/tclf/cyclonedds-robot.xml)
