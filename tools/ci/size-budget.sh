@@ -6,14 +6,18 @@ set -euo pipefail
 build_dir=${1:-build/aarch64}
 strip_tool=${TCLF_STRIP:-aarch64-linux-gnu-strip}
 
-# Budget: 546800 bytes measured on 2026-12-24 (aarch64, preset aarch64 = -O2, unity batches,
-# sections collected by the linker, stripped, libstdc++ dynamic) plus ~10 % headroom, rounded:
-# 600000 bytes (586 KiB). Of the file, about 520 KB are code and data (.text 303 KB, .rodata
-# 62 KB, .eh_frame 51 KB, .rela.dyn 46 KB); the rest is the read-write segment's 64 KiB file
-# alignment (aarch64 binaries run on 64 KiB-page kernels too), so the size moves in steps.
-# Growth beyond it means a heavy dependency or a lot of code crept in; look (nm --size-sort)
-# before raising it.
-budget_bytes=${TCLF_SIZE_BUDGET_BYTES:-600000}
+# Budget: 612928 bytes measured on 2026-12-24 (aarch64, preset aarch64 = -O2, unity batches,
+# sections collected by the linker, stripped, libstdc++ and libddsc dynamic) plus ~10 %
+# headroom, rounded: 675000 bytes (659 KiB). Of the file, about 590 KB are code and data (.text
+# 362 KB, .rodata 71 KB, .eh_frame 60 KB, .rela.dyn 48 KB); the rest is the read-write segment's
+# 64 KiB file alignment (aarch64 binaries run on 64 KiB-page kernels too), so the size moves in
+# steps. The last rise (from 546800 bytes at b802d44, without it: +59 KB .text, +9 KB .rodata)
+# is mostly the ROS 2 transport, in the binary since the aarch64 preset builds with
+# TCLF_WITH_DDS (firmware/ros2: participant, codecs, front end, the idlc-generated type
+# descriptors; about 45 KB of .text in its own symbols, nm -S); Cyclone DDS itself is the
+# shared libddsc. Growth beyond it means a heavy dependency or a lot of code crept in; look
+# (nm --size-sort) before raising it.
+budget_bytes=${TCLF_SIZE_BUDGET_BYTES:-675000}
 
 if [ ! -f "$build_dir/CMakeCache.txt" ]; then
   echo "size-budget: $build_dir is not a configured build directory" >&2
