@@ -67,6 +67,7 @@ depends_names=" $(printf '%s\n' "$depends" | tr ',|' '\n' | sed -E 's/^ *([^ ]+)
 for soname in $(readelf -d "$root/usr/bin/tclf-controller" | sed -nE 's/.*\(NEEDED\).*\[(.*)\]/\1/p'); do
   owners=$(dpkg -S "/lib/$triplet/$soname" "/usr/lib/$triplet/$soname" 2>/dev/null |
            sed -E 's/: \/.*//; s/, /\n/g' | sed 's/:.*//' | sort -u | tr '\n' ' ')
+  owners=${owners% }
   named=no
   for owner in $owners; do
     case "$depends_names" in *" $owner "*) named=yes ;; esac
