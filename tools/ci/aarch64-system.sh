@@ -12,9 +12,9 @@
 #      again, with candump -L recording the bus (tools/qemu/hil-guest.sh);
 #   4. judge the log on the host with the HIL runner's checks (tools/qemu/aarch64_hil.py judge);
 #   5. when the controller has the ROS 2 transport (it links libddsc: TCLF_WITH_DDS, on in the
-#      aarch64 preset), the guest then runs it TCLF_AARCH64_SYSTEM_ROS2_S (default 3) seconds
-#      more with [ros2] mode = "on" on its loopback, beside the sim: it must start its DDS
-#      participant, publish odometry and end its controlled stop with 0.
+#      aarch64 preset), the guest then runs it with [ros2] mode = "on" on its loopback, beside
+#      the sim, until TCLF_AARCH64_SYSTEM_ROS2_S (default 3) seconds after its start-up: it
+#      must start its DDS participant, publish odometry and end its controlled stop with 0.
 # Fails (non-zero) when a step could not run, an action was left out, a binary is not the
 # stripped aarch64 one, or any assertion failed; the assertions that make the run evidence
 # (tracking frames, the e-stop's zero commands, FAULT until reset) must be among the verdicts.
@@ -113,6 +113,7 @@ fi
 # odometry (the transport's statistics at its controlled stop), exited 0.
 if [ ${#ros2[@]} -gt 0 ]; then
   sed 's/^/  ros2 on: /' "$run/dut-ros2.log" 2>/dev/null || true
+  sed 's/^/  ros2 on: /' "$run/ros2.txt" 2>/dev/null || true
   if ! grep -qx 'tclf-controller (ros2 on) exited with 0' "$run/ros2.txt" 2>/dev/null; then
     echo "tclf aarch64 system: tclf-controller with [ros2] mode = \"on\" did not run and stop" \
       "cleanly: $(tr '\n' ' ' <"$run/ros2.txt" 2>/dev/null || echo 'no ros2.txt')" >&2

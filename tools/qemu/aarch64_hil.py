@@ -7,7 +7,8 @@ the guest's log on the host with the HIL checks (tools/hil).
                                                 tools/qemu/hil-guest.sh (the guest's half);
                                                 with --ros2-start-s also config-ros2.toml, the
                                                 same config with [ros2] mode = "on", which the
-                                                guest runs for S s after the scenario
+                                                guest runs after the scenario until S s after
+                                                its start-up
   aarch64_hil.py judge SCENARIO.toml RUN_DIR --out DIR
                                                 judge RUN_DIR/bus.log (candump -L) with the
                                                 scenario's assertions
@@ -223,7 +224,7 @@ def main(argv=None):
     q.add_argument("run_dir", metavar="RUN_DIR")
     q.add_argument("--ros2-start-s", type=float, metavar="S",
                    help="after the scenario, run tclf-controller with [ros2] mode = \"on\" "
-                        "for S s (config-ros2.toml)")
+                        "until S s after its start-up (config-ros2.toml)")
     q = sub.add_parser("judge", help="judge RUN_DIR/bus.log with the scenario's assertions")
     q.add_argument("scenario", metavar="SCENARIO.toml")
     q.add_argument("run_dir", metavar="RUN_DIR")

@@ -129,10 +129,11 @@ cp /tmp/bus.log bus.log
 echo "tclf aarch64 guest: $(wc -l <bus.log) frames recorded, $(wc -l <events.txt 2>/dev/null || echo 0) actions"
 
 # plan.env ros2_cs > 0: tclf-controller once more, on config-ros2.toml ([ros2] mode = "on"), beside
-# a fresh tclf-robot-sim, for ros2_cs centiseconds, then its controlled stop. Its DDS participant
-# is on the guest's loopback (the transport's built-in Cyclone DDS configuration: no multicast,
-# no CYCLONEDDS_URI here). ros2.txt: how it ended; dut-ros2.log: what it printed (the host checks
-# the transport's statistics there).
+# a fresh tclf-robot-sim: once it is running (its "running on" line comes after the participant
+# started; under TCG on a loaded host that took up to 30 s), ros2_cs centiseconds more,
+# then its controlled stop. Its DDS participant is on the guest's loopback (the transport's
+# built-in Cyclone DDS configuration: no multicast, no CYCLONEDDS_URI here). ros2.txt: how it
+# ended; dut-ros2.log: what it printed (the host checks the transport's statistics there).
 if [ "${ros2_cs:-0}" -gt 0 ]; then
   "$bin/tclf-robot-sim" --config config-ros2.toml --can "$iface" \
     --rt-priority "$sim_rt_priority" >sim-ros2.log 2>&1 &
@@ -140,16 +141,24 @@ if [ "${ros2_cs:-0}" -gt 0 ]; then
   "$bin/tclf-controller" --config config-ros2.toml --can "$iface" >dut-ros2.log 2>&1 &
   dut=$!
   uptime_cs
-  end_cs=$((cs + ros2_cs))
+  start_cs=$cs
+  end_cs=$((cs + 6000))  # the start-up's bound, 60 s
+  running=0
   while uptime_cs && [ "$cs" -lt "$end_cs" ]; do
     kill -0 "$dut" 2>/dev/null || { echo "tclf-controller (ros2 on) exited early" >>ros2.txt; break; }
+    if [ "$running" = 0 ] && grep -q 'running on' dut-ros2.log; then
+      running=1
+      echo "tclf-controller (ros2 on) running after $((cs - start_cs)) cs" >>ros2.txt
+      end_cs=$((cs + ros2_cs))
+    fi
     sleep 0.1
   done
+  [ "$running" = 1 ] || echo "tclf-controller (ros2 on) not running after 60 s" >>ros2.txt
   kill -TERM "$dut" 2>/dev/null
   wait "$dut"
   echo "tclf-controller (ros2 on) exited with $?" >>ros2.txt
   kill -TERM "$sim" 2>/dev/null
   wait "$sim"
-  echo "tclf aarch64 guest: $(tail -n 1 ros2.txt) after $((cs - end_cs + ros2_cs)) cs"
+  echo "tclf aarch64 guest: $(tr '\n' ';' <ros2.txt)"
 fi
 exit "$status"
