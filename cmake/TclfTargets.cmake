@@ -171,9 +171,9 @@ option(TCLF_VCAN_TESTS "Build the tests that need a vcan0 (label vcan)" ON)
 # file); the CI presets set 8. The files of a folder must then not define the same names at namespace scope:
 # shared helpers go into the folder's header (e.g. tests/firmware/loop_harness.hpp).
 set(TCLF_TEST_UNITY_BUILD 0 CACHE STRING "Files per unity translation unit of a test binary (0: off)")
-# The same for the libraries and tools (tclf_add_library, tclf_add_executable): the ci and aarch64
-# presets set 8. The armhf preset builds every file of core/, hal/ and firmware/ on its own, the
-# check that each includes what it uses (a unity batch can hide a missing include).
+# The same for the libraries and tools (tclf_add_library, tclf_add_executable): the ci, aarch64
+# and armhf presets set 8. A batch can hide a missing include: the dev and release presets build
+# each file on its own.
 set(TCLF_UNITY_BUILD 0 CACHE STRING "Files per unity translation unit of a library or tool (0: off)")
 
 # tclf_add_test_build_flags(<target>): TCLF_TEST_LINKER on a test binary.
