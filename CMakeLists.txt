@@ -7,9 +7,9 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # Every function and object in a section of its own, and the linker drops what nothing uses: a
-# binary carries only the code it calls, however its objects are batched (TCLF_UNITY_BUILD). The
-# stripped aarch64 tclf-controller (tools/ci/size-budget.sh): 546,800 bytes; 743,464 in unity
-# batches without this, 612,344 file by file.
+# binary carries only the code it calls, however its objects are batched (TCLF_UNITY_BUILD; in
+# batches without this, the aarch64 tclf-controller linked every constraint's solvers: its size
+# and budget are in tools/ci/size-budget.sh).
 add_compile_options(-ffunction-sections -fdata-sections)
 add_link_options(LINKER:--gc-sections)
 
