@@ -3,9 +3,10 @@ the transport's own default use stay on loopback (lo, unicast discovery to 127.0
 
     check_dds_configs.py TOP
 
-Reads every *.xml file below TOP (build trees and dot folders left out) holding a <CycloneDDS> element, and the
-built-in default kLoopbackOnly of firmware/ros2/src/dds_support.cpp (the C++ string literal,
-joined). Exit 1 with one line per breach."""
+Reads every *.xml file below TOP (build trees and dot folders left out) holding a <CycloneDDS>
+element, and every C++ constant of core/, hal/, firmware/ and tools/ whose string literal (adjacent
+literals joined) is one, among them the built-in default kLoopbackOnly of
+firmware/ros2/src/dds_support.cpp. Exit 1 with one line per breach."""
 import os
 import pathlib
 import re
@@ -24,18 +25,33 @@ def find_all(root, name):
     return [e for e in root.iter() if local(e.tag) == name]
 
 
-def builtin_default(path):
-    """The kLoopbackOnly literal: adjacent C++ string literals, with \\" unescaped."""
-    text = path.read_text(encoding="utf-8")
-    m = re.search(r"kLoopbackOnly\s*=\s*((?:\s*\"(?:[^\"\\]|\\.)*\")+)\s*;", text)
-    if not m:
-        return None
-    parts = re.findall(r"\"((?:[^\"\\]|\\.)*)\"", m.group(1))
-    return "".join(parts).replace('\\"', '"')
+LITERAL = re.compile(r"(\w+)\s*=\s*((?:\s*\"(?:[^\"\\]|\\.)*\")+)\s*;")
+
+
+def source_configs(path):
+    """{name: text} of the constants in a C++ file whose joined string literal is a Cyclone DDS
+    configuration (\\" unescaped); printf conversions stay as they are."""
+    text = path.read_text(encoding="utf-8", errors="replace")
+    out, spans = {}, []
+    for m in LITERAL.finditer(text):
+        parts = re.findall(r"\"((?:[^\"\\]|\\.)*)\"", m.group(2))
+        joined = "".join(parts).replace('\\"', '"')
+        if "<CycloneDDS" in joined:
+            out[m.group(1)] = joined
+            spans.append(m.span(2))
+    # A configuration put together in an expression cannot be read here: it must be a constant.
+    for m in re.finditer(r"\"(?:[^\"\\]|\\.)*<CycloneDDS", text):
+        if not any(a <= m.start() < b for a, b in spans):
+            line = text.count("\n", 0, m.start()) + 1
+            out[f"line {line}"] = "<unreadable: not a string constant>"
+    return out
 
 
 def breaches(name, xml_text):
-    root = ET.fromstring(xml_text)
+    try:
+        root = ET.fromstring(xml_text)
+    except ET.ParseError as e:
+        return [f"{name}: not a readable Cyclone DDS configuration ({xml_text[:60]}: {e})"]
     out = []
     multicast = [e.text.strip() for e in find_all(root, "AllowMulticast")]
     if multicast != ["false"]:
@@ -61,12 +77,11 @@ def main(top):
                 text = path.read_text(encoding="utf-8", errors="replace")
                 if "<CycloneDDS" in text:
                     configs[path.relative_to(top).as_posix()] = text
-    source = LOOPBACK[1]
-    default = builtin_default(top / source)
-    if default is None:
-        print(f"{source}: no kLoopbackOnly literal found")
-        return 1
-    configs[source] = default
+    for part in ("core", "hal", "firmware", "tools"):
+        for path in sorted((top / part).rglob("*.[ch]pp")):
+            for const, text in source_configs(path).items():
+                name = path.relative_to(top).as_posix()
+                configs[name if const == "kLoopbackOnly" else f"{name}:{const}"] = text
     problems = [p for name, text in sorted(configs.items()) for p in breaches(name, text)]
     for name in LOOPBACK:
         if name not in configs:

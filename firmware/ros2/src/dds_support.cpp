@@ -39,6 +39,11 @@ constexpr const char* kLoopbackOnly =
     "<ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers>"
     "<MaxAutoParticipantIndex>20</MaxAutoParticipantIndex></Discovery></Domain></CycloneDDS>";
 
+// The transport's settings, before the network's: the largest sample it takes (%lld bytes).
+constexpr const char* kTransportFragment =
+    "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General>"
+    "<Internal><MaxSampleSize>%lldB</MaxSampleSize></Internal></Domain></CycloneDDS>";
+
 // ------------------------------------------------------------------------------- the log sink
 
 constexpr std::size_t kMaxTopics = 32;
@@ -151,10 +156,14 @@ std::expected<DomainRef, Error> DomainRef::acquire(dds_domainid_t id, std::int32
   if (free_slot == nullptr) {
     return Unexpected(Error::make(ErrorCode::invalid_argument, "more than 8 DDS domains"));
   }
-  // Empty fragments are ignored, so the comma may always be there (rmw_cyclonedds_cpp).
-  std::string config = "<CycloneDDS><Domain Id=\"any\"><Internal><MaxSampleSize>" +
-                       std::to_string(static_cast<long long>(max_sample_kib) * 1024) +
-                       "B</MaxSampleSize></Internal></Domain></CycloneDDS>,";
+  // The transport's own fragment first, then CYCLONEDDS_URI or the loopback default (later
+  // fragments win; empty ones are ignored, so the comma may always be there, as in
+  // rmw_cyclonedds_cpp). Multicast is off in every fragment the process writes itself.
+  char fragment[256];
+  std::snprintf(fragment, sizeof fragment, kTransportFragment,
+                static_cast<long long>(max_sample_kib) * 1024);
+  std::string config = fragment;
+  config += ',';
   const char* uri = std::getenv("CYCLONEDDS_URI");
   config += (uri != nullptr && *uri != '\0') ? uri : kLoopbackOnly;
   dds_entity_t handle = dds_create_domain(id, config.c_str());
