@@ -76,6 +76,9 @@ if(NOT CMAKE_CROSSCOMPILING)
   add_test(NAME test_with_vcan COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/test_with_vcan.sh
                                        ${PROJECT_BINARY_DIR})
   set_tests_properties(test_with_vcan PROPERTIES LABELS tools TIMEOUT 120 FAIL_REGULAR_EXPRESSION "FAIL - ")
+  # tools/lib/deps.sh on a fake fresh machine: multiarch added before apt-get reads the lists.
+  add_test(NAME test_deps COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/test_deps.sh)
+  set_tests_properties(test_deps PROPERTIES LABELS tools TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL - ")
 endif()
 
 # The candump decoders (tools/dbc: tclf_candump_decode.py, canopen_candump_decode.py,

@@ -27,7 +27,6 @@ cd "$top"
 # shellcheck source=tools/lib/deps.sh
 source tools/lib/deps.sh
 
-tclf_ensure_foreign_architectures arm64
 tclf_ensure_packages "${TCLF_AARCH64_SYSTEM_PACKAGES[@]}"
 
 start=$SECONDS

@@ -32,7 +32,6 @@ cd "$top"
 # shellcheck source=tools/lib/deps.sh
 source tools/lib/deps.sh
 
-tclf_ensure_foreign_architectures "${TCLF_CROSS_ARCHITECTURES[@]}"
 tclf_ensure_packages "${TCLF_CROSS_PACKAGES[@]}"
 
 start=$SECONDS

@@ -15,12 +15,16 @@ tclf_package_installed() {
 
 # tclf_ensure_packages PKG...: as root, install the Debian packages that are missing.
 # dpkg-query first; apt-get update only when something is missing. Not root: say what is missing.
+# A PKG:ARCH adds ARCH to dpkg first (multiarch), so no caller can forget it on a fresh machine.
 tclf_ensure_packages() {
-  local missing=() pkg
-  for pkg in "$@"; do
-    tclf_package_installed "$pkg" || missing+=("$pkg")
+  local missing=() arches=() pkg
+  for pkg in $(printf '%s\n' "$@" | sort -u); do
+    tclf_package_installed "$pkg" && continue
+    missing+=("$pkg")
+    case $pkg in *:*) arches+=("${pkg##*:}") ;; esac
   done
   [ ${#missing[@]} -eq 0 ] && return 0
+  [ ${#arches[@]} -eq 0 ] || tclf_ensure_foreign_architectures "${arches[@]}" || return 1
   if [ "$(id -u)" -eq 0 ]; then
     echo "tclf: installing missing Debian packages: ${missing[*]}"
     # tshark asks whether non-root users may capture: no (the tests that capture run as root).
@@ -76,12 +80,11 @@ TCLF_BUILD_PACKAGES=(cmake g++ make lld libeigen3-dev libtomlplusplus-dev libboo
 
 # Packages of tools/ci/cross.sh (aarch64 and armhf cross builds, the aarch64 unit tests under
 # qemu-user, the arm64 .deb and its lintian check). The compiled libraries the targets link
-# besides the toolchain's are the target's own, through multiarch (the architectures of
-# TCLF_CROSS_ARCHITECTURES; the cross compilers search /usr/include and /usr/lib/<triplet>, the
+# besides the toolchain's are the target's own, through multiarch (the :arm64 and :armhf ones
+# below; the cross compilers search /usr/include and /usr/lib/<triplet>, the
 # toolchains' PKG_CONFIG_LIBDIR holds the .pc files): libsystemd (both), and for the aarch64
 # preset's ROS 2 transport cyclonedds-dev:arm64 (libddsc and its CMake config, which in a cross
 # build runs the host's idlc from cyclonedds-tools: Multi-Arch foreign, the native one).
-TCLF_CROSS_ARCHITECTURES=(arm64 armhf)
 TCLF_CROSS_PACKAGES=(cmake make lld g++-aarch64-linux-gnu g++-arm-linux-gnueabihf
                      binutils-aarch64-linux-gnu qemu-user googletest libeigen3-dev
                      libtomlplusplus-dev libboost-dev pkg-config libsystemd-dev
