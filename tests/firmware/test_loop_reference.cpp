@@ -161,6 +161,41 @@ TEST_F(LoopReferenceTest, AReplaceInIdleIsTheReferenceOfTheNextEnable) {
   EXPECT_NEAR(on_line(r, p[0], p[1], p[2]).along_m, 5.0, 0.1);
 }
 
+// A second leg planned from where the first left the chair: the enable keeps the odometry (the
+// map frame of a run-time reference), so the chair starts on the new path, not back at
+// [trajectory] initial_pose with the path 5 m away.
+TEST_F(LoopReferenceTest, AnEnableOnARuntimeReferenceStartsWhereTheChairIs) {
+  for (int i = 0; i < 20; ++i) h_.tick();
+  const auto& p = h_.config().trajectory.initial_pose;
+  ASSERT_TRUE(service_.submit(*testing::straight_path(1, 5, p[0], p[1], p[2], 6)));
+  h_.tick();
+  ASSERT_TRUE(h_.start_tracking());
+  CycleReport r = h_.loop().last_report();
+  for (int i = 0; i < 6000 && r.state != ControllerState::idle; ++i) r = h_.tick();
+  ASSERT_EQ(r.state, ControllerState::idle);
+  const CycleReport end = r;
+  ASSERT_GT(on_line(end, p[0], p[1], p[2]).along_m, 4.5);
+
+  const auto a =
+      service_.submit(*testing::straight_path(2, 6, end.pose[0], end.pose[1], end.pose[2], 4));
+  ASSERT_TRUE(a) << why(a);
+  h_.tick();
+  ASSERT_TRUE(h_.start_tracking());
+  r = h_.tick();  // the first cycle after the one that entered TRACKING
+  EXPECT_EQ(r.reference.active_id, 6u);
+  EXPECT_NEAR(r.pose[0], end.pose[0], 5e-3);
+  EXPECT_NEAR(r.pose[1], end.pose[1], 5e-3);
+  EXPECT_NEAR(r.pose[2], end.pose[2], 5e-3);
+  double max_error_m = 0.0;
+  for (int i = 0; i < 6000 && r.state != ControllerState::idle; ++i) {
+    r = h_.tick();
+    max_error_m = std::max(max_error_m, std::hypot(r.error[0], r.error[1]));
+  }
+  EXPECT_EQ(r.state, ControllerState::idle);
+  EXPECT_LT(max_error_m, 0.05);
+  EXPECT_NEAR(on_line(r, end.pose[0], end.pose[1], end.pose[2]).along_m, 3.0, 0.1);
+}
+
 // On a run-time reference W is the envelope's, {V <= alpha_max(E)}: [safety] alpha_max certifies
 // the configured trajectory only. Here it is set so large that only alpha_max(E) can report.
 TEST(LoopReferenceRegion, OnARuntimeReferenceTheEnvelopesLevelDecidesOutsideW) {

@@ -177,7 +177,8 @@ constexpr std::array kSchema{
               -1000.0,
               1000.0,
               kNoW,
-              "Chair pose [x, y, θ] in the trajectory frame at enable (odometry starts there)",
+              "Chair pose [x, y, θ] at start-up and at an enable on this trajectory (odometry "
+              "restarts there)",
               {},
               nullptr,
               nullptr,

@@ -302,12 +302,17 @@ StateMachineOutput UpdateStage::step_machine(const LoopInputs& in, FaultSet loop
   return step;
 }
 
-// A fresh run: the chair is at the configured initial pose in the trajectory frame.
+// A fresh run. The config's [trajectory] is written in a frame that starts at the chair (the
+// bench's convention): the odometry restarts at its initial_pose. A run-time reference is in
+// the map frame the planner saw the chair in, so the odometry carries on: REP 105 wants the odom
+// frame continuous, and a path planned from the chair's pose must find the chair there.
 void UpdateStage::start_run(hal::TimeNs now_ns) {
-  const auto& p = config_.trajectory.initial_pose;
-  odometry_.reset({p[0], p[1], p[2]});
-  if (localization_) localization_->rebase(odometry_.pose());
-  pose_ = localization_ ? localization_->corrector().map_pose() : odometry_.pose();
+  if (switch_.active() == nullptr) {
+    const auto& p = config_.trajectory.initial_pose;
+    odometry_.reset({p[0], p[1], p[2]});
+    if (localization_) localization_->rebase(odometry_.pose());
+    pose_ = localization_ ? localization_->corrector().map_pose() : odometry_.pose();
+  }
   t0_ns_ = now_ns;
   accel_prev_mps2_ = 0.0;
   lag_predictor_.reset();
