@@ -4,6 +4,7 @@
 // on the simulated clock: it runs on the runner and its observer sees every cycle it runs, and
 // a run-time reference checked on another thread swaps in without the heap.
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <array>
 #include <atomic>
@@ -228,6 +229,32 @@ class LoopRunObserver : public CycleObserver {
   std::int64_t period_ns_;
   std::atomic<bool>& stop_;
 };
+
+// The helpers (logger, ROS 2 participant, Cyclone DDS) inherit the mask of the thread that
+// starts them: without the loop's CPU, unless it is the only one.
+TEST(KeepHelpersOffCpu, ThreadsMadeAfterwardsAvoidTheLoopsCpu) {
+  std::thread([] {
+    cpu_set_t before;
+    ASSERT_EQ(::sched_getaffinity(0, sizeof before, &before), 0);
+    int loop_cpu = -1;
+    for (int c = CPU_SETSIZE - 1; c >= 0 && loop_cpu < 0; --c) {
+      if (CPU_ISSET(c, &before)) loop_cpu = c;
+    }
+    keep_helpers_off_cpu(loop_cpu);
+    cpu_set_t helper{};
+    std::thread([&helper] { (void)::sched_getaffinity(0, sizeof helper, &helper); }).join();
+    if (CPU_COUNT(&before) == 1) {
+      EXPECT_TRUE(CPU_EQUAL(&helper, &before)) << "the only CPU stays";
+    } else {
+      EXPECT_FALSE(CPU_ISSET(loop_cpu, &helper));
+      EXPECT_EQ(CPU_COUNT(&helper), CPU_COUNT(&before) - 1);
+    }
+    keep_helpers_off_cpu(-1);  // -1: nothing
+    cpu_set_t after{};
+    (void)::sched_getaffinity(0, sizeof after, &after);
+    EXPECT_TRUE(CPU_EQUAL(&after, &helper));
+  }).join();
+}
 
 TEST(ControlLoopRun, RunsOnTheRunnerAndItsObserverSeesEveryCycle) {
   testing::LoopHarness h;

@@ -1,7 +1,6 @@
 // tclf-controller: load and validate the config, lock memory, go real-time, open SocketCAN, run
 // the control loop until SIGINT/SIGTERM, stop under control (zero commands), print loop stats.
 #include <getopt.h>
-#include <sched.h>
 #include <unistd.h>
 
 #include <array>
@@ -122,16 +121,6 @@ tclf::firmware::RealTimeSetup go_realtime(const tclf::firmware::LoopConfig& loop
     }
   }
   return setup;
-}
-
-// Threads started from here on inherit this thread's CPU mask: with the loop pinned to [loop]
-// cpu, keep the telemetry logger's wake-ups off that CPU (unless it is the only one).
-void keep_helpers_off_cpu(int cpu) {
-  if (cpu < 0) return;
-  cpu_set_t set;
-  if (sched_getaffinity(0, sizeof set, &set) != 0) return;
-  CPU_CLR(static_cast<std::size_t>(cpu), &set);
-  if (CPU_COUNT(&set) > 0) (void)sched_setaffinity(0, sizeof set, &set);
 }
 
 struct Options {
@@ -343,7 +332,7 @@ int main(int argc, char** argv) {
 
   // The logger thread starts before the loop goes real-time, so it keeps normal scheduling, and
   // off the loop's CPU.
-  keep_helpers_off_cpu(config->loop.cpu);
+  tclf::firmware::keep_helpers_off_cpu(config->loop.cpu);
   auto sink = std::make_unique<tclf::firmware::TelemetrySink>();
   tclf::firmware::CsvTelemetryLogger logger;
   if (log_dir != nullptr && !start_telemetry(logger, *sink, log_dir, config->telemetry)) return 1;

@@ -204,4 +204,12 @@ const char* RealTimeSetup::name(Step step) {
   return "?";
 }
 
+void keep_helpers_off_cpu(std::int32_t cpu) {
+  if (cpu < 0) return;
+  cpu_set_t set;
+  if (::sched_getaffinity(0, sizeof set, &set) != 0) return;
+  CPU_CLR(static_cast<std::size_t>(cpu), &set);
+  if (CPU_COUNT(&set) > 0) (void)::sched_setaffinity(0, sizeof set, &set);
+}
+
 }  // namespace tclf::firmware

@@ -968,6 +968,9 @@ int main(int argc, char** argv) {
     inputs.config = startup.config->config();
     inputs.sim = *sim_config;
     if (cpu_override) inputs.config.loop.cpu = *cpu_override;
+    // As tclf-controller before its helpers start: the ROS 2 node, Cyclone DDS, the peer and
+    // the request flood then run off the loop's CPU (start_mask below is this mask).
+    tclf::firmware::keep_helpers_off_cpu(inputs.config.loop.cpu);
 #ifdef TCLF_WITH_DDS
     if (dds.paths_per_s > 0.0) {
       std::string why;

@@ -97,6 +97,12 @@ struct RealTimeRequest {
   std::uint64_t timer_slack_ns = 1;
 };
 
+// Threads the calling thread makes afterwards inherit its CPU mask. With the loop to be pinned
+// to `cpu` ([loop] cpu), this takes `cpu` out of the mask (unless it is the only CPU) before the
+// helpers start: the telemetry logger, the ROS 2 participant and Cyclone DDS's own threads.
+// -1: nothing. tclf-controller and tools/bench/loop-latency both call it before their helpers.
+void keep_helpers_off_cpu(std::int32_t cpu);
+
 // The set-up, step by step: each step is tried even when an earlier one failed, and each says
 // what it did or why not, with what to grant. Owns the PM QoS file descriptor: while it lives the
 // request holds; destroying it gives the system its default back. Move-only.
