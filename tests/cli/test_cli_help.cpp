@@ -89,5 +89,19 @@ TEST(GivenOption, IsTheOptionAsTypedWithoutItsValue) {
   EXPECT_EQ(option_of({"-jx"}), "-jx");
 }
 
+// One reader for every program's numeric options: a typo or a NaN is a usage error, never 0.
+TEST(ParseNumber, TakesTheWholeTextFiniteAndInRange) {
+  double v = 0.0;
+  EXPECT_TRUE(parse_number("1.5", v));
+  EXPECT_EQ(v, 1.5);
+  EXPECT_TRUE(parse_number("-2e-3", v, -1.0, 1.0));
+  for (const char* bad : {"", "1.5x", "x", "nan", "inf", "-inf", "1e999"}) {
+    EXPECT_FALSE(parse_number(bad, v)) << bad;
+  }
+  EXPECT_FALSE(parse_number("0.05", v, 0.1, 600.0));
+  EXPECT_FALSE(parse_number("601", v, 0.1, 600.0));
+  EXPECT_TRUE(parse_number("600", v, 0.1, 600.0));
+}
+
 }  // namespace
 }  // namespace tclf::cli

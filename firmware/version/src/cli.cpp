@@ -2,7 +2,9 @@
 
 #include <getopt.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string_view>
 
@@ -69,6 +71,12 @@ int common_option(int opt, const Program& program, char* const* argv, int done_s
     default:
       return usage_error(program, "unknown option " + refused_option(argv));
   }
+}
+
+bool parse_number(const char* text, double& out, double lo, double hi) {
+  char* end = nullptr;
+  out = std::strtod(text, &end);
+  return end != text && *end == '\0' && std::isfinite(out) && out >= lo && out <= hi;
 }
 
 }  // namespace tclf::cli

@@ -63,9 +63,7 @@ bool parse_int(const char* text, int& out) {
 }
 
 bool parse_seconds(const char* text, double& out) {
-  char* end = nullptr;
-  out = std::strtod(text, &end);
-  return end != text && *end == '\0' && std::isfinite(out) && out > 0.0;
+  return tclf::cli::parse_number(text, out) && out > 0.0;
 }
 
 // The grid and validation options as given: part of the certificate line.

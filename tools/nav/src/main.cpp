@@ -94,12 +94,6 @@ struct Options {
   std::vector<std::string> args;
 };
 
-bool parse_double(const char* text, double lo, double hi, double& out) {
-  char* end = nullptr;
-  out = std::strtod(text, &end);
-  return end != text && *end == '\0' && std::isfinite(out) && out >= lo && out <= hi;
-}
-
 int parse_options(int argc, char** argv, Options& o) {
   enum : int { kCruise = 1000, kJson, kAppend, kCovXy, kCovTheta };
   static const option kOptions[] = {{"config", required_argument, nullptr, 'c'},
@@ -119,7 +113,7 @@ int parse_options(int argc, char** argv, Options& o) {
   while (optind < argc) {
     const char* arg = argv[optind];
     double number = 0.0;
-    if (arg[0] != '-' || arg[1] == '\0' || parse_double(arg, -1e300, 1e300, number)) {
+    if (arg[0] != '-' || arg[1] == '\0' || cli::parse_number(arg, number, -1e300, 1e300)) {
       o.args.emplace_back(arg);
       ++optind;
       continue;
@@ -135,12 +129,12 @@ int parse_options(int argc, char** argv, Options& o) {
         o.config = optarg;
         break;
       case 't':
-        if (!parse_double(optarg, 0.1, 600.0, o.timeout_s)) {
+        if (!cli::parse_number(optarg, o.timeout_s, 0.1, 600.0)) {
           return usage_error("--timeout-s must be 0.1..600");
         }
         break;
       case kCruise:
-        if (!parse_double(optarg, 0.0, 100.0, o.cruise_mps) || o.cruise_mps <= 0.0) {
+        if (!cli::parse_number(optarg, o.cruise_mps, 0.0, 100.0) || o.cruise_mps <= 0.0) {
           return usage_error("--cruise-mps must be a positive speed in m/s");
         }
         break;
@@ -151,15 +145,16 @@ int parse_options(int argc, char** argv, Options& o) {
         o.append = true;
         break;
       case kCovXy:
-        if (!parse_double(optarg, 0.0, 1e6, o.cov_xy)) return usage_error("--cov-xy must be >= 0");
+        if (!cli::parse_number(optarg, o.cov_xy, 0.0, 1e6))
+          return usage_error("--cov-xy must be >= 0");
         break;
       case kCovTheta:
-        if (!parse_double(optarg, 0.0, 1e6, o.cov_theta)) {
+        if (!cli::parse_number(optarg, o.cov_theta, 0.0, 1e6)) {
           return usage_error("--cov-theta must be >= 0");
         }
         break;
       case 'n':
-        if (!parse_double(optarg, 0, 1e9, count) || count != std::floor(count)) {
+        if (!cli::parse_number(optarg, count, 0, 1e9) || count != std::floor(count)) {
           return usage_error("--count must be a whole number >= 0");
         }
         o.count = static_cast<long>(count);
@@ -248,9 +243,9 @@ int answer(nav::Client& client, const Options& o, ros2::RosTime stamp,
 
 int pose(nav::Client& client, const Options& o) {
   nav::MapPose p;
-  if (!parse_double(o.args[1].c_str(), -1e6, 1e6, p.x_m) ||
-      !parse_double(o.args[2].c_str(), -1e6, 1e6, p.y_m) ||
-      !parse_double(o.args[3].c_str(), -100.0, 100.0, p.theta_rad)) {
+  if (!cli::parse_number(o.args[1].c_str(), p.x_m, -1e6, 1e6) ||
+      !cli::parse_number(o.args[2].c_str(), p.y_m, -1e6, 1e6) ||
+      !cli::parse_number(o.args[3].c_str(), p.theta_rad, -100.0, 100.0)) {
     return usage_error("pose X Y THETA takes three numbers (m, m, rad)");
   }
   p.var_xy_m2 = o.cov_xy;

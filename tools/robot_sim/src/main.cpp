@@ -82,11 +82,7 @@ struct Options {
   int fault_count = 0;
 };
 
-bool parse_number(const char* text, double& out) {
-  char* end = nullptr;
-  out = std::strtod(text, &end);
-  return end != text && *end == '\0' && std::isfinite(out);
-}
+using tclf::cli::parse_number;
 
 // 0: go on; -1: exit 0 (--help, --version); otherwise the exit status.
 int parse_options(int argc, char** argv, Options& o) {

@@ -54,9 +54,7 @@ constexpr tclf::cli::Program kProgram{"tclf-sil", kUsage, kExitStatuses};
 int usage_error(const std::string& why) { return tclf::cli::usage_error(kProgram, why); }
 
 bool parse_seconds(const char* text, double& out) {
-  char* end = nullptr;
-  out = std::strtod(text, &end);
-  return end != text && *end == '\0' && std::isfinite(out) && out >= 0.0;
+  return tclf::cli::parse_number(text, out, 0.0);
 }
 
 // 0: go on; -1: exit 0 (--help, --version); otherwise the exit status.

@@ -9,6 +9,7 @@
 // table's codes.
 #include <cstddef>
 #include <cstdio>
+#include <limits>
 #include <span>
 #include <string>
 
@@ -64,5 +65,11 @@ std::string given_option(char* const* argv);
 // the help on stdout and -V the version (with the git hash); both return done_status, what the
 // caller returns for "exit 0 now". Anything else is a usage error naming the option.
 int common_option(int opt, const Program& program, char* const* argv, int done_status);
+
+// An option's number: the whole text is one (strtod), finite and within [lo, hi]. out holds
+// what strtod read either way.
+bool parse_number(const char* text, double& out,
+                  double lo = -std::numeric_limits<double>::infinity(),
+                  double hi = std::numeric_limits<double>::infinity());
 
 }  // namespace tclf::cli

@@ -225,11 +225,7 @@ constexpr tclf::cli::Program kProgram{"tclf-sil-speed", kUsage, kExitStatuses};
 
 int usage(const std::string& why) { return tclf::cli::usage_error(kProgram, why); }
 
-bool parse_number(const char* text, double& out) {
-  char* end = nullptr;
-  out = std::strtod(text, &end);
-  return end != text && *end == '\0' && std::isfinite(out);
-}
+using tclf::cli::parse_number;
 
 }  // namespace
 
