@@ -4,6 +4,7 @@
 // transport's (endpoints.hpp) under the [ros2] names of the controller's own config file.
 #include <getopt.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -26,6 +27,7 @@ constexpr const char* kUsage =
     "       tclf-nav --config FILE [--cov-xy M2] [--cov-theta RAD2] pose X Y THETA\n"
     "       tclf-nav --config FILE [--count N] [--timeout-s S] watch\n"
     "       tclf-nav --config FILE topics\n"
+    "       tclf-nav --config FILE batch\n"
     "Talks to tclf-controller's ROS 2 interface ([ros2] mode = \"on\") over DDS, as a ROS 2\n"
     "node would: the domain, namespace and topic names are the [ros2] keys of FILE, the\n"
     "controller's own config; the network is CYCLONEDDS_URI's (unset: loopback only).\n"
@@ -51,6 +53,9 @@ constexpr const char* kUsage =
     "  watch               print odometry, diagnostics and request results, one JSON object a\n"
     "                      line, until --count lines or --timeout-s\n"
     "  topics              print the DDS topic, type and QoS of every endpoint under FILE\n"
+    "  batch               read command lines from stdin, one a line (options and command as\n"
+    "                      above, without --config), on one DDS participant; after each\n"
+    "                      command's output print \"tclf-nav: exit N\", N its exit status\n"
     "\n"
     "Options:\n"
     "  -c, --config FILE      the controller's TOML config (required)\n"
@@ -69,7 +74,8 @@ constexpr const char* kUsage =
 
 constexpr cli::ExitStatus kExitStatuses[] = {
     {0,
-     "send-path, cancel: accepted; pose: sent; watch: --count lines printed, or --timeout-s ended"},
+     "send-path, cancel: accepted; pose: sent; watch: --count lines printed, or --timeout-s "
+     "ended; batch: the end of stdin"},
     {1, "error (config file, path file, DDS)"},
     {cli::kUsageStatus, "usage error"},
     {3, "send-path, cancel: the controller refused it (the reason is printed)"},
@@ -288,12 +294,17 @@ int topics(const firmware::FirmwareConfig& config) {
   return 0;
 }
 
-int run(const Options& o) {
+// 0, or the usage error of a command line's command and its arguments.
+int check_command(const Options& o) {
+  if (o.args.empty()) {
+    return usage_error("a command is needed: send-path, cancel, pose, watch, topics or batch");
+  }
   const std::string& command = o.args[0];
   const std::size_t want = command == "send-path" ? 2 : command == "pose" ? 4 : 1;
   if (command != "send-path" && command != "pose" && command != "watch" && command != "topics" &&
-      command != "cancel") {
-    return usage_error("unknown command " + command + ": send-path, cancel, pose, watch or topics");
+      command != "cancel" && command != "batch") {
+    return usage_error("unknown command " + command +
+                       ": send-path, cancel, pose, watch, topics or batch");
   }
   if (o.args.size() != want) {
     return usage_error(command == "send-path" ? "send-path takes one PATHFILE"
@@ -302,6 +313,61 @@ int run(const Options& o) {
   }
   if (o.count > 0 && command != "watch") return usage_error("--count goes with watch");
   if (o.append && command != "send-path") return usage_error("--append goes with send-path");
+  return 0;
+}
+
+int dispatch(nav::Client& client, const firmware::FirmwareConfig& config, const Options& o) {
+  const std::string& command = o.args[0];
+  if (command == "topics") return topics(config);
+  if (command == "send-path") return send_path(client, config, o);
+  if (command == "cancel") return cancel(client, o);
+  if (command == "pose") return pose(client, o);
+  return watch(client, o);
+}
+
+// One command line a stdin line (the options and command of a single call, without --config),
+// on one participant: its output, then "tclf-nav: exit N". Discovery happens once, and a
+// script (the HIL runner in a guest, where starting a program stalls the guest) starts one
+// process. Ends at the end of stdin, exit 0.
+int batch(nav::Client& client, const firmware::FirmwareConfig& config, const char* config_path) {
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), stdin) != nullptr) {
+    std::vector<std::string> words;
+    std::string word;
+    for (const char* c = buf.data(); *c != '\0'; ++c) {
+      if (*c == ' ' || *c == '\t' || *c == '\n' || *c == '\r') {
+        if (!word.empty()) words.push_back(std::move(word));
+        word.clear();
+      } else {
+        word += *c;
+      }
+    }
+    if (!word.empty()) words.push_back(std::move(word));
+    if (words.empty()) continue;
+    std::vector<char*> argv{const_cast<char*>(kProgram.name)};
+    for (std::string& w : words) argv.push_back(w.data());
+    argv.push_back(nullptr);
+    Options o;
+    optind = 1;
+    int rc = parse_options(static_cast<int>(argv.size()) - 1, argv.data(), o);
+    if (rc == 0) rc = check_command(o);
+    if (rc == 0 && o.args[0] == "batch") rc = usage_error("batch inside batch");
+    if (rc == 0) {
+      o.config = config_path;
+      rc = dispatch(client, config, o);
+    } else if (rc < 0) {
+      rc = 0;  // --help, --version
+    }
+    std::fflush(stderr);
+    std::printf("tclf-nav: exit %d\n", rc);
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+int run(const Options& o) {
+  if (const int rc = check_command(o); rc != 0) return rc;
+  const std::string& command = o.args[0];
   auto config = firmware::load_config(o.config);
   if (!config) return error(std::string(o.config) + ": " + std::string(config.error().message()));
   if (config->ros2.mode != firmware::Ros2Mode::on) {
@@ -313,10 +379,8 @@ int run(const Options& o) {
   if (command == "topics") return topics(*config);
   auto client = nav::Client::open(config->ros2);
   if (!client) return error(client.error());
-  if (command == "send-path") return send_path(**client, *config, o);
-  if (command == "cancel") return cancel(**client, o);
-  if (command == "pose") return pose(**client, o);
-  return watch(**client, o);
+  if (command == "batch") return batch(**client, *config, o.config);
+  return dispatch(**client, *config, o);
 }
 
 }  // namespace
@@ -325,7 +389,5 @@ int main(int argc, char** argv) {
   Options o;
   if (const int rc = parse_options(argc, argv, o); rc != 0) return rc < 0 ? 0 : rc;
   if (o.config == nullptr) return usage_error("--config FILE is needed (the controller's config)");
-  if (o.args.empty())
-    return usage_error("a command is needed: send-path, cancel, pose, watch or topics");
   return run(o);
 }
