@@ -341,6 +341,51 @@ class ReferenceRequestTest(unittest.TestCase):
         self.assertFalse(r["passed"], r["message"])
         self.assertIn("active_id 3 (runtime) not reported", r["message"])
 
+    def test_an_append_takes_over_at_its_join_and_a_cancel_keeps_the_id(self):
+        # accepted at once, active from the join 2 s later: within takeover_within_ms only
+        ev = {"leg2": {"t": 1.0, "request_seq": 4, "trajectory_id": 4}}
+        b = self.bus(1.2, 4, False, active=lambda t: 4 if t > 3.0 else 1)
+        spec = {"kind": "reference_request", "after": "leg2"}
+        self.assertFalse(b.judge(spec, ev)["passed"])
+        r = b.judge(dict(spec, takeover_within_ms=2500), ev)
+        self.assertTrue(r["passed"], r["message"])
+        # a cancel's answer names no trajectory (0): the one it stops is the label's
+        ev["cancel"] = {"t": 3.2, "request_seq": 5, "trajectory_id": 0}
+        b = self.bus(3.4, 5, False, active=lambda t: 4 if t > 3.0 else 1)
+        spec = {"kind": "reference_request", "after": "cancel", "active_id": "leg2"}
+        r = b.judge(spec, ev)
+        self.assertTrue(r["passed"], r["message"])
+        self.assertFalse(b.judge(dict(spec, active_id=0), ev)["passed"])
+
+    def test_a_request_refused_after_a_stop_the_host_caused_is_inconclusive(self):
+        # The cancel comes while the chair is STOPPING on an odometry timeout (from 3.3 s).
+        ev = {"cancel": {"t": 3.5, "request_seq": 5, "trajectory_id": 0}}
+        b = self.bus(3.7, 5, True, active=lambda t: 4)
+        not_tracking = DBC.value("ReferenceStatus", "last_refusal", "not_tracking")
+        for f in b.frames:
+            if f.can_id == DBC.by_name["ReferenceStatus"] and f.signals.get("raw_last_refused"):
+                _, f.data = DBC.encode("ReferenceStatus", **dict(
+                    {k[4:]: v for k, v in f.signals.items() if k.startswith("raw_")},
+                    last_refusal=not_tracking))
+                f.signals = {}
+                DBC.decode(f)
+            elif f.can_id == DBC.by_name["ControllerStatus"] and f.t >= 3.3:
+                _, f.data = DBC.encode("ControllerStatus",
+                                       alive_counter=f.signals["raw_alive_counter"],
+                                       controller_state=2, fault_odometry_timeout=1)
+                f.signals = {}
+                DBC.decode(f)
+        spec = {"kind": "reference_request", "name": "cancel", "after": "cancel",
+                "active_id": 4}
+        for stall, inconclusive in (((2.95, 3.29), True), ((1.0, 1.1), False)):
+            run = checks.Run(b.frames, ev, 0.0, b.frames[-1].t, Constraint(WHEELCHAIR),
+                             names=DBC.by_name, stalls=stalls.Stalls([stall], "probe"),
+                             timeouts={"fault_odometry_timeout": 300})
+            r = checks.judge(run, spec)
+            self.assertFalse(r["passed"], r["message"])
+            self.assertEqual(r["inconclusive"], inconclusive, r["message"])
+            self.assertIn("not_tracking", r["message"])
+
 
 class PoseCorrectionTest(unittest.TestCase):
     """pose_correction from ReferenceStatus localization pages (every 0.4 s)."""

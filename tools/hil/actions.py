@@ -226,8 +226,9 @@ def mark(sc, step):
     return {}
 
 
-# tclf-nav's exit statuses (tools/nav/src/main.cpp).
+# tclf-nav's exit statuses (tools/nav/src/main.cpp), and the line its batch ends a command with.
 NAV_ACCEPTED, NAV_REFUSED = 0, 3
+NAV_EXIT_PREFIX = "tclf-nav: exit "
 
 
 def nav_command(sc, *args):
@@ -240,18 +241,20 @@ def nav_command(sc, *args):
     return ["env", *uri[:1], nav, "--config", sc.config_path, *args]
 
 
-def _nav_run(sc, argv, timeout_s):
+def _nav_run(sc, words, timeout_s):
+    """One command line of the scenario's tclf-nav batch (sc.nav_session): (exit, output)."""
     try:
-        p = sc.run_cmd(argv, capture_output=True, text=True, timeout=timeout_s + 30)
+        rc, out = sc.nav_session().command(words, timeout=timeout_s + 30)
     except subprocess.TimeoutExpired as e:
-        raise RunError(f"{shlex.join(argv)} did not finish", inconclusive=sc.stall_note()) from e
-    out = (p.stdout or "").strip()
-    sc.say(f"{shlex.join(argv)}: exit {p.returncode}: {out} {(p.stderr or '').strip()}")
-    if p.returncode not in (NAV_ACCEPTED, NAV_REFUSED):
-        raise RunError(f"tclf-nav exited {p.returncode}: {(p.stderr or out).strip()} (DDS on "
-                       "the guest's loopback: lo up? [ros2] mode = \"on\"?)",
-                       inconclusive=sc.stall_note())
-    return p.returncode, out
+        raise RunError(f"tclf-nav {shlex.join(words)} did not finish",
+                       inconclusive=sc.stall_note()) from e
+    except RuntimeError as e:
+        raise RunError(str(e), inconclusive=sc.stall_note()) from e
+    sc.say(f"tclf-nav {shlex.join(words)}: exit {rc}: {out}")
+    if rc not in (NAV_ACCEPTED, NAV_REFUSED):
+        raise RunError(f"tclf-nav exited {rc}: {out} (DDS on the guest's loopback: lo up? "
+                       "[ros2] mode = \"on\"?)", inconclusive=sc.stall_note())
+    return rc, out
 
 
 def nav_path(sc, step):
@@ -275,12 +278,42 @@ def nav_path(sc, step):
         path = os.path.join(sc.top, step["file"])
     else:
         raise RunError("nav_path: needs points or file")
-    argv = nav_command(sc, "--timeout-s", str(timeout_s), "--json", "send-path", path)
-    rc, out = _nav_run(sc, argv, timeout_s)
-    answer = json.loads(out.splitlines()[-1])
+    append = ["--append"] if step.get("append", False) else []
+    return _nav_request(sc, "send-path", *append, path, timeout_s=timeout_s)
+
+
+def nav_cancel(sc, step):
+    """nav_cancel: tclf-nav cancel (an empty Path): the running reference slows to a stop along
+    its path. Its answer is kept as nav_path's, and judged from the bus by reference_request."""
+    return _nav_request(sc, "cancel", timeout_s=float(step.get("timeout_s", 5.0)))
+
+
+def _nav_request(sc, command, *args, timeout_s):
+    rc, out = _nav_run(sc, ["--timeout-s", str(timeout_s), "--json", command, *args], timeout_s)
+    answer = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
     return {"exit": rc, "accepted": answer["accepted"], "request_seq": answer["request_seq"],
             "trajectory_id": answer["trajectory_id"], "reason": answer["reason"],
             "reason_code": answer["reason_code"], "message": answer["message"]}
+
+
+def wait_reference(sc, step):
+    """wait_reference: until the DUT reports the run-time reference `active_id` (the `after`
+    step's trajectory_id if not given) active on the bus (ReferenceStatus): e.g. an appended
+    leg taking over at its join (timeout_s; a timeout is an error, or inconclusive when a
+    measured stall explains it)."""
+    want = step.get("active_id")
+    if want is None:
+        want = sc.events.get(step.get("after"), {}).get("trajectory_id")
+    if want is None:
+        raise RunError("wait_reference: needs active_id, or after = a nav_path step")
+    timeout = float(step.get("timeout_s", 10))
+    t_end = sc.clock.now() + timeout
+    while sc.clock.now() < t_end:
+        if sc.active_id == int(want):
+            return {"active_id": int(want)}
+        sc.tick()
+    raise RunError(f"wait_reference: run-time reference {want} not reported active within "
+                   f"{timeout} s (last: {sc.active_id})", inconclusive=sc.stall_note())
 
 
 def nav_pose(sc, step):
@@ -291,9 +324,8 @@ def nav_pose(sc, step):
     for key, option in (("cov_xy", "--cov-xy"), ("cov_theta", "--cov-theta")):
         if key in step:
             args += [option, str(float(step[key]))]
-    argv = nav_command(sc, *args, "pose", "--", *(str(float(step[k])) for k in ("x", "y",
-                                                                               "theta")))
-    rc, out = _nav_run(sc, argv, timeout_s)
+    words = [*args, "pose", "--", *(str(float(step[k])) for k in ("x", "y", "theta"))]
+    rc, out = _nav_run(sc, words, timeout_s)
     return {"exit": rc, "sent": out}
 
 
@@ -364,6 +396,8 @@ _TRAFFIC_KEYS = {
     "seed": "the random payloads' seed (1)",
     "background": "false: the timeline waits until the traffic is done (true)",
 }
+# The actions that talk through the scenario's one tclf-nav batch (runner.nav_session).
+NAV_BATCH_ACTIONS = (nav_path, nav_cancel, nav_pose)
 ACTIONS = {
     "enable": Action(supervisor, dict(_SUPERVISOR_KEYS, ready_timeout_s=(
         "wait up to this long first for the DUT to report a state and its drives to be up "
@@ -394,7 +428,13 @@ ACTIONS = {
     "nav_path": Action(nav_path, {"points": "[t, x, y(, theta)] timed or [x, y] untimed, m, s, "
                                             "rad in the map frame",
                                   "file": "a CSV or JSON path file from the repository's top",
+                                  "append": "true: continue the running reference (tclf-nav "
+                                            "--append), not replace it (false)",
                                   "timeout_s": "tclf-nav --timeout-s (5)"}),
+    "nav_cancel": Action(nav_cancel, {"timeout_s": "tclf-nav --timeout-s (5)"}),
+    "wait_reference": Action(wait_reference, {
+        "active_id": "the trajectory id to wait for (the after step's trajectory_id)",
+        "timeout_s": "a timeout is an error (10)"}),
     "nav_pose": Action(nav_pose, {"x": "m in the map frame", "y": "m", "theta": "rad",
                                   "cov_xy": "variance of x and y, m² (tclf-nav's 0.0025)",
                                   "cov_theta": "variance of the heading, rad² (0.0025)",

@@ -546,8 +546,9 @@ def reference_request(run, spec):
     """A run-time request (the `after` action, e.g. nav_path) answered on the bus: within
     `within_ms` a ReferenceStatus names its `sequence` (default: the action's request_seq) as
     the last one answered. accepted = true (default): not refused, and the active reference
-    becomes `active_id` (default: the action's trajectory_id) with runtime_active set, within
-    `within_ms` too. accepted = false: refused with `reason` (a DBC value of last_refusal, if
+    becomes `active_id` (default: the action's trajectory_id; a label: that action's) with
+    runtime_active set, within `takeover_within_ms` (default within_ms; an append takes over
+    at its join, a cancel keeps the id of the reference it stops). accepted = false: refused with `reason` (a DBC value of last_refusal, if
     given), and the running reference untouched to `until`: the active_id and runtime_active of
     the last report before the request stay, and its progress never goes back while TRACKING (a
     replace would restart it at 0; the reference's own end may come within the window)."""
@@ -577,11 +578,15 @@ def reference_request(run, spec):
     ids = [(t, s.get("raw_active_id"), s.get("raw_runtime_active"))
            for t, page, s in after if page == "trajectory"]
     if want_ok:
-        want_id = int(spec.get("active_id", ev.get("trajectory_id", seq)))
+        want_id = spec.get("active_id", ev.get("trajectory_id", seq))
+        if isinstance(want_id, str):
+            want_id = run.events.get(want_id, {}).get("trajectory_id", -1)
+        want_id = int(want_id)
+        takeover_ms = float(spec.get("takeover_within_ms", bound_ms))
         took = next((t for t, i, rt in ids if i == want_id and rt == 1), None)
-        if took is None or (took - t0) * 1e3 - run.stalled_ms(t0, took) > bound_ms:
-            problems.append(f"active_id {want_id} (runtime) not reported within {bound_ms:g} ms"
-                            f" (reported: {sorted({i for _, i, _ in ids})})")
+        if took is None or (took - t0) * 1e3 - run.stalled_ms(t0, took) > takeover_ms:
+            problems.append(f"active_id {want_id} (runtime) not reported within "
+                            f"{takeover_ms:g} ms (reported: {sorted({i for _, i, _ in ids})})")
         what = f"request {seq} accepted, active_id {want_id}"
     else:
         if "reason" in spec and reason != spec["reason"]:
@@ -603,9 +608,19 @@ def reference_request(run, spec):
         what = (f"request {seq} refused ({reason}); active reference "
                 f"{prior[-1] if prior else '?'} (active_id, runtime) untouched over "
                 f"{len(ids)} reports, progress only forward")
+    # A request refused because the chair had stopped: no evidence against the DUT when a
+    # measured stall explains that stop (e.g. an odometry timeout in a starved guest).
+    why = None
+    if problems and want_ok and refused:
+        stop = next((t for t, s, _ in run.states if t0 - 1.0 <= t <= t_ans
+                     and s in ("stopping", "fault")), None)
+        if stop is not None:
+            why, _ = run.explain_stop(stop)
     return Result(spec, not problems, round(latency, 1), bound_ms, "ms",
-                  "; ".join(problems) if problems else what, window=(t0, t1),
-                  stalled_ms=round(stalled, 1), reason=reason)
+                  ("; ".join(problems) if problems else what)
+                  + (f"; inconclusive: the chair had stopped: {why}" if why else ""),
+                  window=(t0, t1), inconclusive=why is not None, stalled_ms=round(stalled, 1),
+                  reason=reason)
 
 
 def pose_correction(run, spec):

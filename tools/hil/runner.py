@@ -120,12 +120,15 @@ class Scenario:
         self._effective = effective or profiles.effective_config
         self._make_supervisor = make_supervisor or self._supervisor_batch
         self._supervisor = None
+        self._nav = None
         self.procs, self.expected_exit, self.events = {}, set(), {}
         self.decoder = busmod.Dbc()
+        self._reference_pages = self.decoder.values("ReferenceStatus", "page")
         self.recorder = self.sender = self.layout = None
         self.bg = actions.Background()
         self.halt = self.bg.halt
         self.state = "-"
+        self.active_id = None  # the run-time reference the DUT reports active (wait_reference)
         self.drive_up = {}
         self.progress = Progress(spec["name"], spec["duration_s"], clock=self.clock.now)
         self.stack = None
@@ -281,6 +284,15 @@ class Scenario:
                 self._make_supervisor(self.supervisor_argv(self.SUPERVISOR_WAIT_MS))))
         return self._supervisor
 
+    def nav_session(self):
+        """The scenario's `tclf-nav ... batch` (supervisor_session.Batch), started before the sim
+        and the DUT: one process, one DDS participant for every nav_* step."""
+        if self._nav is None:
+            self._nav = self.stack.enter_context(contextlib.closing(supervisor_session.Batch(
+                self.popen, actions.nav_command(self), self.out, env=child_env(self.top),
+                exit_prefix=actions.NAV_EXIT_PREFIX, name="tclf-nav")))
+        return self._nav
+
     def stop_all(self):
         for name in reversed(list(self.procs)):
             p = self.procs[name]
@@ -334,6 +346,8 @@ class Scenario:
         ids = {self.decoder.by_name["ControllerStatus"], self.decoder.by_name["SupervisorCommand"]}
         ids |= {self.decoder.id_of(st.get("id", "SupervisorCommand"))
                 for st in self.spec["timeline"] if st["action"] == "replay"}
+        if any(st["action"] == "wait_reference" for st in self.spec["timeline"]):
+            ids.add(self.decoder.by_name["ReferenceStatus"])
         if self.layout is not None:
             ids |= set(self.layout.heartbeat_ids) | self.layout.stop_event_ids()
         return ids
@@ -345,6 +359,10 @@ class Scenario:
         if f.can_id == self.decoder.by_name["ControllerStatus"] and f.e2e == "ok" and f.signals:
             self.state = checks.STATES.get(f.signals["raw_controller_state"], "?")
             self.progress.state = self.state
+        elif f.can_id == self.decoder.by_name["ReferenceStatus"] and f.e2e == "ok" and f.signals:
+            if (self._reference_pages.get(f.signals.get("raw_page")) == "trajectory"
+                    and f.signals.get("raw_runtime_active") == 1):
+                self.active_id = f.signals.get("raw_active_id")
         elif self.layout is not None and self.layout.profile == "cia402" and not f.rtr:
             for w, up in self.layout.stop_event(f.can_id, f.data).items():
                 self.drive_up[w] = up
@@ -420,6 +438,9 @@ class Scenario:
         if any(actions.ACTIONS[step["action"]].run is actions.supervisor
                for step in spec["timeline"]):
             self.supervisor_session()  # started now, before there is a DUT to hold up
+        if any(actions.ACTIONS[step["action"]].run in actions.NAV_BATCH_ACTIONS
+               for step in spec["timeline"]):
+            self.nav_session()
         sim_cmd = spec["sim"].get("command", ["{robot_sim}", "--config", "{config}", "--can",
                                               "{iface}", "--rt-priority", "90"])
         if sim_cmd != "none":

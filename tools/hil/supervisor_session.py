@@ -1,4 +1,4 @@
-"""How the timeline's supervisor actions reach tclf-supervisor.
+"""How the timeline's supervisor actions reach tclf-supervisor, and its nav_* actions tclf-nav.
 
 Batch, the runner's way: one `tclf-supervisor ... batch` process for the whole scenario, started
 before the sim and the DUT, one stdin line per command. Starting a program inside the guest
@@ -9,6 +9,10 @@ that came right after was refused (odometry not yet healthy again), on every ret
 
 Calls: one tclf-supervisor process per command, as a person at a shell does; for a step with
 its own wait_ms, and for the unit tests' fake commands.
+
+tclf-nav takes the same way (`tclf-nav ... batch`, one participant for the scenario): a
+tclf-nav started for a request stalled the guest for 300-700 ms while it loaded and joined DDS,
+long enough for the odometry timeout to stop the chair just as an appended leg was due.
 """
 import queue
 import subprocess
@@ -32,12 +36,14 @@ class Calls:
 
 
 class Batch:
-    def __init__(self, popen, argv, cwd, env=None):
+    def __init__(self, popen, argv, cwd, env=None, exit_prefix=EXIT_PREFIX,
+                 name="tclf-supervisor"):
+        self.exit_prefix, self.name = exit_prefix, name
         self.argv = list(argv) + ["batch"]
         self.p = popen(self.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                        stderr=subprocess.STDOUT, text=True, bufsize=1, cwd=cwd, env=env)
         self.lines = queue.Queue()
-        self.reader = threading.Thread(target=self._read, name="supervisor-batch", daemon=True)
+        self.reader = threading.Thread(target=self._read, name=f"{name}-batch", daemon=True)
         self.reader.start()
 
     def _read(self):
@@ -52,7 +58,7 @@ class Batch:
             self.p.stdin.write(" ".join(words) + "\n")
             self.p.stdin.flush()
         except (BrokenPipeError, ValueError) as e:
-            raise RuntimeError(f"tclf-supervisor batch ended (exit {self.p.poll()})") from e
+            raise RuntimeError(f"{self.name} batch ended (exit {self.p.poll()})") from e
         text = []
         while True:
             try:
@@ -60,10 +66,10 @@ class Batch:
             except queue.Empty:
                 raise subprocess.TimeoutExpired(self.argv, timeout) from None
             if line is None:
-                raise RuntimeError(f"tclf-supervisor batch ended (exit {self.p.wait()}): "
+                raise RuntimeError(f"{self.name} batch ended (exit {self.p.wait()}): "
                                    + " / ".join(text))
-            if line.startswith(EXIT_PREFIX):
-                return int(line[len(EXIT_PREFIX):]), "\n".join(text).strip()
+            if line.startswith(self.exit_prefix):
+                return int(line[len(self.exit_prefix):]), "\n".join(text).strip()
             text.append(line)
 
     def close(self):
