@@ -150,6 +150,34 @@ TEST(PathTimeLaw, NeverExceedsTheYawRateOrTheAccelerationLimitsAndTimeIsMonotone
   EXPECT_GE(built, 10);
 }
 
+// A replace or append that starts at a faster reference's speed, above its own cruise: the
+// law slows to the cruise at the planned deceleration, and stays within E throughout.
+TEST(PathTimeLaw, AStartAboveTheCruiseSlowsToItWithinTheDecelerationLimit) {
+  auto traj = fresh();
+  const std::vector<PathPoint> line{{0.0, 0.0}, {4.0, 0.0}, {10.0, 0.0}};
+  PathOptions opt;
+  opt.cruise_mps = 0.5;
+  opt.start_mps = 0.9;
+  ASSERT_TRUE(build_path(line, kE, opt, *traj)) << why(build_path(line, kE, opt, *traj));
+  const Extremes x = extremes_of(*traj);
+  EXPECT_NEAR(traj->reference(0.0).u_r(0), 0.9, 1e-9);
+  EXPECT_NEAR(traj->reference(0.0).u_r_dot(0), 0.0, 1e-9);
+  EXPECT_NEAR(x.v_max, 0.9, 1e-6);
+  EXPECT_GE(x.a_min, -kE.decel_max_mps2);
+  EXPECT_LE(x.a_max, kE.accel_max_mps2);
+  // At the cruise once the slow-down is done: (0.9² − 0.5²) / (2 · 0.95 · 0.5) ≈ 0.59 m, plus
+  // the blend, well before half way.
+  double t = 0.0;
+  while (traj->reference(t).x_d(0) < 5.0) t += 0.01;
+  EXPECT_NEAR(traj->reference(t).u_r(0), 0.5, 1e-6);
+  EXPECT_NEAR(traj->reference(traj->duration_s()).u_r(0), kE.v_min_mps, 1e-9);
+  // Above v_max it is still refused.
+  opt.start_mps = 1.2;
+  const auto r = build_path(line, kE, opt, *fresh());
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().reason, ReferenceReason::cruise_speed_outside_envelope) << why(r);
+}
+
 TEST(PathTimeLaw, TheCurvatureLimitsTheSpeedInATightTurn) {
   // A half circle of radius 0.4 m: v ≤ ω_plan · r = 0.76 · 0.4 = 0.304 m/s there, while the
   // cruise (0.9) is reached on the straights.

@@ -117,6 +117,29 @@ TEST_F(LoopReferenceTest, AnAppendTakesOverAtTheJoinWithoutAStopOrAJump) {
   EXPECT_NEAR(on_line(r, x0_, y0_, h0_).along_m, 10.0, 0.1);
 }
 
+// A slower path replacing a faster one while moving starts at the running speed and slows to
+// its own cruise along the path, instead of being refused for a start above its cruise.
+TEST_F(LoopReferenceTest, ASlowerReplaceWhileMovingSlowsDownAlongItsPath) {
+  replace_while_tracking(12);
+  for (int i = 0; i < 600; ++i) h_.tick();  // cruising at 0.5 m/s
+  CycleReport r = h_.loop().last_report();
+  auto slower = testing::straight_path(2, 9, r.pose[0], r.pose[1], r.pose[2], 5);
+  slower->cruise_mps = 0.3;
+  const auto a = service_.submit(*slower);
+  ASSERT_TRUE(a) << why(a);
+  r = h_.tick();
+  EXPECT_EQ(r.reference.active_id, 9u);
+  EXPECT_EQ(r.state, ControllerState::tracking);
+  double max_error_m = 0.0;
+  for (int i = 0; i < 400; ++i) {  // 4 s: the slow-down (0.5 → 0.3 m/s) and 0.3 m/s after it
+    r = h_.tick();
+    ASSERT_EQ(r.state, ControllerState::tracking);
+    max_error_m = std::max(max_error_m, std::hypot(r.error[0], r.error[1]));
+  }
+  EXPECT_NEAR(r.command[0], 0.3, 0.02);  // the speed sent, at the new cruise
+  EXPECT_LT(max_error_m, 0.05);
+}
+
 TEST_F(LoopReferenceTest, ACancelStopsTheChairShortOfThePathEnd) {
   replace_while_tracking(12);
   for (int i = 0; i < 600; ++i) h_.tick();  // cruising at 0.5 m/s

@@ -146,12 +146,17 @@ void walk_arc_length(const Geometry& g, const LawPlan& plan, LawWork& w) {
 }
 
 // v² bound per node (cruise and the yaw rate on the curvature), then its sliding minimum over
-// ±m nodes (erosion), so that the blend of anything below it stays below the bound.
+// ±m nodes (erosion), so that the blend of anything below it stays below the bound. A start
+// above the cruise (a replace or append of a faster reference) raises the bound to the speed of
+// a slow-down at the planned deceleration from the start, beginning past the pinned nodes.
 std::expected<void, ReferenceRefusal> speed_limits(const LawPlan& plan, LawWork& w) {
   Nodes raw{};
   for (std::size_t k = 0; k <= plan.n; ++k) {
     const double turn_limit = plan.yaw_plan / std::max(w.kappa[k], 1e-12);
-    raw[k] = std::min(plan.cruise, turn_limit);
+    const double past_pins_m = static_cast<double>(k > 2 * plan.m ? k - 2 * plan.m : 0) * plan.ds_m;
+    const double slowing =
+        std::sqrt(std::max(0.0, plan.v_start * plan.v_start - 2.0 * plan.decel_plan * past_pins_m));
+    raw[k] = std::min(std::max(plan.cruise, slowing), turn_limit);
     if (!(turn_limit >= plan.v_min * (1.0 - 1e-12))) {
       return Refused(ReferenceRefusal::make(
           R::curvature_outside_envelope,
@@ -441,14 +446,23 @@ std::expected<LawPlan, ReferenceRefusal> path_plan(const ReferenceEnvelope& e,
         R::non_finite, "cruise %g m/s, start %g m/s, end %g m/s, smoothing %g m, plan margin %g",
         plan.cruise, plan.v_start, plan.v_end, options.smoothing_m, options.plan_margin));
   }
-  if (!(plan.cruise >= e.v_min_mps && plan.cruise <= e.v_max_mps) ||
-      !(plan.v_start >= e.v_min_mps) || !(plan.v_end >= e.v_min_mps) ||
-      !(plan.v_start <= plan.cruise) || !(plan.v_end <= plan.cruise)) {
+  if (!(plan.cruise >= e.v_min_mps && plan.cruise <= e.v_max_mps)) {
     return Refused(ReferenceRefusal::make(
         R::cruise_speed_outside_envelope,
-        "cruise %.3f m/s must be in [v_min, v_max] = [%.3f, %.3f] m/s and the start (%.3f) and "
-        "end (%.3f m/s) speeds in [v_min, cruise]",
-        plan.cruise, e.v_min_mps, e.v_max_mps, plan.v_start, plan.v_end));
+        "cruise %.3f m/s must be in [v_min, v_max] = [%.3f, %.3f] m/s of the envelope", plan.cruise,
+        e.v_min_mps, e.v_max_mps));
+  }
+  if (!(plan.v_start >= e.v_min_mps && plan.v_start <= e.v_max_mps)) {
+    return Refused(ReferenceRefusal::make(
+        R::cruise_speed_outside_envelope,
+        "the start speed %.3f m/s must be in [v_min, v_max] = [%.3f, %.3f] m/s of the envelope",
+        plan.v_start, e.v_min_mps, e.v_max_mps));
+  }
+  if (!(plan.v_end >= e.v_min_mps && plan.v_end <= plan.cruise)) {
+    return Refused(ReferenceRefusal::make(
+        R::cruise_speed_outside_envelope,
+        "the end speed %.3f m/s must be in [v_min, cruise] = [%.3f, %.3f] m/s", plan.v_end,
+        e.v_min_mps, plan.cruise));
   }
   return plan;
 }

@@ -25,11 +25,12 @@
 // Δ(v²) ≤ 2 a_plan Δs forward and ≥ −2 d_plan Δs backward from pinned ends, and the result is
 // averaged over the same window w. Averaging keeps the slopes, so dv/dt = ½ d(v²)/ds stays in
 // [−d_plan, a_plan]; averaging an eroded bound stays under the bound, so v ≤ ω_plan/|κ| and
-// v ≤ cruise; and the average of a continuous function is C¹, so the acceleration is
-// continuous (u_r C¹). The ends are pinned: v = v_start, v̇ = 0 at s = 0, v = v_end, v̇ = 0
-// at s = L. A path starts and ends at v_min by default (never at rest, u1r ≥ v_min > 0), and
-// straight (the geometry's end conditions give κ = 0): two references joined end to start with
-// equal position, heading and speed are C¹ in u_r across the join.
+// v ≤ cruise (past a start above the cruise, which slows to it at d_plan); and the average of
+// a continuous function is C¹, so the acceleration is continuous (u_r C¹). The ends are pinned: v =
+// v_start, v̇ = 0 at s = 0, v = v_end, v̇ = 0 at s = L. A path starts and ends at v_min by default
+// (never at rest, u1r ≥ v_min > 0), and straight (the geometry's end conditions give κ = 0): two
+// references joined end to start with equal position, heading and speed are C¹ in u_r across the
+// join.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -71,7 +72,8 @@ struct TimedOptions {
 
 struct PathOptions {
   double cruise_mps = 0.5;  // in [v_min, v_max]
-  double start_mps = 0.0;   // speed at the first point; 0 = v_min (append: the current end speed)
+  double start_mps = 0.0;   // speed at the first point, up to v_max (above cruise: it slows to
+                            // it); 0 = v_min (append: the current end speed)
   double end_mps = 0.0;     // speed at the last point; 0 = v_min
   // Width w of the acceleration blend (see above): the acceleration ramps between 0 and its
   // limit over about w of path, so the jerk is about a·v/w.
