@@ -37,6 +37,67 @@ TEST(DriveProfiles, EachProfileIsBuiltFromItsConfig) {
   EXPECT_TRUE(std::holds_alternative<OdriveProfile>(*odrive));
 }
 
+// ---- each profile's [drive] rules (validate_profile: P::validate of the configured profile) ----
+
+std::string refusal(const FirmwareConfig& config) {
+  const auto valid = validate_profile(config);
+  return valid ? std::string("accepted") : std::string(valid.error().message());
+}
+
+TEST(DriveProfileRules, TheDefaultsOfEveryProfileAreValid) {
+  for (const DriveProfileType profile :
+       {DriveProfileType::tclf, DriveProfileType::cia402, DriveProfileType::odrive}) {
+    EXPECT_EQ(refusal(with_profile(profile, 1, 2)), "accepted") << to_string(profile);
+  }
+}
+
+// The schema allows a sign of 0 (its range is -1..1); no profile runs a wheel with it.
+TEST(DriveProfileRules, EveryProfileNeedsSignsOfPlusOrMinusOne) {
+  for (const DriveProfileType profile :
+       {DriveProfileType::tclf, DriveProfileType::cia402, DriveProfileType::odrive}) {
+    FirmwareConfig config = with_profile(profile, 1, 2);
+    config.drive.left_sign = 0;
+    config.drive.right_sign = -1;
+    EXPECT_EQ(refusal(config), "drive.left_sign = 0, drive.right_sign = -1: each must be +1 or -1")
+        << to_string(profile);
+  }
+}
+
+// The native profile has no node IDs: the same two are no conflict there.
+TEST(DriveProfileRules, ServoDrivesNeedTwoNodeIdsInTheirProfilesRange) {
+  EXPECT_EQ(refusal(with_profile(DriveProfileType::tclf, 3, 3)), "accepted");
+  for (const DriveProfileType profile : {DriveProfileType::cia402, DriveProfileType::odrive}) {
+    EXPECT_EQ(refusal(with_profile(profile, 3, 3)),
+              "drive.left_node_id = drive.right_node_id = 3: the two drives need different node "
+              "IDs")
+        << to_string(profile);
+  }
+  // CiA 301 node IDs are 1..127 (0 is NMT's "all nodes"); CANSimple's are 6 bits.
+  EXPECT_EQ(refusal(with_profile(DriveProfileType::cia402, 0, 2)),
+            "drive node ID 0 is outside 1..127 for drive.profile = \"cia402\"");
+  EXPECT_EQ(refusal(with_profile(DriveProfileType::odrive, 1, 64)),
+            "drive node ID 64 is outside 0..63 for drive.profile = \"odrive\"");
+  EXPECT_EQ(refusal(with_profile(DriveProfileType::odrive, 0, 63)), "accepted");
+}
+
+TEST(DriveProfileRules, ServoDrivesNeedAHeartbeatTimeoutOfTwoPeriodsAndNoFasterSync) {
+  for (const DriveProfileType profile : {DriveProfileType::cia402, DriveProfileType::odrive}) {
+    FirmwareConfig config = with_profile(profile, 1, 2);
+    config.drive.heartbeat_timeout_ms = 150;  // < 2 x heartbeat_producer_ms = 100
+    EXPECT_EQ(refusal(config),
+              "drive.heartbeat_timeout_ms = 150 must be at least twice "
+              "drive.heartbeat_producer_ms = 100 and loop.period_ms = 10")
+        << to_string(profile);
+    config.drive.heartbeat_timeout_ms = 200;
+    config.drive.sync_period_ms = 5;
+    EXPECT_EQ(refusal(config), "drive.sync_period_ms = 5 is shorter than loop.period_ms = 10")
+        << to_string(profile);
+  }
+  FirmwareConfig native = with_profile(DriveProfileType::tclf, 1, 2);
+  native.drive.heartbeat_timeout_ms = 2;
+  EXPECT_EQ(refusal(native), "accepted") << "the native profile has no heartbeat";
+}
+
 // SupervisorCommand is 0x180: ODrive node 12 owns 0x180..0x19F (node << 5 | cmd).
 TEST(DriveProfiles, AnOdriveNodeOverTheSupervisorsIdIsRefused) {
   const auto refused = check_id_plan(with_profile(DriveProfileType::odrive, 1, 12));

@@ -398,6 +398,51 @@ TEST(OdriveDerived, WatchdogTimeoutCheckIsOnTheAxisFloat32) {
             nullptr);  // a one-byte value is not the float endpoint
 }
 
+// --- The profile's [drive] rules (OdriveProfile::validate) -----------------------------------
+
+std::string refusal(const FirmwareConfig& config) {
+  const auto valid = OdriveProfile::validate(config);
+  return valid ? std::string("accepted") : std::string(valid.error().message());
+}
+
+TEST(OdriveValidate, TheTestConfigsAreValid) {
+  EXPECT_EQ(refusal(odrive_config(OdriveFirmware::v0_5)), "accepted");
+  EXPECT_EQ(refusal(odrive_config(OdriveFirmware::v0_6)), "accepted");
+}
+
+// Two checks reading one endpoint would pass one value for another.
+TEST(OdriveValidate, TheFourEndpointsReadBackAreDifferent) {
+  FirmwareConfig config = odrive_config(OdriveFirmware::v0_6);
+  config.drive.odrive_endpoint_vel_limit = 201;  // = odrive_endpoint_enable_watchdog
+  EXPECT_EQ(refusal(config),
+            "drive.odrive_endpoint_* name endpoint 201 twice: take the four IDs from the "
+            "firmware's flat_endpoints.json");
+}
+
+// Get_Version reports three bytes: a version that is not a.b.c could never match it.
+TEST(OdriveValidate, TheEndpointsVersionsAreThreeNumbers) {
+  FirmwareConfig config = odrive_config(OdriveFirmware::v0_6);
+  config.drive.odrive_endpoints_fw_version = {'0', '.', '6'};
+  EXPECT_EQ(refusal(config),
+            "drive.odrive_endpoints_fw_version = \"0.6\" is not a.b.c (the fw_version of "
+            "flat_endpoints.json)");
+  config = odrive_config(OdriveFirmware::v0_6);
+  config.drive.odrive_endpoints_hw_version = {'6', '.', '2', '.', 'x'};
+  EXPECT_EQ(refusal(config),
+            "drive.odrive_endpoints_hw_version = \"6.2.x\" is not a.b.c (the hw_version of "
+            "flat_endpoints.json)");
+}
+
+// CANSimple's node ID is the top 6 bits of the 11-bit ID.
+TEST(OdriveValidate, NodeIdsAreSixBitsAndDifferent) {
+  FirmwareConfig config = odrive_config(OdriveFirmware::v0_6);
+  config.drive.right_node_id = 64;
+  EXPECT_EQ(refusal(config), "drive node ID 64 is outside 0..63 for drive.profile = \"odrive\"");
+  config.drive.right_node_id = 1;
+  EXPECT_EQ(refusal(config),
+            "drive.left_node_id = drive.right_node_id = 1: the two drives need different node IDs");
+}
+
 // --- Seam behaviour --------------------------------------------------------------------------
 
 TEST_P(OdriveProfileTest, ReceiveIdsAreTheAxesMessagesOfBothNodes) {

@@ -59,6 +59,19 @@ DriveProfileVariant make_profile(const FirmwareConfig& config) {
 
 }  // namespace
 
+std::expected<void, tclf::Error> validate_profile(const FirmwareConfig& config) {
+  switch (config.drive.profile) {
+    case DriveProfileType::tclf:
+      return TclfProfile::validate(config);
+    case DriveProfileType::odrive:
+      return OdriveProfile::validate(config);
+    case DriveProfileType::cia402:
+      return Cia402Profile::validate(config);
+  }
+  return std::unexpected(Error::make(ErrorCode::invalid_argument, "drive.profile %d is unknown",
+                                     static_cast<int>(config.drive.profile)));
+}
+
 std::expected<void, tclf::Error> check_id_plan(const FirmwareConfig& config) {
   for (const protocol::MessageKind kind : kSharedKinds) {
     const protocol::MessageInfo& info = protocol::message_info(kind);

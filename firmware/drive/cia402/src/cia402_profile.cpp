@@ -2,9 +2,71 @@
 
 #include <algorithm>
 
+#include "tclf/firmware/drive/drive_rules.hpp"
+
 namespace tclf::firmware::drive {
 
 namespace {
+
+using Unexpected = std::unexpected<tclf::Error>;
+
+// The PDO COB-IDs inside the PDO range, and a node ID of the firmware's own.
+std::expected<void, tclf::Error> check_cob_id_ranges(const DriveConfig& d) {
+  if (d.rpdo_cob_id_base + d.left_node_id > 0x57F || d.rpdo_cob_id_base + d.right_node_id > 0x57F ||
+      d.tpdo_cob_id_base + d.left_node_id > 0x57F || d.tpdo_cob_id_base + d.right_node_id > 0x57F) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                  "drive.rpdo_cob_id_base = 0x%X / drive.tpdo_cob_id_base = 0x%X "
+                                  "plus the node IDs leave the PDO range 0x181..0x57F",
+                                  static_cast<unsigned>(d.rpdo_cob_id_base),
+                                  static_cast<unsigned>(d.tpdo_cob_id_base)));
+  }
+  if (d.master_node_id == d.left_node_id || d.master_node_id == d.right_node_id) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                  "drive.master_node_id = %d is a drive's node ID: the firmware's "
+                                  "heartbeat needs an ID of its own",
+                                  d.master_node_id));
+  }
+  return {};
+}
+
+// The drive-side monitoring of the firmware's heartbeat, and the SYNC period of cyclic
+// synchronous velocity.
+std::expected<void, tclf::Error> check_monitoring(const DriveConfig& d, const LoopConfig& loop) {
+  if (d.master_node_id == 0 && d.cia402_monitoring == Cia402Monitoring::required) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                  "drive.master_node_id = 0 produces no heartbeat, so no drive "
+                                  "could stop by itself when the firmware dies: set an unused "
+                                  "node ID (127 by default), or drive.cia402_monitoring = "
+                                  "\"allow_unmonitored\" to run the drives unmonitored"));
+  }
+  const std::int32_t sync_ms = d.sync_period_ms == 0 ? loop.period_ms : d.sync_period_ms;
+  if (d.cia402_mode == Cia402Mode::cyclic_sync_velocity && sync_ms > 255) {
+    return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                  "drive.sync_period_ms = %d ms does not fit 0x60C2:01 "
+                                  "interpolation time period (UNSIGNED8 ms) of "
+                                  "cyclic_sync_velocity: use at most 255 ms",
+                                  sync_ms));
+  }
+  return {};
+}
+
+// A COB-ID has one producer (CiA 301 §7.3.5): no drive's RPDO1 may be another's TPDO1.
+std::expected<void, tclf::Error> check_cob_ids_apart(const DriveConfig& d) {
+  for (const std::int32_t rx : {d.left_node_id, d.right_node_id}) {
+    for (const std::int32_t tx : {d.left_node_id, d.right_node_id}) {
+      if (d.rpdo_cob_id_base + rx == d.tpdo_cob_id_base + tx) {
+        return Unexpected(Error::make(
+            ErrorCode::invalid_argument,
+            "drive.rpdo_cob_id_base = 0x%X + node %d and drive.tpdo_cob_id_base = 0x%X + node "
+            "%d are the same COB-ID 0x%X: choose bases that keep RPDOs and TPDOs apart",
+            static_cast<unsigned>(d.rpdo_cob_id_base), rx,
+            static_cast<unsigned>(d.tpdo_cob_id_base), tx,
+            static_cast<unsigned>(d.rpdo_cob_id_base + rx)));
+      }
+    }
+  }
+  return {};
+}
 
 using cia402::ConfigSequencer;
 using cia402::FaultCause;
@@ -48,6 +110,17 @@ FaultRecord configuration_fault(const cia402::SequencerFailure& f, const cia402:
 }
 
 }  // namespace
+
+std::expected<void, tclf::Error> Cia402Profile::validate(const FirmwareConfig& config) {
+  const DriveConfig& d = config.drive;
+  if (auto signs = check_wheel_signs(d); !signs) return signs;
+  // CiA 301 node IDs 1..127 (0 is the NMT broadcast).
+  if (auto ids = check_node_ids(d, 1, 127, "cia402"); !ids) return ids;
+  if (auto periods = check_drive_periods(d, config.loop); !periods) return periods;
+  if (auto ranges = check_cob_id_ranges(d); !ranges) return ranges;
+  if (auto monitoring = check_monitoring(d, config.loop); !monitoring) return monitoring;
+  return check_cob_ids_apart(d);
+}
 
 Cia402Params Cia402Profile::params_from(const FirmwareConfig& config) {
   return {.drive = config.drive,

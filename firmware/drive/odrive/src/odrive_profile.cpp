@@ -7,9 +7,42 @@
 #include <limits>
 #include <numbers>
 
+#include "tclf/firmware/drive/drive_rules.hpp"
+
 namespace tclf::firmware::drive {
 
 namespace {
+
+using Unexpected = std::unexpected<tclf::Error>;
+
+// The endpoint IDs read back name four different endpoints, and the versions they belong to are
+// "a.b.c" (what Get_Version is compared with).
+std::expected<void, tclf::Error> check_endpoints(const DriveConfig& d) {
+  const std::array<std::int32_t, 4> ids{
+      d.odrive_endpoint_enable_watchdog, d.odrive_endpoint_watchdog_timeout,
+      d.odrive_endpoint_enable_vel_limit, d.odrive_endpoint_vel_limit};
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    for (std::size_t j = i + 1; j < ids.size(); ++j) {
+      if (ids[i] == ids[j]) {
+        return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                      "drive.odrive_endpoint_* name endpoint %d twice: take the "
+                                      "four IDs from the firmware's flat_endpoints.json",
+                                      ids[i]));
+      }
+    }
+  }
+  for (const auto* version : {&d.odrive_endpoints_fw_version, &d.odrive_endpoints_hw_version}) {
+    if (!parse_dotted_version(version->data())) {
+      return Unexpected(Error::make(ErrorCode::invalid_argument,
+                                    "drive.odrive_endpoints_%s_version = \"%s\" is not a.b.c (the "
+                                    "%s_version of flat_endpoints.json)",
+                                    version == &d.odrive_endpoints_fw_version ? "fw" : "hw",
+                                    version->data(),
+                                    version == &d.odrive_endpoints_fw_version ? "fw" : "hw"));
+    }
+  }
+  return {};
+}
 
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 // |wheel speed| above which an axis's velocity estimate counts as moving (estimate noise of a
@@ -52,6 +85,14 @@ DriveStreamHealth stream_rules(const FirmwareConfig& config) {
 }
 
 }  // namespace
+
+std::expected<void, tclf::Error> OdriveProfile::validate(const FirmwareConfig& config) {
+  const DriveConfig& d = config.drive;
+  if (auto signs = check_wheel_signs(d); !signs) return signs;
+  if (auto ids = check_node_ids(d, 0, odrive::kMaxNodeId, "odrive"); !ids) return ids;
+  if (auto periods = check_drive_periods(d, config.loop); !periods) return periods;
+  return check_endpoints(d);
+}
 
 OdriveParams OdriveProfile::params_from(const FirmwareConfig& config) {
   return {.drive = config.drive,

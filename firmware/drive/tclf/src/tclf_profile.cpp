@@ -2,9 +2,9 @@
 
 #include <numbers>
 
-namespace tclf::firmware::drive {
+#include "tclf/firmware/drive/drive_rules.hpp"
 
-namespace {}  // namespace
+namespace tclf::firmware::drive {
 
 protocol::StreamHealthConfig stream_health_config(const StreamHealthRules& rules) {
   protocol::StreamHealthConfig stream;
@@ -13,6 +13,10 @@ protocol::StreamHealthConfig stream_health_config(const StreamHealthRules& rules
   stream.window_frames = rules.window_frames;
   stream.window_bad_to_fault = rules.window_bad;
   return stream;
+}
+
+std::expected<void, tclf::Error> TclfProfile::validate(const FirmwareConfig& config) {
+  return check_wheel_signs(config.drive);
 }
 
 TclfProfileParams TclfProfile::params_from(const FirmwareConfig& config) {

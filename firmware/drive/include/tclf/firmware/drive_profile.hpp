@@ -18,8 +18,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <expected>
 #include <span>
 
+#include "tclf/core/error.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/hal/can_bus.hpp"
 
@@ -184,11 +186,15 @@ struct DriveStreamHealth {
                                                  hal::TimeNs timeout_ns);
 
 // The seam: what the loop calls on a profile, through std::visit. A profile owns its
-// parameters: P::Params holds what it reads from the config, P::params_from takes them once at
-// start-up (make_drive_profile), and the profile is made from them alone.
+// parameters and their rules: P::validate refuses a config whose [drive] the profile cannot run
+// (part of validate(), validated_config.hpp; the profile's rules only, the schema's ranges and
+// the other sections are validate_config's), P::Params holds what it reads from the config,
+// P::params_from takes them once at start-up (make_drive_profile) from a config that passed
+// P::validate, and the profile is made from them alone.
 template <class P>
 concept DriveProfile = std::constructible_from<P, const typename P::Params&> &&
     requires(const FirmwareConfig& config) {
+  { P::validate(config) } -> std::same_as<std::expected<void, tclf::Error>>;
   { P::params_from(config) } -> std::same_as<typename P::Params>;
 } && requires(P& p, const P& cp, const hal::CanFrame& frame, hal::TimeNs now_ns,
               const std::array<double, kWheelCount>& radps, FrameSink& out,

@@ -23,8 +23,11 @@ template <class... P>
 inline constexpr bool kEveryDriveProfile<std::variant<P...>> = (DriveProfile<P> && ...);
 static_assert(kEveryDriveProfile<DriveProfileVariant>);
 
+// The [drive] rules of the configured profile (P::validate of drive_profile.hpp); part of
+// validate() (validated_config.hpp), after validate_config's.
+std::expected<void, tclf::Error> validate_profile(const FirmwareConfig& config);
 // Refuses a config whose drives would use a CAN ID of the controller's own messages
-// (messages.hpp, "The ID plan"); part of validate() (validated_config.hpp).
+// (messages.hpp, "The ID plan"); part of validate(), after validate_profile.
 std::expected<void, tclf::Error> check_id_plan(const FirmwareConfig& config);
 // The configured profile. The config must have passed validate() (build() in plant.hpp calls
 // this with the ValidatedConfig's): the profiles rely on its rules and the ID plan.

@@ -46,11 +46,13 @@
 // younger than max(timeouts.drive_status_ms, 2 SYNC periods); both false until the nodes run.
 // moving = a wheel moved more than 1 increment over the last SYNC period.
 //
-// The config must have passed validate_config (node IDs, COB-ID ranges and collisions).
+// The config must have passed validate() (validate below: node IDs, COB-ID ranges and
+// collisions).
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <expected>
 #include <span>
 #include <string_view>
 
@@ -113,6 +115,11 @@ class Cia402Profile {
   static constexpr std::size_t kMaxConfigSteps = cia402::kMaxConfigSteps;
 
   using Params = Cia402Params;
+  // [drive] for two CiA 402 nodes: wheel signs +1 or -1; node IDs 1..127 and different; the
+  // heartbeat and SYNC periods against the loop; the PDO COB-IDs inside 0x181..0x57F and apart;
+  // a master_node_id of its own (or 0, only with allow_unmonitored); a SYNC period that fits
+  // 0x60C2:01 in cyclic_sync_velocity.
+  [[nodiscard]] static std::expected<void, tclf::Error> validate(const FirmwareConfig& config);
   [[nodiscard]] static Params params_from(const FirmwareConfig& config);
   explicit Cia402Profile(const Params& params);
 

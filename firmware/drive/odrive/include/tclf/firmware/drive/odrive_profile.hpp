@@ -26,6 +26,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <expected>
 #include <span>
 
 #include "tclf/firmware/config.hpp"
@@ -73,8 +74,12 @@ class OdriveProfile {
   };
 
   using Params = OdriveParams;
+  // [drive] for two ODrive axes: wheel signs +1 or -1; node IDs 0..63 (CANSimple's 6 bits) and
+  // different; the heartbeat and SYNC periods against the loop; four different endpoint IDs read
+  // back, and their versions a.b.c.
+  [[nodiscard]] static std::expected<void, tclf::Error> validate(const FirmwareConfig& config);
   [[nodiscard]] static Params params_from(const FirmwareConfig& config);
-  // params from a config that passed validate_config (node IDs 0..63 and distinct, signs +-1).
+  // params from a config that passed validate (node IDs 0..63 and distinct, signs +-1).
   // Params that did not are caught here too: the profile then sends nothing and is never ready.
   explicit OdriveProfile(const Params& params);
 

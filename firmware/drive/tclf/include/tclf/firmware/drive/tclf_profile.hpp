@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <cstdio>
+#include <expected>
 #include <span>
 
 #include "tclf/firmware/config.hpp"
@@ -31,6 +32,8 @@ struct TclfProfileParams {
 class TclfProfile {
  public:
   using Params = TclfProfileParams;
+  // [drive] for the native profile: the wheel signs +1 or -1 (it has no node IDs).
+  [[nodiscard]] static std::expected<void, tclf::Error> validate(const FirmwareConfig& config);
   [[nodiscard]] static Params params_from(const FirmwareConfig& config);
   explicit TclfProfile(const Params& params);
 
