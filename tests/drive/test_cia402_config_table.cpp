@@ -51,6 +51,8 @@ FirmwareConfig readme_config() {
   EXPECT_TRUE(text.has_value()) << text.error().message();
   auto config = parse_config(text.value_or(""));
   EXPECT_TRUE(config.has_value()) << config.error().message();
+  const auto valid = Cia402Profile::validate(*config);
+  EXPECT_TRUE(valid.has_value()) << valid.error().message();
   return *config;
 }
 
@@ -136,6 +138,7 @@ TEST(Cia402ConfigTable, InterpolationPeriodOnlyInCyclicSyncVelocity) {
   config.drive.cia402_mode = Cia402Mode::cyclic_sync_velocity;
   config.drive.sync_period_ms = 20;
   ASSERT_TRUE(validate_config(config).has_value());
+  ASSERT_TRUE(Cia402Profile::validate(config).has_value());
   Bench b(config);
   for (FakeNode& node : b.nodes) node.mode_display = 9;
   const std::vector<std::string> requests = configuration_requests(b);
@@ -156,7 +159,11 @@ TEST(Cia402ConfigTable, InterpolationPeriodOnlyInCyclicSyncVelocity) {
   EXPECT_TRUE(with_id(configuration_requests(pv), "601#2FC260").empty());
   // 0x60C2:01 is UNSIGNED8 ms: a longer SYNC period is refused up front.
   config.drive.sync_period_ms = 300;
-  EXPECT_FALSE(validate_config(config).has_value());
+  const auto refused = Cia402Profile::validate(config);
+  ASSERT_FALSE(refused.has_value());
+  EXPECT_EQ(refused.error().message(),
+            "drive.sync_period_ms = 300 ms does not fit 0x60C2:01 interpolation time period "
+            "(UNSIGNED8 ms) of cyclic_sync_velocity: use at most 255 ms");
 }
 
 // In increments/s (gear 16, 4096 increments): 0x607F = floor(12.6 · 65536 / 2π) = 131422,

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <expected>
 #include <numbers>
 #include <string>
 #include <string_view>
@@ -38,6 +39,13 @@ FirmwareConfig cia402_config() {
   config.drive.cia402_mode = Cia402Mode::profile_velocity;
   config.loop.period_ms = 10;
   return config;
+}
+
+// What validate() (validated_config.hpp) asks of a cia402 config: validate_config's rules, then
+// the profile's own.
+std::expected<void, Error> validated(const FirmwareConfig& config) {
+  if (auto rules = validate_config(config); !rules) return rules;
+  return Cia402Profile::validate(config);
 }
 
 // ---- golden frames --------------------------------------------------------------------------
@@ -103,7 +111,7 @@ TEST(Cia402Profile, DrivesAreToldToWatchTheFirmwareByDefault) {
   const FirmwareConfig config = cia402_config();
   ASSERT_EQ(config.drive.master_node_id, 127);
   ASSERT_EQ(config.drive.cia402_monitoring, Cia402Monitoring::required);
-  ASSERT_TRUE(validate_config(config).has_value());
+  ASSERT_TRUE(validated(config).has_value());
   Bench b(config);
   b.bring_up();
   for (const FakeNode& node : b.nodes) {
@@ -561,7 +569,7 @@ TEST(Cia402Profile, AnAbortConnectionCodeThatReadsBackOtherwiseIsRefused) {
 TEST(Cia402Profile, AllowUnmonitoredEnablesADriveThatCannotWatch) {
   FirmwareConfig config = cia402_config();
   config.drive.cia402_monitoring = Cia402Monitoring::allow_unmonitored;
-  ASSERT_TRUE(validate_config(config).has_value());
+  ASSERT_TRUE(validated(config).has_value());
   Bench b(config);
   b.nodes[0].abort(0x1016, 0x01, 0x06020000);
   b.nodes[0].abort(0x6007, 0x00, 0x06020000);
@@ -599,11 +607,14 @@ TEST(Cia402Profile, AnRpdoDeadlineTheDriveDoesNotHaveIsAllowedOtherRefusalsAreNo
 TEST(Cia402Profile, NoFirmwareHeartbeatOnlyWithAllowUnmonitored) {
   FirmwareConfig config = cia402_config();
   config.drive.master_node_id = 0;
-  const auto refused = validate_config(config);
+  const auto refused = validated(config);
   ASSERT_FALSE(refused.has_value());
-  EXPECT_NE(refused.error().message().find("allow_unmonitored"), std::string_view::npos);
+  EXPECT_EQ(refused.error().message(),
+            "drive.master_node_id = 0 produces no heartbeat, so no drive could stop by itself "
+            "when the firmware dies: set an unused node ID (127 by default), or "
+            "drive.cia402_monitoring = \"allow_unmonitored\" to run the drives unmonitored");
   config.drive.cia402_monitoring = Cia402Monitoring::allow_unmonitored;
-  ASSERT_TRUE(validate_config(config).has_value());
+  ASSERT_TRUE(validated(config).has_value());
   Bench b(config);
   b.bring_up();
   EXPECT_TRUE(b.enable().ready);
@@ -698,13 +709,35 @@ TEST(Cia402Profile, ReceiveIdsAndForeignFrames) {
 
 TEST(Cia402Profile, TestConfigIsValidAndPdoCobIdCollisionsAreRejected) {
   FirmwareConfig config = cia402_config();
-  ASSERT_TRUE(validate_config(config).has_value()) << validate_config(config).error().message();
+  ASSERT_TRUE(validated(config).has_value()) << validated(config).error().message();
   config.drive.rpdo_cob_id_base = 0x181;
   config.drive.tpdo_cob_id_base = 0x182;  // RPDO1 of node 2 (0x183) = TPDO1 of node 1 (0x183)
-  const auto result = validate_config(config);
+  const auto result = validated(config);
   ASSERT_FALSE(result.has_value());
   EXPECT_NE(std::string(result.error().message()).find("same COB-ID 0x183"), std::string::npos)
       << result.error().message();
+}
+
+// RPDO1 / TPDO1 = base + node ID stay inside the PDO COB-IDs of CiA 301 (0x181..0x57F).
+TEST(Cia402Profile, PdoCobIdsOutsideThePdoRangeAreRejected) {
+  FirmwareConfig config = cia402_config();
+  config.drive.rpdo_cob_id_base = 0x57E;  // + node 2 = 0x580, the first SDO response
+  const auto result = Cia402Profile::validate(config);
+  ASSERT_FALSE(result.has_value());
+  EXPECT_EQ(result.error().message(),
+            "drive.rpdo_cob_id_base = 0x57E / drive.tpdo_cob_id_base = 0x180 plus the node IDs "
+            "leave the PDO range 0x181..0x57F");
+}
+
+// The firmware's heartbeat (0x700 + master_node_id) must not be a drive's.
+TEST(Cia402Profile, AMasterNodeIdOfADriveIsRejected) {
+  FirmwareConfig config = cia402_config();
+  config.drive.master_node_id = 1;
+  const auto result = Cia402Profile::validate(config);
+  ASSERT_FALSE(result.has_value());
+  EXPECT_EQ(result.error().message(),
+            "drive.master_node_id = 1 is a drive's node ID: the firmware's heartbeat needs an ID "
+            "of its own");
 }
 
 TEST(Cia402Profile, AbortCodesAndEmcyClassesHaveNames) {

@@ -89,6 +89,30 @@ TEST(Bootstrap, TheIdPlanIsPartOfValidation) {
       << validated.error().message();
 }
 
+// The [drive] rules are the configured profile's (P::validate, drive_profile.hpp): validate()
+// runs them, validate_config does not, and only the profile the config names is asked.
+TEST(Bootstrap, TheDriveProfilesRulesArePartOfValidation) {
+  FirmwareConfig config;
+  config.drive.odrive_endpoint_vel_limit = config.drive.odrive_endpoint_enable_watchdog;
+  ASSERT_TRUE(validate(config).has_value()) << "the tclf profile reads no ODrive endpoint";
+  config.drive.profile = DriveProfileType::odrive;
+  ASSERT_TRUE(validate_config(config).has_value()) << "the key rules alone allow it";
+  const auto odrive = validate(config);
+  ASSERT_FALSE(odrive.has_value());
+  EXPECT_EQ(odrive.error().message(),
+            "drive.odrive_endpoint_* name endpoint 201 twice: take the four IDs from the "
+            "firmware's flat_endpoints.json");
+  FirmwareConfig cia402;
+  cia402.drive.profile = DriveProfileType::cia402;
+  cia402.drive.master_node_id = cia402.drive.right_node_id;
+  ASSERT_TRUE(validate_config(cia402).has_value()) << "the key rules alone allow it";
+  const auto refused = validate(cia402);
+  ASSERT_FALSE(refused.has_value());
+  EXPECT_EQ(refused.error().message(),
+            "drive.master_node_id = 2 is a drive's node ID: the firmware's heartbeat needs an ID "
+            "of its own");
+}
+
 // A trajectory changed after its certificate was written: refused at the certified stage, as
 // tclf-controller does, with the section and the re-certify command; nothing is built.
 TEST(Bootstrap, AStaleCertificateStopsTheStartUp) {

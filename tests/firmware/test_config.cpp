@@ -526,14 +526,11 @@ TEST(Config, OdriveKeysAreReadAndChecked) {
   EXPECT_NE(error_of(kValid + "[drive]\nodrive_current_limit_a = 200.0\n")
                 .find("drive.odrive_current_limit_a = 200 is outside [1, 120]"),
             std::string::npos);
-  // Two checks reading one endpoint would pass one value for another.
-  EXPECT_NE(error_of(kValid + "[drive]\nprofile = \"odrive\"\nodrive_endpoint_vel_limit = 201\n")
-                .find("name endpoint 201 twice"),
-            std::string::npos);
-  EXPECT_NE(error_of(kValid + "[drive]\nprofile = \"odrive\"\nodrive_endpoints_fw_version = "
-                              "\"0.6\"\n")
-                .find("drive.odrive_endpoints_fw_version = \"0.6\" is not a.b.c"),
-            std::string::npos);
+  // The rules between the odrive_* keys are the ODrive profile's (OdriveProfile::validate,
+  // tests/drive/test_odrive_profile.cpp): the keys alone read.
+  EXPECT_TRUE(
+      parse_config(kValid + "[drive]\nprofile = \"odrive\"\nodrive_endpoint_vel_limit = 201\n")
+          .has_value());
 }
 
 TEST(Config, DottedVersionsAreThreeBytes) {

@@ -13,6 +13,7 @@ std::expected<ValidatedConfig, tclf::Error> validate(const FirmwareConfig& confi
   validation_count.fetch_add(1, std::memory_order_relaxed);
   auto built = check_config_rules(config);
   if (!built) return std::unexpected(built.error());
+  if (auto drive = drive::validate_profile(config); !drive) return std::unexpected(drive.error());
   if (auto plan = drive::check_id_plan(config); !plan) return std::unexpected(plan.error());
   return ValidatedConfig(config, *built);
 }

@@ -97,7 +97,7 @@ using C = FirmwareConfig;
 
 // Ranges: what the hardware and the maths allow, not what a given chair uses. Cross-key rules
 // (timeouts against the period, speed against wheel speed, Assumption 2, ...) are in
-// validate_config.
+// validate_config; those between [drive] keys are the drive profile's validate().
 constexpr std::array kSchema{
     // [chair]
     number<&C::chair, &ChairConfig::wheel_radius_m>("chair", "wheel_radius_m", "m", 0.05, 0.5, kW,

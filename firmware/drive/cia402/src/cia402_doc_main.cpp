@@ -21,6 +21,7 @@
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/drive/cia402_config_table.hpp"
 #include "tclf/firmware/drive/cia402_monitoring.hpp"
+#include "tclf/firmware/drive/cia402_profile.hpp"
 #include "tclf/version.hpp"
 
 namespace {
@@ -281,6 +282,10 @@ int main(int argc, char** argv) {
   }
   if (config->drive.profile != DriveProfileType::cia402) {
     std::fprintf(stderr, "tclf-cia402-doc: the config's drive.profile is not \"cia402\"\n");
+    return 1;
+  }
+  if (auto valid = tclf::firmware::drive::Cia402Profile::validate(*config); !valid) {
+    std::fprintf(stderr, "tclf-cia402-doc: %s\n", valid.error().text.data());
     return 1;
   }
   const ConfigValues values = config_values(*config);

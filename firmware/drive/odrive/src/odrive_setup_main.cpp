@@ -16,6 +16,7 @@
 #include "tclf/cli.hpp"
 #include "tclf/firmware/config.hpp"
 #include "tclf/firmware/drive/odrive_cansimple.hpp"
+#include "tclf/firmware/drive/odrive_profile.hpp"
 #include "tclf/version.hpp"
 
 namespace {
@@ -146,6 +147,12 @@ int main(int argc, char** argv) {
   auto config = tclf::firmware::load_config(o.path);
   if (!config) {
     std::fprintf(stderr, "tclf-odrive-setup: %s\n", config.error().text.data());
+    return 1;
+  }
+  // The axes are set up for the ODrive profile, whatever [drive] profile the file names: its
+  // node IDs, endpoints and periods must be ones that profile runs with.
+  if (auto odrive = tclf::firmware::drive::OdriveProfile::validate(*config); !odrive) {
+    std::fprintf(stderr, "tclf-odrive-setup: %s: %s\n", o.path, odrive.error().text.data());
     return 1;
   }
   if (o.firmware != nullptr) {

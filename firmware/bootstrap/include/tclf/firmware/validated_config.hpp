@@ -1,8 +1,8 @@
 #pragma once
 // A config that passed validate(): every key inside its schema row, the cross-key rules, the
-// drives' ID plan, and Assumption 2 on the trajectory and U it built to check it (kept here, so
-// nothing is built twice). Only validate() makes one; build() (plant.hpp) and
-// ControlLoop::create take it, and do not validate again. Start-up only.
+// drive profile's rules and the drives' ID plan, and Assumption 2 on the trajectory and U it built
+// to check it (kept here, so nothing is built twice). Only validate() makes one; build()
+// (plant.hpp) and ControlLoop::create take it, and do not validate again. Start-up only.
 #include <cstdint>
 #include <expected>
 #include <type_traits>
@@ -16,7 +16,8 @@ namespace tclf::firmware {
 class ValidatedConfig;
 
 // The whole validation, once: validate_config's rules (check_config_rules of build.hpp), then
-// the ID plan (drive/profiles.hpp check_id_plan). The error is the first rule the config breaks.
+// the configured drive profile's [drive] rules and the ID plan (drive/profiles.hpp
+// validate_profile, check_id_plan). The error is the first rule the config breaks.
 std::expected<ValidatedConfig, tclf::Error> validate(const FirmwareConfig& config);
 
 // How many times validate() has run in this process (the tests check that a start-up validates

@@ -366,9 +366,10 @@ struct FirmwareConfig {
   TelemetryConfig telemetry;
 };
 
-// Parse and validate, including Assumption 2 (the reference input stays inside U along the whole
-// trajectory). Start-up only: allocates. The error is the first of check_config_text's (with how
-// many more there are).
+// Parse and validate (validate_config), including Assumption 2 (the reference input stays inside U
+// along the whole trajectory); not the drive profile's rules, which only validate() checks.
+// Start-up only: allocates. The error is the first of check_config_text's (with how many more
+// there are).
 std::expected<FirmwareConfig, tclf::Error> parse_config(std::string_view toml_text);
 std::expected<FirmwareConfig, tclf::Error> load_config(const char* path);
 
@@ -401,7 +402,8 @@ std::expected<std::string, tclf::Error> overlay_config_text(std::string_view bas
 // Every key against its schema row (the same ranges and messages as the parser), then the
 // cross-key rules; also builds the trajectory and constraint and checks Assumption 2
 // (check_config_rules of build.hpp, which keeps what it built). parse_config calls it, for tools
-// that read a file; start-up validates through validate() (bootstrap.hpp), which adds the drives'
+// that read a file. The [drive] rules between keys are the drive profile's (drive_profile.hpp):
+// start-up validates through validate() (validated_config.hpp), which adds them and the drives'
 // ID plan and gives the ValidatedConfig the loop is built from.
 std::expected<void, tclf::Error> validate_config(const FirmwareConfig& config);
 

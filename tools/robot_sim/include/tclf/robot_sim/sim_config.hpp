@@ -88,7 +88,8 @@ struct SimConfig {
 std::expected<SimConfig, tclf::Error> sim_config_of(const firmware::FirmwareConfig& shared,
                                                     std::string_view toml_text);
 // The same from the text alone, read as the controller reads it (firmware::parse_config: every
-// shared table, its ranges and rules): for tests and tools that have no file.
+// shared table, its ranges and rules, not the drive profile's rules of validate()): for tests
+// and tools that have no file.
 std::expected<SimConfig, tclf::Error> parse_sim_config(std::string_view toml_text);
 
 // "kind@at_s[:duration_s[:value]]", e.g. "freeze_odometry@5:1".
