@@ -95,7 +95,19 @@ std::expected<void, tclf::Error> OdriveProfile::validate(const FirmwareConfig& c
 }
 
 OdriveParams OdriveProfile::params_from(const FirmwareConfig& config) {
-  return {.drive = config.drive,
+  const DriveConfig& d = config.drive;
+  return {.firmware = d.odrive_firmware,
+          .input_mode = d.odrive_input_mode,
+          .node_ids = {d.left_node_id, d.right_node_id},
+          .signs = {d.left_sign, d.right_sign},
+          .gear_ratio = d.gear_ratio,
+          .endpoint_ids = {d.odrive_endpoint_enable_watchdog, d.odrive_endpoint_watchdog_timeout,
+                           d.odrive_endpoint_enable_vel_limit, d.odrive_endpoint_vel_limit},
+          .endpoints_fw = dotted(d.odrive_endpoints_fw_version),
+          .endpoints_hw = dotted(d.odrive_endpoints_hw_version),
+          .heartbeat_timeout_ms = d.heartbeat_timeout_ms,
+          .enable_operation_timeout_ms = d.enable_operation_timeout_ms,
+          .boot_timeout_ms = d.boot_timeout_ms,
           .current_limit_a = odrive::current_limit_a(config),
           .check_limits = odrive::check_limits(config),
           .encoder_rate_ms =
@@ -104,37 +116,35 @@ OdriveParams OdriveProfile::params_from(const FirmwareConfig& config) {
 }
 
 OdriveProfile::OdriveProfile(const Params& params)
-    : version_(odrive::version_profile(params.drive.odrive_firmware)),
-      firmware_(params.drive.odrive_firmware),
-      input_mode_(params.drive.odrive_input_mode == OdriveInputMode::vel_ramp
-                      ? odrive::kInputModeVelRamp
-                      : odrive::kInputModePassthrough),
-      gear_ratio_(params.drive.gear_ratio),
+    : version_(odrive::version_profile(params.firmware)),
+      firmware_(params.firmware),
+      input_mode_(params.input_mode == OdriveInputMode::vel_ramp ? odrive::kInputModeVelRamp
+                                                                 : odrive::kInputModePassthrough),
+      gear_ratio_(params.gear_ratio),
       vel_limit_turns_per_s_(params.check_limits.vel_limit_turns_per_s),
       current_limit_a_(params.current_limit_a),
       check_limits_(params.check_limits),
-      endpoint_ids_{endpoint_id(params.drive.odrive_endpoint_enable_watchdog),
-                    endpoint_id(params.drive.odrive_endpoint_watchdog_timeout),
-                    endpoint_id(params.drive.odrive_endpoint_enable_vel_limit),
-                    endpoint_id(params.drive.odrive_endpoint_vel_limit)},
-      endpoints_fw_(dotted(params.drive.odrive_endpoints_fw_version)),
-      endpoints_hw_(dotted(params.drive.odrive_endpoints_hw_version)),
-      heartbeat_timeout_ns_(hal::ms_to_ns(params.drive.heartbeat_timeout_ms)),
-      enable_timeout_ns_(hal::ms_to_ns(params.drive.enable_operation_timeout_ms)),
-      boot_timeout_ns_(hal::ms_to_ns(params.drive.boot_timeout_ms)),
+      endpoint_ids_{endpoint_id(params.endpoint_ids[0]), endpoint_id(params.endpoint_ids[1]),
+                    endpoint_id(params.endpoint_ids[2]), endpoint_id(params.endpoint_ids[3])},
+      endpoints_fw_(params.endpoints_fw),
+      endpoints_hw_(params.endpoints_hw),
+      heartbeat_timeout_ns_(hal::ms_to_ns(params.heartbeat_timeout_ms)),
+      enable_timeout_ns_(hal::ms_to_ns(params.enable_operation_timeout_ms)),
+      boot_timeout_ns_(hal::ms_to_ns(params.boot_timeout_ms)),
       encoder_period_ns_(hal::ms_to_ns(params.encoder_rate_ms)),
       streams_{params.streams} {
-  const DriveConfig& d = params.drive;
-  valid_ = node_id_valid(d.left_node_id) && node_id_valid(d.right_node_id) &&
-           d.left_node_id != d.right_node_id && (d.left_sign == 1 || d.left_sign == -1) &&
-           (d.right_sign == 1 || d.right_sign == -1) && std::isfinite(d.gear_ratio) &&
-           d.gear_ratio > 0.0 && std::isfinite(vel_limit_turns_per_s_) &&
+  const auto& ids = params.node_ids;
+  const auto& signs = params.signs;
+  valid_ = node_id_valid(ids[kLeft]) && node_id_valid(ids[kRight]) && ids[kLeft] != ids[kRight] &&
+           (signs[kLeft] == 1 || signs[kLeft] == -1) &&
+           (signs[kRight] == 1 || signs[kRight] == -1) && std::isfinite(params.gear_ratio) &&
+           params.gear_ratio > 0.0 && std::isfinite(vel_limit_turns_per_s_) &&
            vel_limit_turns_per_s_ > 0.0F && std::isfinite(current_limit_a_) &&
            current_limit_a_ > 0.0F;
-  axes_[kLeft].node_id = static_cast<std::uint32_t>(d.left_node_id & odrive::kMaxNodeId);
-  axes_[kRight].node_id = static_cast<std::uint32_t>(d.right_node_id & odrive::kMaxNodeId);
-  axes_[kLeft].sign = d.left_sign < 0 ? -1.0 : 1.0;
-  axes_[kRight].sign = d.right_sign < 0 ? -1.0 : 1.0;
+  for (const std::size_t wheel : {kLeft, kRight}) {
+    axes_[wheel].node_id = static_cast<std::uint32_t>(ids[wheel] & odrive::kMaxNodeId);
+    axes_[wheel].sign = signs[wheel] < 0 ? -1.0 : 1.0;
+  }
   if (!valid_) gear_ratio_ = 1.0;
 }
 

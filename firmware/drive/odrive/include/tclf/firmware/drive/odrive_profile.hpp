@@ -55,8 +55,21 @@ struct OdriveNotes {
 
 // What the ODrive profile reads from the config, taken once at start-up (params_from).
 struct OdriveParams {
-  DriveConfig drive;             // [drive]: node IDs, signs, gear ratio, odrive_* rows, timeouts
-  float current_limit_a = 0.0F;  // Set_Limits (odrive::current_limit_a)
+  // [drive] odrive_firmware: the CANSimple layouts and whether endpoints can be read (0.6).
+  OdriveFirmware firmware = OdriveFirmware::v0_6;
+  OdriveInputMode input_mode = OdriveInputMode::passthrough;  // [drive] odrive_input_mode
+  std::array<std::int32_t, kWheelCount> node_ids{};           // [drive] left_node_id, right_node_id
+  std::array<std::int32_t, kWheelCount> signs{};              // [drive] left_sign, right_sign
+  double gear_ratio = 1.0;                                    // [drive] motor turns per wheel turn
+  // [drive] odrive_endpoint_*: the endpoint IDs read back (0.6), in odrive::Check order.
+  std::array<std::int32_t, odrive::kCheckCount> endpoint_ids{};
+  // [drive] odrive_endpoints_fw_version / _hw_version as Get_Version reports them (0.6).
+  std::array<std::uint8_t, 3> endpoints_fw{};
+  std::array<std::uint8_t, 3> endpoints_hw{};
+  std::int32_t heartbeat_timeout_ms = 0;         // [drive]: per axis
+  std::int32_t enable_operation_timeout_ms = 0;  // [drive]: enable sequence to closed loop
+  std::int32_t boot_timeout_ms = 0;              // [drive]: first heartbeat of both axes
+  float current_limit_a = 0.0F;                  // Set_Limits (odrive::current_limit_a)
   // The 0.6 enable check (odrive::check_limits); its vel_limit is also Set_Limits' velocity.
   odrive::CheckLimits check_limits;
   std::int32_t encoder_rate_ms = 0;  // odrive::encoder_rate_ms of [loop] and [timeouts]
