@@ -26,7 +26,7 @@ FirmwareConfig localized_config(LocalizationMode mode) {
 }
 
 LocalizationParams params_of(const FirmwareConfig& config) {
-  return localization_params(config.localization);
+  return localization_params(config.localization, config.loop.period_ms);
 }
 
 // The pose the loop reported k cycles ago, offset in the map: what a localizer that sees the
@@ -120,6 +120,28 @@ TEST(LoopLocalization, RefusalsInARowAreReportedAndKeepTrackingInModeReport) {
   ASSERT_EQ(service.submit(shifted(h.loop().last_report(), 0.0, 9)), CorrectionRefusal::none);
   h.tick();
   EXPECT_EQ(h.tick().status & status_bit::localization_degraded, 0U);
+}
+
+// A localizer that stamps at publish, a hair after the cycle read its clock (the correction
+// reaches the loop in that same cycle's read of the channel): not from the future within one
+// period; further ahead it is.
+TEST(LoopLocalization, AStampWithinOnePeriodAfterTheCycleIsNotFromTheFuture) {
+  const FirmwareConfig config = localized_config(LocalizationMode::report);
+  LoopHarness h(config);
+  CorrectionService service(params_of(config), *h.loop().correction_channel());
+  ASSERT_TRUE(h.start_tracking());
+  for (int i = 0; i < 20; ++i) h.tick();
+  const std::int64_t period_ns = h.loop().period_ns();
+  PoseCorrection c = shifted(h.loop().last_report(), 0.0, 1);
+  c.stamp_ns += period_ns + period_ns / 2;  // half a period after the next cycle's clock read
+  ASSERT_EQ(service.submit(c), CorrectionRefusal::none);
+  CycleReport r = h.tick();
+  EXPECT_EQ(r.localization.counters.accepted, 1U);
+  c = shifted(r, 0.0, 2);
+  c.stamp_ns += 3 * period_ns;
+  ASSERT_EQ(service.submit(c), CorrectionRefusal::none);
+  r = h.tick();
+  EXPECT_EQ(r.localization.counters.last_refusal, CorrectionRefusal::from_future);
 }
 
 TEST(LoopLocalization, RefusalsInARowStopTheChairInModeStop) {

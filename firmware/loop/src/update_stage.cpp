@@ -66,10 +66,10 @@ UpdateStage::UpdateStage(const FirmwareConfig& config, const Plant& plant,
       constraint_(plant.constraint()),
       controller_(plant.controller()),
       odometry_(odometry),
-      localization_(
-          config.localization.mode == LocalizationMode::off
-              ? nullptr
-              : std::make_unique<LoopLocalization>(localization_params(config.localization))),
+      localization_(config.localization.mode == LocalizationMode::off
+                        ? nullptr
+                        : std::make_unique<LoopLocalization>(
+                              localization_params(config.localization, config.loop.period_ms))),
       sm_(sm),
       reverse_(config.safety.reverse_heading_rad, hal::ms_to_ns(config.safety.reverse_hold_ms)),
       lag_predictor_(config.controller.motor_lag_s),  // [controller] motor_lag_s

@@ -14,7 +14,8 @@ std::optional<firmware::CorrectionService> make_corrections(const firmware::Firm
                                                             firmware::ControlLoop& loop) {
   firmware::CorrectionChannel* channel = loop.correction_channel();
   if (channel == nullptr) return std::nullopt;  // [localization] mode = "off"
-  return firmware::CorrectionService(firmware::localization_params(config.localization), *channel);
+  return firmware::CorrectionService(
+      firmware::localization_params(config.localization, config.loop.period_ms), *channel);
 }
 
 }  // namespace

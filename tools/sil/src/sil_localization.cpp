@@ -9,7 +9,7 @@ SilLocalization::SilLocalization(const robot_sim::SimConfig& sim,
                                  firmware::ControlLoop& loop, bool on)
     : localizer_(sim.localizer) {
   if (on && loop.correction_channel() != nullptr) {
-    service_.emplace(firmware::localization_params(config.localization),
+    service_.emplace(firmware::localization_params(config.localization, config.loop.period_ms),
                      *loop.correction_channel());
   }
 }

@@ -77,7 +77,7 @@ RequestFlood::RequestFlood(const firmware::FirmwareConfig& config,
   service_ = std::make_unique<firmware::ReferenceService>(std::move(*service));
   if (corrections != nullptr) {
     corrections_ = std::make_unique<firmware::CorrectionService>(
-        firmware::localization_params(config.localization), *corrections);
+        firmware::localization_params(config.localization, config.loop.period_ms), *corrections);
   }
 }
 
