@@ -5,12 +5,8 @@ set -uo pipefail
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 work=$(mktemp -d "${TMPDIR:-/tmp}/tclf-deps-test.XXXXXX")
 trap 'rm -rf "$work"' EXIT
-failures=0
-check() {  # check NAME CONDITION...: one verdict line
-  local name=$1
-  shift
-  if "$@"; then echo "ok   - $name"; else echo "FAIL - $name"; failures=$((failures + 1)); fi
-}
+# shellcheck source=tests/support/check.sh
+source "$top/tests/support/check.sh"
 
 # A machine with amd64 only, where "cmake" alone is installed. Every call is logged in order.
 mkdir -p "$work/bin"

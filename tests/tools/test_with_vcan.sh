@@ -8,12 +8,8 @@ top=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 build=${1:-}
 work=$(mktemp -d "${TMPDIR:-/tmp}/tclf-with-vcan-test.XXXXXX")
 trap 'rm -rf "$work"' EXIT
-failures=0
-check() {  # check NAME CONDITION...: one verdict line
-  local name=$1
-  shift
-  if "$@"; then echo "ok   - $name"; else echo "FAIL - $name"; failures=$((failures + 1)); fi
-}
+# shellcheck source=tests/support/check.sh
+source "$top/tests/support/check.sh"
 
 # A fake linux.uml that behaves like tools/uml/init.sh once booted (touch started, run cmd.sh,
 # write status), and like Debian 12's UML on an AMX host when asked to (panic before init runs).
