@@ -7,7 +7,7 @@ namespace tclf::firmware::drive::cia402 {
 
 ConfigValues config_values(const FirmwareConfig& config) {
   const DriveConfig& d = config.drive;
-  const DriveUnits units(d);
+  const DriveUnits units(unit_params(d));
   ConfigValues v;
   v.mode = d.cia402_mode;
   v.master_node_id = static_cast<std::uint8_t>(d.master_node_id);

@@ -130,7 +130,7 @@ Cia402Params Cia402Profile::params_from(const FirmwareConfig& config) {
 }
 
 Cia402Profile::Cia402Profile(const Params& params)
-    : drive_(params.drive), units_(params.drive), values_(params.values) {
+    : drive_(params.drive), units_(cia402::unit_params(params.drive)), values_(params.values) {
   const std::int32_t t_ms = values_.monitoring.loop_period_ms;  // T, [loop] period_ms
   const std::int32_t sync_ms = drive_.sync_period_ms;
   sync_period_ns_ = sync_ms == 0 || sync_ms == t_ms ? 0 : hal::ms_to_ns(sync_ms);

@@ -18,12 +18,18 @@ std::uint32_t floor_to_u32(double value) {
 }
 }  // namespace
 
-DriveUnits::DriveUnits(const DriveConfig& drive)
-    : drive_per_wheel_radps_(drive.velocity_unit == DriveVelocityUnit::rpm
-                                 ? drive.gear_ratio * 60.0 / kTwoPi
-                                 : drive.gear_ratio * drive.encoder_increments_per_rev / kTwoPi),
-      rpm_per_wheel_radps_(drive.gear_ratio * 60.0 / kTwoPi),
-      wheel_rad_per_increment_(kTwoPi / (drive.encoder_increments_per_rev * drive.gear_ratio)) {}
+UnitParams unit_params(const DriveConfig& drive) {
+  return {.gear_ratio = drive.gear_ratio,
+          .encoder_increments_per_rev = drive.encoder_increments_per_rev,
+          .velocity_unit = drive.velocity_unit};
+}
+
+DriveUnits::DriveUnits(const UnitParams& units)
+    : drive_per_wheel_radps_(units.velocity_unit == DriveVelocityUnit::rpm
+                                 ? units.gear_ratio * 60.0 / kTwoPi
+                                 : units.gear_ratio * units.encoder_increments_per_rev / kTwoPi),
+      rpm_per_wheel_radps_(units.gear_ratio * 60.0 / kTwoPi),
+      wheel_rad_per_increment_(kTwoPi / (units.encoder_increments_per_rev * units.gear_ratio)) {}
 
 std::int32_t DriveUnits::velocity_to_drive(double wheel_radps, std::int32_t sign) const {
   if (!std::isfinite(wheel_radps)) return 0;

@@ -17,9 +17,17 @@
 
 namespace tclf::firmware::drive::cia402 {
 
+// The [drive] values the conversions read.
+struct UnitParams {
+  double gear_ratio = 1.0;                                   // motor turns per wheel turn
+  std::int32_t encoder_increments_per_rev = 0;               // 0x6064 increments per motor turn
+  DriveVelocityUnit velocity_unit = DriveVelocityUnit::rpm;  // of 0x60FF / 0x606C
+};
+UnitParams unit_params(const DriveConfig& drive);
+
 class DriveUnits {
  public:
-  explicit DriveUnits(const DriveConfig& drive);
+  explicit DriveUnits(const UnitParams& units);
 
   // Wheel speed (rad/s, chair frame) to 0x60FF, rounded to nearest, saturated to INTEGER32;
   // a non-finite speed becomes 0. sign = the wheel's left_sign / right_sign.
