@@ -123,21 +123,37 @@ std::expected<void, tclf::Error> Cia402Profile::validate(const FirmwareConfig& c
 }
 
 Cia402Params Cia402Profile::params_from(const FirmwareConfig& config) {
-  return {.drive = config.drive,
+  const DriveConfig& d = config.drive;
+  return {.node_ids = {d.left_node_id, d.right_node_id},
+          .signs = {d.left_sign, d.right_sign},
+          .units = cia402::unit_params(d),
+          .boot_timeout_ms = d.boot_timeout_ms,
+          .sdo_timeout_ms = d.sdo_timeout_ms,
+          .sdo_retries = d.sdo_retries,
+          .heartbeat_timeout_ms = d.heartbeat_timeout_ms,
+          .shutdown_timeout_ms = d.shutdown_timeout_ms,
+          .switch_on_timeout_ms = d.switch_on_timeout_ms,
+          .enable_operation_timeout_ms = d.enable_operation_timeout_ms,
+          .monitoring = d.cia402_monitoring,
           .values = cia402::config_values(config),
           .odometry_timeout_ms = config.timeouts.odometry_ms,
           .drive_status_timeout_ms = config.timeouts.drive_status_ms};
 }
 
 Cia402Profile::Cia402Profile(const Params& params)
-    : drive_(params.drive), units_(cia402::unit_params(params.drive)), values_(params.values) {
+    : boot_timeout_ms_(params.boot_timeout_ms),
+      sdo_timeout_ms_(params.sdo_timeout_ms),
+      heartbeat_timeout_ms_(params.heartbeat_timeout_ms),
+      shutdown_timeout_ms_(params.shutdown_timeout_ms),
+      units_(params.units),
+      values_(params.values) {
   const std::int32_t t_ms = values_.monitoring.loop_period_ms;  // T, [loop] period_ms
-  const std::int32_t sync_ms = drive_.sync_period_ms;
-  sync_period_ns_ = sync_ms == 0 || sync_ms == t_ms ? 0 : hal::ms_to_ns(sync_ms);
-  // A TPDO is expected after every SYNC: stale after the odometry timeout, but never sooner than
-  // two SYNC periods.
+  // S, drive.sync_period_ms or T: a SYNC with every write_cycle() when S = T.
   const std::int32_t s_ms = values_.monitoring.sync_period_ms;
   const hal::TimeNs s_ns = hal::ms_to_ns(s_ms);
+  sync_period_ns_ = s_ms == t_ms ? 0 : s_ns;
+  // A TPDO is expected after every SYNC: stale after the odometry timeout, but never sooner than
+  // two SYNC periods.
   streams_.position.timeout_ns = std::max(hal::ms_to_ns(params.odometry_timeout_ms), 2 * s_ns);
   streams_.status.timeout_ns = std::max(hal::ms_to_ns(params.drive_status_timeout_ms), 2 * s_ns);
   // A SYNC goes out with a write_cycle(), on a loop period: an S that is no multiple of T
@@ -146,23 +162,21 @@ Cia402Profile::Cia402Profile(const Params& params)
   sync_sample_ns_ = t_ms > 0 && s_ms >= t_ms ? hal::ms_to_ns(s_ms / t_ms * t_ms) : s_ns;
   producer_.setup(values_.master_node_id, hal::ms_to_ns(values_.monitoring.producer_period_ms));
 
-  const PowerStateMachine::Timeouts timeouts{hal::ms_to_ns(drive_.shutdown_timeout_ms),
-                                             hal::ms_to_ns(drive_.switch_on_timeout_ms),
-                                             hal::ms_to_ns(drive_.enable_operation_timeout_ms)};
-  const bool allow_unmonitored = drive_.cia402_monitoring == Cia402Monitoring::allow_unmonitored;
-  const std::array<std::int32_t, kWheelCount> ids{drive_.left_node_id, drive_.right_node_id};
-  const std::array<std::int32_t, kWheelCount> signs{drive_.left_sign, drive_.right_sign};
+  const PowerStateMachine::Timeouts timeouts{hal::ms_to_ns(params.shutdown_timeout_ms),
+                                             hal::ms_to_ns(params.switch_on_timeout_ms),
+                                             hal::ms_to_ns(params.enable_operation_timeout_ms)};
+  const bool allow_unmonitored = params.monitoring == Cia402Monitoring::allow_unmonitored;
   for (std::size_t w = 0; w < kWheelCount; ++w) {
     Node& node = nodes_[w];
-    node.id = static_cast<std::uint8_t>(ids[w]);
-    node.sign = signs[w] < 0 ? -1 : 1;
-    node.heartbeat.setup(node.id, hal::ms_to_ns(drive_.heartbeat_timeout_ms));
+    node.id = static_cast<std::uint8_t>(params.node_ids[w]);
+    node.sign = params.signs[w] < 0 ? -1 : 1;
+    node.heartbeat.setup(node.id, hal::ms_to_ns(params.heartbeat_timeout_ms));
     node.emcy.setup(node.id);
     node.power.setup(timeouts);
     std::array<cia402::PlannedStep, kMaxConfigSteps> plan{};
     const std::size_t steps = cia402::build_plan(values_, node.id, plan);
-    node.config.setup(node.id, std::span(plan.data(), steps), hal::ms_to_ns(drive_.sdo_timeout_ms),
-                      drive_.sdo_retries, allow_unmonitored);
+    node.config.setup(node.id, std::span(plan.data(), steps), hal::ms_to_ns(sdo_timeout_ms_),
+                      params.sdo_retries, allow_unmonitored);
   }
 }
 
@@ -344,7 +358,7 @@ void Cia402Profile::on_config_event(std::size_t wheel, ConfigSequencer::Event ev
       return;
     case ConfigSequencer::Event::failed: {
       const cia402::SequencerFailure& f = node.config.failure();
-      raise(configuration_fault(f, *node.config.planned(f.step).row, drive_.sdo_timeout_ms), wheel);
+      raise(configuration_fault(f, *node.config.planned(f.step).row, sdo_timeout_ms_), wheel);
       set_phase(wheel, NodePhase::lost, now_ns);
       return;
     }
@@ -431,9 +445,9 @@ void Cia402Profile::supervise(hal::TimeNs now_ns) {
   for (std::size_t w = 0; w < kWheelCount; ++w) {
     Node& node = nodes_[w];
     if (node.phase == NodePhase::wait_boot &&
-        now_ns - node.phase_since_ns > hal::ms_to_ns(drive_.boot_timeout_ms)) {
+        now_ns - node.phase_since_ns > hal::ms_to_ns(boot_timeout_ms_)) {
       FaultRecord r = record(DriveFault::boot_timeout, FaultCause::boot_timeout, 0);
-      r.number = drive_.boot_timeout_ms;
+      r.number = boot_timeout_ms_;
       raise(r, w);
       set_phase(w, NodePhase::lost, now_ns);
       continue;
@@ -443,7 +457,7 @@ void Cia402Profile::supervise(hal::TimeNs now_ns) {
     if (monitored &&
         node.heartbeat.process(now_ns) == canopen::HeartbeatConsumer::Event::timed_out) {
       FaultRecord r = record(DriveFault::heartbeat_timeout, FaultCause::heartbeat_timeout, 0);
-      r.number = drive_.heartbeat_timeout_ms;
+      r.number = heartbeat_timeout_ms_;
       raise(r, w);
       set_phase(w, NodePhase::lost, now_ns);
       continue;
@@ -460,7 +474,7 @@ void Cia402Profile::supervise_power(std::size_t wheel, hal::TimeNs now_ns) {
       FaultRecord r =
           record(DriveFault::drive_reported, FaultCause::reset_failed, node.power.statusword());
       r.statusword = node.power.statusword();
-      r.number = drive_.shutdown_timeout_ms;
+      r.number = shutdown_timeout_ms_;
       raise(r, wheel);
       return;
     }

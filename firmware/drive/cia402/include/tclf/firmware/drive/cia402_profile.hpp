@@ -75,8 +75,22 @@ namespace tclf::firmware::drive {
 
 // What the CiA 402 profile reads from the config, taken once at start-up (params_from).
 struct Cia402Params {
-  DriveConfig drive;            // [drive]: node IDs, signs, units, timeouts, SYNC, monitoring
-  cia402::ConfigValues values;  // the SDO configuration (cia402::config_values)
+  std::array<std::int32_t, kWheelCount> node_ids{};  // [drive] left_node_id, right_node_id
+  std::array<std::int32_t, kWheelCount> signs{};     // [drive] left_sign, right_sign
+  cia402::UnitParams units;  // [drive] gear_ratio, encoder_increments_per_rev, velocity_unit
+  std::int32_t boot_timeout_ms = 0;       // [drive]: a boot-up or heartbeat (0x700 + id)
+  std::int32_t sdo_timeout_ms = 0;        // [drive]: per expedited SDO request (0x600 + id)
+  std::int32_t sdo_retries = 0;           // [drive]: then a drive fault
+  std::int32_t heartbeat_timeout_ms = 0;  // [drive]: each node's heartbeat (its 0x1017)
+  // [drive]: the controlword (0x6040) walk, one timeout per transition.
+  std::int32_t shutdown_timeout_ms = 0;          // 0x06: -> ready to switch on
+  std::int32_t switch_on_timeout_ms = 0;         // 0x07: -> switched on
+  std::int32_t enable_operation_timeout_ms = 0;  // 0x0F: -> operation enabled
+  // [drive] cia402_monitoring: whether a refused 0x1016:01 / 0x6007 / 0x1400:05 is a fault.
+  Cia402Monitoring monitoring = Cia402Monitoring::required;
+  // The SDO configuration (cia402::config_values): mode, master_node_id, PDO COB-ID bases, the
+  // loop and SYNC periods T and S.
+  cia402::ConfigValues values;
   std::int32_t odometry_timeout_ms = 0;      // [timeouts]: TPDO (position) stream
   std::int32_t drive_status_timeout_ms = 0;  // [timeouts]: statusword stream
 };
@@ -213,7 +227,11 @@ class Cia402Profile {
   [[nodiscard]] bool all_operation_enabled() const;
   void fill_streams(DriveInputs& in, hal::TimeNs now_ns);
 
-  DriveConfig drive_;
+  // Params' timeouts the supervision and the fault records read.
+  std::int32_t boot_timeout_ms_;
+  std::int32_t sdo_timeout_ms_;
+  std::int32_t heartbeat_timeout_ms_;
+  std::int32_t shutdown_timeout_ms_;
   cia402::DriveUnits units_;
   cia402::ConfigValues values_;
   std::array<Node, kWheelCount> nodes_{};
