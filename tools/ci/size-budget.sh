@@ -6,18 +6,19 @@ set -euo pipefail
 build_dir=${1:-build/aarch64}
 strip_tool=${TCLF_STRIP:-aarch64-linux-gnu-strip}
 
-# Budget: 612928 bytes measured on 2026-12-24 (aarch64, preset aarch64 = -O2, unity batches,
-# sections collected by the linker, stripped, libstdc++ and libddsc dynamic) plus ~10 %
-# headroom, rounded: 675000 bytes (659 KiB). Of the file, about 590 KB are code and data (.text
-# 362 KB, .rodata 71 KB, .eh_frame 60 KB, .rela.dyn 48 KB); the rest is the read-write segment's
-# 64 KiB file alignment (aarch64 binaries run on 64 KiB-page kernels too), so the size moves in
-# steps. The last rise (from 546800 bytes at b802d44, without it: +59 KB .text, +9 KB .rodata)
-# is mostly the ROS 2 transport, in the binary since the aarch64 preset builds with
-# TCLF_WITH_DDS (firmware/ros2: participant, codecs, front end, the idlc-generated type
-# descriptors; about 45 KB of .text in its own symbols, nm -S); Cyclone DDS itself is the
-# shared libddsc. Growth beyond it means a heavy dependency or a lot of code crept in; look
-# (nm --size-sort) before raising it.
-budget_bytes=${TCLF_SIZE_BUDGET_BYTES:-675000}
+# What is budgeted: the code and data the binary loads (text + data + bss of `size`, Berkeley
+# format), not the file: the file also holds the padding of the read-write segment to its
+# 64 KiB alignment (aarch64 binaries run on 64 KiB-page kernels too), so its size moves in
+# 64 KiB steps: 613,184 bytes at aebb8e0 and 678,720 at e02ae58 for 4 KB more .text.
+# Budget: 621,896 bytes measured at e02ae58 on 2026-12-24 (aarch64, preset aarch64 = -O2, unity
+# batches, sections collected by the linker, stripped, libstdc++ and libddsc dynamic; text
+# 574,024, data 38,896, bss 8,976) plus ~10 % headroom, rounded: 685000 bytes (668 KiB). About
+# 45 KB of .text is the ROS 2 transport (firmware/ros2: participant, codecs, front end, the
+# idlc-generated type descriptors, nm -S); Cyclone DDS itself is the shared libddsc. Growth
+# beyond it means a heavy dependency or a lot of code crept in; look (nm --size-sort) before
+# raising it.
+budget_bytes=${TCLF_SIZE_BUDGET_BYTES:-685000}
+size_tool=${TCLF_SIZE_TOOL:-aarch64-linux-gnu-size}
 
 if [ ! -f "$build_dir/CMakeCache.txt" ]; then
   echo "size-budget: $build_dir is not a configured build directory" >&2
@@ -40,9 +41,12 @@ fi
 stripped=$(mktemp)
 trap 'rm -f "$stripped"' EXIT
 "$strip_tool" -o "$stripped" "$binary"
-size_bytes=$(stat -c %s "$stripped")
-printf 'size-budget: tclf-controller (%s, stripped): %d bytes (%d KiB); budget %d bytes (%d KiB)\n' \
-  "$binary" "$size_bytes" $((size_bytes / 1024)) "$budget_bytes" $((budget_bytes / 1024))
+file_bytes=$(stat -c %s "$stripped")
+# Berkeley format: text data bss dec hex filename; dec is their sum.
+size_bytes=$("$size_tool" "$stripped" | awk 'NR == 2 { print $4 }')
+printf 'size-budget: tclf-controller (%s, stripped): %d bytes of code and data (%d KiB; the file %d bytes); budget %d bytes (%d KiB)\n' \
+  "$binary" "$size_bytes" $((size_bytes / 1024)) "$file_bytes" "$budget_bytes" \
+  $((budget_bytes / 1024))
 if [ "$size_bytes" -gt "$budget_bytes" ]; then
   echo "size-budget: FAIL: tclf-controller is $((size_bytes - budget_bytes)) bytes over budget." \
        "Find what grew (aarch64-linux-gnu-nm -C --size-sort $binary | tail), or raise the" \
