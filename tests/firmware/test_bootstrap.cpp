@@ -136,6 +136,22 @@ TEST(Bootstrap, AStaleCertificateStopsTheStartUp) {
   std::filesystem::remove(path);
 }
 
+// [envelope] changed after alpha_max(E) was certified: refused at the same stage, naming the
+// section, before anything is built (run-time references would be judged against a stale W).
+TEST(Bootstrap, AStaleEnvelopeCertificateStopsTheStartUp) {
+  const std::string path = changed_copy("stale_envelope", "v_max_mps", "v_max_mps = 0.9");
+  const Startup s = start(path);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.failed_at, StartupStage::certified);
+  EXPECT_FALSE(s.plant.has_value());
+  const std::string message = s.message();
+  EXPECT_NE(message.find("the certificate of W by envelope is stale: [envelope] changed"),
+            std::string::npos)
+      << message;
+  EXPECT_NE(message.find("--envelope --certify"), std::string::npos) << message;
+  std::filesystem::remove(path);
+}
+
 // The read stage reports every key error at once, with its position; validation does not run.
 TEST(Bootstrap, EveryKeyErrorOfTheFileIsReported) {
   std::string path = changed_copy("keys", "period_ms", "period_ms = 0");

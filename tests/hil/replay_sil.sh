@@ -24,8 +24,10 @@ $hil config "$top/tools/hil/scenarios/normal_wheelchair.toml" -o "$out/config.to
 $hil replay "$out/sil/sil.log" --config "$out/config.toml" --out "$out/same" --bin "$bin" \
   --tolerances "$tol" --name sil_replay
 
-# The broken DUT: another gain (uncertified, so that the controller starts without a certificate).
+# The broken DUT: another gain (W and W by envelope uncertified, so that the controller starts
+# without their certificates).
 sed -e 's/^c_gain = .*/c_gain = 3.0/' -e 's/^region = .*/region = "uncertified"/' \
+  -e 's/^mode = "certified"/mode = "uncertified"/' \
   -e 's/^alpha_max = .*/alpha_max = 0.0/' -e '/^certificate = /d' \
   "$out/config.toml" >"$out/broken.toml"
 set +e

@@ -47,10 +47,16 @@ std::optional<FirmwareConfig> read_stage(const StartupRequest& request, Startup&
 }
 
 // certified: a stale alpha_max would report "inside W" for a trajectory the chair does not
-// follow, so the certificate must be for this config; checked before anything opens or moves.
+// follow, so the certificate must be for this config ([safety], and [envelope] for run-time
+// references); checked before anything opens or moves.
 bool certify_stage(const StartupRequest& request, Startup& startup) {
   const FirmwareConfig& config = startup.config->config();
   if (auto certified = check_region_certificate(config, request.config_path); !certified) {
+    fail(startup, StartupStage::certified, std::string(certified.error().message()));
+    return false;
+  }
+  // The same for alpha_max(E), which judges every run-time reference and replace.
+  if (auto certified = check_envelope_certificate(config, request.config_path); !certified) {
     fail(startup, StartupStage::certified, std::string(certified.error().message()));
     return false;
   }

@@ -67,9 +67,9 @@ bool write_file(const std::string& path, const std::string& text) {
 }
 
 // A copy of the scenario TOML with [controller] type (and for another controller than proposed
-// [safety] region = "uncertified"), [trajectory] initial_pose (the odometry's start), [sim]
-// initial_pose_true (the chair's true start, the same pose), [sim] odom_noise and [sim] seed
-// replaced. Line based: the deploy files keep one key per line.
+// [safety] region and a certified [envelope] mode "uncertified"), [trajectory] initial_pose (the
+// odometry's start), [sim] initial_pose_true (the chair's true start, the same pose), [sim]
+// odom_noise and [sim] seed replaced. Line based: the deploy files keep one key per line.
 std::string variant_toml(const std::string& base, const char* controller, const double pose[3],
                          double odom_noise, std::uint64_t seed) {
   char pose_text[128];
@@ -77,6 +77,7 @@ std::string variant_toml(const std::string& base, const char* controller, const 
   // W is certified for the proposed controller only (the file's certificate covers its
   // [controller]): the others run with W unknown, as tclf-controller would require.
   const bool uncertified = std::string_view(controller) != "proposed";
+  const bool certified_envelope = base.find("\nmode = \"certified\"") != std::string::npos;
   std::string out;
   std::string section;
   std::size_t begin = 0;
@@ -97,6 +98,8 @@ std::string variant_toml(const std::string& base, const char* controller, const 
       out += line + "\n";
       if (section == "[safety]" && uncertified)
         out += "region = \"uncertified\"\nalpha_max = 0.0\n";
+      if (section == "[envelope]" && uncertified && certified_envelope)
+        out += "mode = \"uncertified\"\nalpha_max = 0.0\n";
       if (section == "[sim]") {
         char sim_keys[320];
         std::snprintf(sim_keys, sizeof sim_keys,
@@ -111,6 +114,9 @@ std::string variant_toml(const std::string& base, const char* controller, const 
     } else if (section == "[safety]" && uncertified &&
                (key_is("region") || key_is("alpha_max") || key_is("certificate"))) {
       // written right after the [safety] header
+    } else if (section == "[envelope]" && uncertified && certified_envelope &&
+               (key_is("mode") || key_is("alpha_max") || key_is("certificate"))) {
+      // alpha_max(E) is certified for the proposed controller only: written after the header
     } else if (section == "[trajectory]" && key_is("initial_pose")) {
       out += std::string("initial_pose = ") + pose_text + "\n";
     } else if (section == "[sim]" &&
