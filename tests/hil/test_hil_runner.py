@@ -295,6 +295,24 @@ within_ms = 1000
 """
 
 
+
+def flood_spec(rate_hz, flood_s, run_s, after=""):
+    """SPEC with a flood of 0x050 frames at rate_hz for flood_s after the enable (then the
+    timeline steps `after`), the scenario run_s long."""
+    flood = f"""[[timeline]]
+after = "enable"
+action = "flood"
+id = "0x050"
+rate_hz = {rate_hz}
+duration_s = {flood_s}
+data = "FF"
+label = "flood"
+"""
+    mark = ('[[timeline]]\nafter = "enable"\ndelay_s = 0.1\naction = "mark"\n'
+            'label = "later"')
+    return SPEC.replace(mark, flood + after).replace("duration_s = 0.6\n[config]",
+                                                     f"duration_s = {run_s}\n[config]")
+
 class ScenarioRunTest(unittest.TestCase):
     def test_a_run_judges_and_closes_everything(self):
         h = Harness(self, SPEC)
@@ -356,19 +374,7 @@ class ScenarioRunTest(unittest.TestCase):
         self.assertTrue(h.recorder.stopped)
 
     def test_traffic_across_a_deleted_interface_does_not_kill_the_sender(self):
-        spec = SPEC.replace('''[[timeline]]
-after = "enable"
-delay_s = 0.1
-action = "mark"
-label = "later"''', '''[[timeline]]
-after = "enable"
-action = "flood"
-id = "0x050"
-rate_hz = 200
-duration_s = 0.6
-data = "FF"
-label = "flood"
-[[timeline]]
+        spec = flood_spec(200, 0.6, 1.2, '''[[timeline]]
 after = "flood"
 delay_s = 0.15
 action = "link"
@@ -379,7 +385,7 @@ after = "del"
 delay_s = 0.15
 action = "link"
 state = "add"
-label = "add"''').replace("duration_s = 0.6\n[config]", "duration_s = 1.2\n[config]")
+label = "add"''')
         h = Harness(self, spec)
         sc = h.scenario()
         run, results, error, why = sc.run()
@@ -392,18 +398,7 @@ label = "add"''').replace("duration_s = 0.6\n[config]", "duration_s = 1.2\n[conf
         self.assertEqual(len(flood), sent["n"])
 
     def test_a_flood_the_sender_cannot_keep_up_with_ends_at_its_duration(self):
-        spec = SPEC.replace('''[[timeline]]
-after = "enable"
-delay_s = 0.1
-action = "mark"
-label = "later"''', '''[[timeline]]
-after = "enable"
-action = "flood"
-id = "0x050"
-rate_hz = 1000
-duration_s = 0.3
-data = "FF"
-label = "flood"''').replace("duration_s = 0.6\n[config]", "duration_s = 1.0\n[config]")
+        spec = flood_spec(1000, 0.3, 1.0)
         h = Harness(self, spec)
         sc = h.scenario()
         inject = sc.inject
