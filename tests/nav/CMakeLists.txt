@@ -12,5 +12,7 @@ if(NOT CMAKE_CROSSCOMPILING)
   add_test(NAME nav_batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_nav_batch.sh
                                   $<TARGET_FILE:tclf_nav_tool>
                                   ${PROJECT_SOURCE_DIR}/firmware/deploy/mission.toml)
-  set_tests_properties(nav_batch PROPERTIES LABELS tools TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL - ")
+  set_tests_properties(nav_batch PROPERTIES LABELS tools TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL - "
+                       ENVIRONMENT
+                       "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/tests/ros2/cyclonedds-loopback.xml")
 endif()

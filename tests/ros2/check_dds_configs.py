@@ -6,7 +6,9 @@ the transport's own default use stay on loopback (lo, unicast discovery to 127.0
 Reads every *.xml file below TOP (build trees and dot folders left out) holding a <CycloneDDS>
 element, and every C++ constant of core/, hal/, firmware/ and tools/ whose string literal (adjacent
 literals joined) is one, among them the built-in default kLoopbackOnly of
-firmware/ros2/src/dds_support.cpp. Exit 1 with one line per breach."""
+firmware/ros2/src/dds_support.cpp. Every CYCLONEDDS_URI=file:... that tests/, tools/ or the CMake
+files set must name tests/ros2/cyclonedds-loopback.xml (the robot's configuration is for the
+robot only). Exit 1 with one line per breach."""
 import os
 import pathlib
 import re
@@ -66,6 +68,33 @@ def breaches(name, xml_text):
     return out
 
 
+URI = re.compile(r"CYCLONEDDS_URI=[\"']?(file:[^\s\"']+)")
+
+
+def uri_breaches(top):
+    """Each CYCLONEDDS_URI=file:... in tests/, tools/ and CMake files not naming the loopback
+    configuration."""
+    out = []
+    paths = [p for part in ("tests", "tools", "cmake") for p in (top / part).rglob("*")
+             if p.is_file() and p.suffix in (".sh", ".py", ".toml", ".txt", ".cmake", "")]
+    paths.append(top / "CMakeLists.txt")
+    for path in sorted(paths):
+        if any(part.startswith(("build", ".", "__pycache__")) for part in path.parts[len(top.parts):]) \
+                or path.resolve() == pathlib.Path(__file__).resolve():
+            continue
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (UnicodeDecodeError, OSError):
+            continue
+        for m in URI.finditer(text):
+            if not m.group(1).endswith("/tests/ros2/cyclonedds-loopback.xml") and \
+                    not m.group(1).endswith("}/cyclonedds-loopback.xml"):
+                line = text.count("\n", 0, m.start()) + 1
+                out.append(f"{path.relative_to(top).as_posix()}:{line}: CYCLONEDDS_URI="
+                           f"{m.group(1)} is not tests/ros2/cyclonedds-loopback.xml")
+    return out
+
+
 def main(top):
     top = pathlib.Path(top)
     configs = {}
@@ -83,6 +112,7 @@ def main(top):
                 name = path.relative_to(top).as_posix()
                 configs[name if const == "kLoopbackOnly" else f"{name}:{const}"] = text
     problems = [p for name, text in sorted(configs.items()) for p in breaches(name, text)]
+    problems += uri_breaches(top)
     for name in LOOPBACK:
         if name not in configs:
             problems.append(f"{name}: missing")
